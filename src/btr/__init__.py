@@ -1,0 +1,29 @@
+"""btr: granular packings by Bottom-To-Top Reconstruction.
+
+Quick start::
+
+    import btr
+    sim = btr.Simulation(btr.OpenFloor(), seed=1)
+    sim.deposit(10_000, btr.EqualMassPerRadius(0.5, 1.0), btr.PointSource(0.0))
+    packing = sim.packing
+    assert btr.validate(packing).ok
+    packing.save("heap.npz")
+"""
+__version__ = "0.1.0"
+
+from .containers import Box, OpenFloor, PeriodicBox  # noqa: E402
+from .errors import (BTRError, ConfigurationError, DepositionError,  # noqa: E402
+                     PackingFileError)
+from .packing import Packing, load  # noqa: E402
+from .sizes import (Discrete, EqualMassPerRadius, Explicit, Monodisperse,  # noqa: E402
+                    Uniform)
+from .sources import InsertionPoints, PointSource, UniformRain  # noqa: E402
+from .engine.simulation import Simulation, rerun  # noqa: E402
+from .validation import validate  # noqa: E402
+
+__all__ = [
+    "__version__", "Box", "OpenFloor", "PeriodicBox", "BTRError", "ConfigurationError",
+    "DepositionError", "PackingFileError", "Packing", "load", "Discrete",
+    "EqualMassPerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
+    "PointSource", "UniformRain", "Simulation", "rerun", "validate",
+]

@@ -1,0 +1,35 @@
+"""Integer codes shared by the kernels and the Python layer.
+
+Support markers are negative so that a support entry ``>= 0`` is always the
+index of a particle.
+"""
+
+# entries of ``Packing.supports``
+NONE = -1
+FLOOR = -2
+WALL_X_LOW = -3
+WALL_X_HIGH = -4
+WALL_Y_LOW = -5
+WALL_Y_HIGH = -6
+
+MARKER_NAMES = {
+    NONE: "none",
+    FLOOR: "floor",
+    WALL_X_LOW: "wall x=0",
+    WALL_X_HIGH: "wall x=width",
+    WALL_Y_LOW: "wall y=0",
+    WALL_Y_HIGH: "wall y=depth",
+}
+
+# container kinds as the kernels see them
+OPEN = 0
+BOX = 1
+PERIODIC = 2
+
+# kernel return status
+OK = 0
+GROW_RANGE = 1  # a particle comes to rest outside the columns of an open floor
+GROW_CAPACITY = 2  # a surface column is full
+MAX_EVENTS = 3  # a particle did not come to rest within the event bound
+OVERLAP = 4  # internal consistency guard: an overlap beyond round-off appeared
+TOO_MANY_CONTACTS = 5

@@ -1,0 +1,452 @@
+"""The 2D Bottom-To-Top Reconstruction kernel (disks on a floor).
+
+One particle at a time falls, rolls over fixed disks and is fixed where it is
+stable (paper, Secs. 2-3). Every motion is solved in closed form:
+
+* fall: the first contact of a vertical line with the contact circles
+  (radius ``R + r_i``) of the candidates, eq. (2) of the paper;
+* roll on a partner ``p``: the centre moves on the circle of radius
+  ``R + r_p`` around ``p``, downhill, until it meets another contact circle,
+  the floor line, a wall line, or the equator of ``p``, eqs. (3)-(4).
+
+After every motion the *complete* contact set at the new position is
+collected (all candidates within a relative gap tolerance, the floor and the
+walls), and the next motion is chosen from it by steepest descent under
+one-sided constraints: fall if no contact pushes back, else roll on the
+partner whose tangent motion is fastest without pressing into any other
+contact, else the disk is stable. Exactly balanced positions (a disk on the
+very top of another) roll left or right at random; the draw is counter-based,
+so it depends only on (seed, particle, draw number).
+
+Coordinates are the engine frame: floor at y = 0; a box spans [0, width];
+a periodic box stores x in [0, width).
+"""
+import math
+
+import numpy as np
+
+from . import codes
+from .coverage2d import FULL, arc_mask, boundary_mask
+from .jit import jit
+from .rng import uniform
+from .spatial2d import (column_insert, column_of, column_remove, gather_columns,
+                        hash_cell, hash_insert, hash_key, wrap_dx, wrap_x)
+
+# relative gap below which two surfaces are in contact
+TOL_CONTACT = 1e-9
+# tolerance on products of unit vectors (direction tests)
+TOL_DIRECTION = 1e-9
+# a disk this close (relative) to the exact top of its partner is balanced
+TOL_TOP = 1e-9
+# relative overlap treated as an internal error rather than round-off
+OVERLAP_GUARD = 1e-6
+# an intersection this close (relative chord) to the start point is the contact
+# the particle is leaving, not a new one
+TOL_START = 1e-6
+MAX_CONTACTS = 64
+
+FALL = 0
+ROLL = 1
+STABLE = 2
+
+
+@jit
+def _in_contacts(particle, c_ids, nc):
+    for k in range(nc):
+        if c_ids[k] == particle:
+            return True
+    return False
+
+
+@jit
+def _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls, width,
+                      c_ids, c_nx, c_ny):
+    """Contact set of a disk at (x, y): returns its size, or -1 - i when
+    candidate i overlaps beyond :data:`OVERLAP_GUARD`."""
+    nc = 0
+    for i in range(m):
+        dx = x - buf_xyr[i, 0]
+        dy = y - buf_xyr[i, 1]
+        s = radius + buf_xyr[i, 2]
+        dist = math.sqrt(dx * dx + dy * dy)
+        gap = dist - s
+        if gap <= TOL_CONTACT * s:
+            if gap < -OVERLAP_GUARD * s:
+                return -1 - i
+            if nc < MAX_CONTACTS:
+                c_ids[nc] = buf_ids[i]
+                c_nx[nc] = dx / dist
+                c_ny[nc] = dy / dist
+                nc += 1
+    tol = TOL_CONTACT * radius
+    if y - radius <= tol and nc < MAX_CONTACTS:
+        c_ids[nc] = codes.FLOOR
+        c_nx[nc] = 0.0
+        c_ny[nc] = 1.0
+        nc += 1
+    if walls:
+        if x - radius <= tol and nc < MAX_CONTACTS:
+            c_ids[nc] = codes.WALL_X_LOW
+            c_nx[nc] = 1.0
+            c_ny[nc] = 0.0
+            nc += 1
+        if (width - radius) - x <= tol and nc < MAX_CONTACTS:
+            c_ids[nc] = codes.WALL_X_HIGH
+            c_nx[nc] = -1.0
+            c_ny[nc] = 0.0
+            nc += 1
+    return nc
+
+
+@jit
+def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw, choice_k, choice_dir):
+    """Next motion from the contact set: (mode, contact slot, direction, draws used)."""
+    fall_ok = True
+    for k in range(nc):
+        if c_ny[k] > TOL_DIRECTION:
+            fall_ok = False
+            break
+    if fall_ok:
+        return FALL, -1, 0, 0
+    best = -1.0
+    nchoice = 0
+    for k in range(nc):
+        if c_ids[k] < 0:
+            continue  # floor and walls are not rolled on
+        nx = c_nx[k]
+        ny = c_ny[k]
+        if ny <= TOL_DIRECTION:
+            continue
+        for dirx in (-1, 1):
+            if abs(nx) > TOL_TOP and (nx > 0.0) != (dirx > 0):
+                continue
+            # unit tangent of the roll: clockwise for dirx = +1
+            tx = dirx * ny
+            ty = -dirx * nx
+            feasible = True
+            for j in range(nc):
+                if j != k and tx * c_nx[j] + ty * c_ny[j] < -TOL_DIRECTION:
+                    feasible = False
+                    break
+            if not feasible:
+                continue
+            speed = abs(nx)
+            if speed > best + TOL_DIRECTION:
+                best = speed
+                nchoice = 0
+            if speed >= best - TOL_DIRECTION:
+                choice_k[nchoice] = k
+                choice_dir[nchoice] = dirx
+                nchoice += 1
+    if nchoice == 0:
+        return STABLE, -1, 0, 0
+    if nchoice == 1:
+        return ROLL, choice_k[0], choice_dir[0], 0
+    # a tie: pick the r-th choice in a canonical order (partner id, direction)
+    rank = int(uniform(seed, particle, draw) * nchoice)
+    if rank >= nchoice:
+        rank = nchoice - 1
+    used = np.zeros(nchoice, dtype=np.bool_)
+    pick = -1
+    for _ in range(rank + 1):
+        pick = -1
+        for q in range(nchoice):
+            if used[q]:
+                continue
+            if pick < 0:
+                pick = q
+                continue
+            a = c_ids[choice_k[q]]
+            b = c_ids[choice_k[pick]]
+            if a < b or (a == b and choice_dir[q] < choice_dir[pick]):
+                pick = q
+        used[pick] = True
+    return ROLL, choice_k[pick], choice_dir[pick], 1
+
+
+@jit
+def _choose_supports(c_ids, c_nx, c_ny, nc):
+    """The pair of contacts that holds the disk: (left support, right support)."""
+    for k in range(nc):
+        if c_ids[k] == codes.FLOOR:
+            return codes.FLOOR, codes.NONE
+    best = -np.inf
+    left = codes.NONE
+    right = codes.NONE
+    for a in range(nc):
+        if c_nx[a] < -TOL_DIRECTION:
+            continue  # partner a must be on the left (normal pointing right)
+        for b in range(nc):
+            if b == a or c_nx[b] > TOL_DIRECTION:
+                continue
+            # vertical component of the cone combination of the two normals
+            value = -c_nx[b] * c_ny[a] + c_nx[a] * c_ny[b]
+            better = value > best + 1e-12
+            if not better and value >= best - 1e-12:
+                better = (c_ids[a], c_ids[b]) < (left, right)
+            if better:
+                best = value
+                left = c_ids[a]
+                right = c_ids[b]
+    return left, right
+
+
+@jit
+def _roll_target(x, y, radius, px, py, rho, dirx, partner, buf_xyr, buf_ids, m,
+                 c_ids, nc, walls, width):
+    """End point of a roll on the partner at (px, py): the first new contact
+    along the arc, or the partner's equator."""
+    sx = x - px
+    sy = y - py
+    ex = dirx * rho
+    ey = 0.0
+    best = (ex - sx) ** 2 + (ey - sy) ** 2
+    bx = ex
+    by = ey
+    tol_behind = TOL_DIRECTION * rho * rho
+    tol_start2 = (TOL_START * rho) ** 2
+    for i in range(m):
+        other = buf_ids[i]
+        if other == partner:
+            continue
+        s = radius + buf_xyr[i, 2]
+        dx = buf_xyr[i, 0] - px
+        dy = buf_xyr[i, 1] - py
+        d2 = dx * dx + dy * dy
+        if d2 >= (rho + s) * (rho + s) or d2 <= (rho - s) * (rho - s):
+            continue
+        leaving = _in_contacts(other, c_ids, nc)
+        d = math.sqrt(d2)
+        a = (rho * rho - s * s + d2) / (2.0 * d)
+        h2 = rho * rho - a * a
+        h = math.sqrt(h2) if h2 > 0.0 else 0.0
+        ux = dx / d
+        uy = dy / d
+        for sign in (-1.0, 1.0):
+            qx = a * ux - sign * h * uy
+            qy = a * uy + sign * h * ux
+            if qy < -TOL_DIRECTION * rho:
+                continue  # below the equator: not on the arc
+            if dirx * (sx * qy - sy * qx) > tol_behind:
+                continue  # behind the start
+            chord = (qx - sx) ** 2 + (qy - sy) ** 2
+            if leaving and chord <= tol_start2:
+                continue
+            if chord < best:
+                best = chord
+                bx = qx
+                by = qy
+    # floor line y = radius
+    fy = radius - py
+    if 0.0 <= fy <= sy:
+        fx = dirx * math.sqrt(max(rho * rho - fy * fy, 0.0))
+        chord = (fx - sx) ** 2 + (fy - sy) ** 2
+        if chord < best:
+            best = chord
+            bx = fx
+            by = fy
+    if walls:
+        wx = (radius - px) if dirx < 0 else (width - radius - px)
+        if abs(wx) <= rho:
+            wy = math.sqrt(max(rho * rho - wx * wx, 0.0))
+            if dirx * (sx * wy - sy * wx) <= tol_behind:
+                chord = (wx - sx) ** 2 + (wy - sy) ** 2
+                if chord < best:
+                    best = chord
+                    bx = wx
+                    by = wy
+    return px + bx, py + by
+
+
+@jit
+def register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell, ncx,
+                   probe, walls, width, period, col_data, col_ids, col_count,
+                   col_x0, col_w, clamp):
+    """Bookkeeping for a newly fixed disk ``n``: coverage masks of ``n`` and of
+    its neighbours, the hash grid, and the surface columns.
+
+    The caller has checked that ``n``'s column exists and has a free slot.
+    """
+    x = positions[n, 0]
+    y = positions[n, 1]
+    radius = radii[n]
+    rho = radius + probe
+    mask = boundary_mask(x, y, radius, probe, walls, width)
+    cx, cy = hash_cell(x, y, cell, ncx)
+    table = head.shape[0] - 1
+    ncol = col_count.shape[0]
+    keys = np.empty(9, dtype=np.int64)
+    nkeys = 0
+    if ncx > 0 and ncx < 3:
+        x_lo = 0
+        x_hi = ncx - 1
+    else:
+        x_lo = cx - 1
+        x_hi = cx + 1
+    for ix in range(x_lo, x_hi + 1):
+        kx = ix
+        if ncx > 0:
+            kx = ((ix % ncx) + ncx) % ncx
+        for iy in range(cy - 1, cy + 2):
+            key = hash_key(kx, iy, table)
+            seen = False
+            for q in range(nkeys):
+                if keys[q] == key:
+                    seen = True
+            if seen:
+                continue
+            keys[nkeys] = key
+            nkeys += 1
+            k = head[key]
+            while k >= 0:
+                dx = wrap_dx(positions[k, 0] - x, period)
+                dy = positions[k, 1] - y
+                sigma_k = radii[k] + probe
+                reach = rho + sigma_k
+                if dx * dx + dy * dy < reach * reach:
+                    mask |= arc_mask(dx, dy, rho, sigma_k)
+                    if in_surface[k]:
+                        mk = masks[k] | arc_mask(-dx, -dy, sigma_k, rho)
+                        masks[k] = mk
+                        if mk == FULL:
+                            in_surface[k] = False
+                            ck = column_of(positions[k, 0], col_x0, col_w, ncol, clamp)
+                            column_remove(col_data, col_ids, col_count, ck, k)
+                k = nxt[k]
+    hash_insert(head, nxt, n, x, y, cell, ncx)
+    masks[n] = mask
+    if mask != FULL:
+        in_surface[n] = True
+        c = column_of(x, col_x0, col_w, ncol, clamp)
+        column_insert(col_data, col_ids, col_count, c, x, y, radius, n)
+    else:
+        in_surface[n] = False
+
+
+@jit
+def register_existing(positions, radii, n_fixed, masks, in_surface, head, nxt,
+                      cell, ncx, probe, walls, width, period, col_data, col_ids,
+                      col_count, col_x0, col_w, clamp):
+    """Build the engine state from particles 0..n_fixed-1 already in place.
+
+    Returns -1 on success, else the index of a particle whose column is out
+    of range or full (the caller grows the columns and calls again).
+    """
+    ncol = col_count.shape[0]
+    head[:] = -1
+    col_count[:] = 0
+    for n in range(n_fixed):
+        c = column_of(positions[n, 0], col_x0, col_w, ncol, clamp)
+        if c < 0 or c >= ncol or col_count[c] >= col_ids.shape[1]:
+            return n
+        register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell,
+                       ncx, probe, walls, width, period, col_data, col_ids,
+                       col_count, col_x0, col_w, clamp)
+    return -1
+
+
+@jit
+def deposit(positions, radii, supports, insert_x, first_new, start, stop,
+            masks, in_surface, head, nxt, cell, ncx,
+            col_data, col_ids, col_count, col_x0, col_w,
+            kind, width, probe, rmax, seed, max_events, counters):
+    """Deposit particles ``start .. stop-1`` (radii already set).
+
+    ``insert_x[n - first_new]`` is the abscissa at which particle ``n`` enters.
+    ``counters`` accumulates (events, largest event count of one particle).
+
+    Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
+    ``particle == stop``, or a code for the particle that could not be
+    finished (see :mod:`btr.backend.codes`).
+    """
+    walls = kind == codes.BOX
+    clamp = kind != codes.OPEN
+    period = width if kind == codes.PERIODIC else 0.0
+    ncol = col_count.shape[0]
+    cap = col_ids.shape[1]
+    buf_xyr = np.empty((8 * cap + 8, 3))
+    buf_ids = np.empty(8 * cap + 8, dtype=np.int64)
+    c_ids = np.empty(MAX_CONTACTS, dtype=np.int64)
+    c_nx = np.empty(MAX_CONTACTS)
+    c_ny = np.empty(MAX_CONTACTS)
+    choice_k = np.empty(2 * MAX_CONTACTS, dtype=np.int64)
+    choice_dir = np.empty(2 * MAX_CONTACTS, dtype=np.int64)
+    for n in range(start, stop):
+        radius = radii[n]
+        x = insert_x[n - first_new]
+        y = np.inf
+        nc = 0
+        mode = FALL
+        partner = -1
+        dirx = 0
+        draw = 0
+        stable = False
+        events = 0
+        while events < max_events:
+            events += 1
+            x = wrap_x(x, period)
+            if mode == FALL:
+                m = gather_columns(col_data, col_ids, col_count, col_x0, col_w,
+                                   period, x, x - radius - rmax, x + radius + rmax,
+                                   -np.inf, y + radius + rmax, buf_xyr, buf_ids)
+                best = radius  # the floor
+                for i in range(m):
+                    if _in_contacts(buf_ids[i], c_ids, nc):
+                        continue
+                    dx = buf_xyr[i, 0] - x
+                    s = radius + buf_xyr[i, 2]
+                    if abs(dx) >= s:
+                        continue
+                    contact_y = buf_xyr[i, 1] + math.sqrt(s * s - dx * dx)
+                    if contact_y <= y and contact_y > best:
+                        best = contact_y
+                y = best
+            else:
+                px = x + wrap_dx(positions[partner, 0] - x, period)
+                py = positions[partner, 1]
+                rho = radius + radii[partner]
+                if dirx > 0:
+                    x_lo = x - radius - rmax
+                    x_hi = px + rho + radius + rmax
+                else:
+                    x_lo = px - rho - radius - rmax
+                    x_hi = x + radius + rmax
+                m = gather_columns(col_data, col_ids, col_count, col_x0, col_w,
+                                   period, x, x_lo, x_hi, py - radius - rmax,
+                                   y + radius + rmax, buf_xyr, buf_ids)
+                x, y = _roll_target(x, y, radius, px, py, rho, dirx, partner,
+                                    buf_xyr, buf_ids, m, c_ids, nc, walls, width)
+            nc = _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls,
+                                   width, c_ids, c_nx, c_ny)
+            if nc < 0:
+                return codes.OVERLAP, n, buf_ids[-1 - nc]
+            if nc >= MAX_CONTACTS:
+                return codes.TOO_MANY_CONTACTS, n, nc
+            mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw,
+                                             choice_k, choice_dir)
+            draw += used
+            if mode == STABLE:
+                stable = True
+                break
+            if mode == ROLL:
+                partner = c_ids[slot]
+        if not stable:
+            return codes.MAX_EVENTS, n, events
+        x = wrap_x(x, period)
+        c = column_of(x, col_x0, col_w, ncol, clamp)
+        if c < 0 or c >= ncol:
+            return codes.GROW_RANGE, n, c
+        if col_count[c] >= cap:
+            return codes.GROW_CAPACITY, n, c
+        left, right = _choose_supports(c_ids, c_nx, c_ny, nc)
+        positions[n, 0] = x
+        positions[n, 1] = y
+        supports[n, 0] = left
+        supports[n, 1] = right
+        register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell,
+                       ncx, probe, walls, width, period, col_data, col_ids,
+                       col_count, col_x0, col_w, clamp)
+        counters[0] += events
+        if events > counters[1]:
+            counters[1] = events
+    return codes.OK, stop, 0

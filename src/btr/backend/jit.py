@@ -1,0 +1,22 @@
+"""The one place where the Numba compilation options are set.
+
+``fastmath`` stays off: the engine relies on IEEE semantics for its
+tolerance tests (exact ties are the normal case, see the deposition kernel).
+Set ``BTR_BOUNDSCHECK=1`` in the environment to compile every kernel with
+bounds checking (slow; for debugging).
+"""
+import os
+
+import numba
+
+JIT_OPTIONS = {
+    "cache": True,
+    "fastmath": False,
+    "error_model": "numpy",
+    "boundscheck": os.environ.get("BTR_BOUNDSCHECK", "0") == "1",
+}
+
+
+def jit(function):
+    """Compile ``function`` with :data:`JIT_OPTIONS`."""
+    return numba.njit(**JIT_OPTIONS)(function)

@@ -1,0 +1,168 @@
+"""Spatial containers of the 2D engine.
+
+Two structures, with different jobs:
+
+* **surface columns** hold only the *surface* particles (those a future
+  particle can still touch) in vertical columns of width ``>= 2 Rmax``, with
+  the coordinates stored inline (``col_data[c, slot] = (x, y, radius)``) so
+  that a candidate scan reads contiguous memory. All contact searches of the
+  moving particle use them. This is the paper's ``map<double,int> surface``
+  (Sec. 3) made cache-friendly: a contiguous x-range of the surface is a few
+  adjacent columns.
+* a **hash grid of all fixed particles** (cell lists as linked lists,
+  ``head[key]`` and ``next[particle]``), used only when a particle is fixed,
+  to find the neighbours that decide which particles are buried.
+
+Periodic boxes store x in [0, period) and use the minimum image.
+"""
+import numpy as np
+
+from .jit import jit
+
+
+@jit
+def wrap_dx(dx, period):
+    """Minimum-image difference for ``period > 0``, else ``dx`` unchanged."""
+    if period > 0.0:
+        dx -= period * np.floor(dx / period + 0.5)
+    return dx
+
+
+@jit
+def wrap_x(x, period):
+    """Position folded into [0, period) for ``period > 0``."""
+    if period > 0.0:
+        x -= period * np.floor(x / period)
+        if x >= period:  # round-off of the line above
+            x -= period
+    return x
+
+
+@jit
+def column_of(x, col_x0, col_w, ncol, clamp):
+    """Column index of abscissa ``x``; clamped into range when ``clamp``."""
+    c = int(np.floor((x - col_x0) / col_w))
+    if clamp:
+        if c < 0:
+            c = 0
+        elif c >= ncol:
+            c = ncol - 1
+    return c
+
+
+@jit
+def gather_columns(col_data, col_ids, col_count, col_x0, col_w, period,
+                   x_ref, x_lo, x_hi, y_lo, y_hi, out_xyr, out_ids):
+    """Copy the surface particles of the columns covering [x_lo, x_hi] whose
+    centre height lies in [y_lo, y_hi] into ``out_xyr`` / ``out_ids``.
+
+    With a period, x is returned as the image nearest to ``x_ref``.
+    Returns the number of particles copied.
+    """
+    ncol = col_count.shape[0]
+    c_lo = int(np.floor((x_lo - col_x0) / col_w))
+    c_hi = int(np.floor((x_hi - col_x0) / col_w))
+    if period > 0.0:
+        if c_hi - c_lo + 1 >= ncol:
+            c_lo = 0
+            c_hi = ncol - 1
+    else:
+        if c_lo < 0:
+            c_lo = 0
+        if c_hi > ncol - 1:
+            c_hi = ncol - 1
+    m = 0
+    for c in range(c_lo, c_hi + 1):
+        cc = c
+        if period > 0.0:
+            cc = ((c % ncol) + ncol) % ncol
+        for s in range(col_count[cc]):
+            y = col_data[cc, s, 1]
+            if y < y_lo or y > y_hi:
+                continue
+            x = col_data[cc, s, 0]
+            if period > 0.0:
+                x = x_ref + wrap_dx(x - x_ref, period)
+            out_xyr[m, 0] = x
+            out_xyr[m, 1] = y
+            out_xyr[m, 2] = col_data[cc, s, 2]
+            out_ids[m] = col_ids[cc, s]
+            m += 1
+    return m
+
+
+@jit
+def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
+    """Append a particle to column ``c``; False when the column is full."""
+    k = col_count[c]
+    if k >= col_ids.shape[1]:
+        return False
+    col_data[c, k, 0] = x
+    col_data[c, k, 1] = y
+    col_data[c, k, 2] = radius
+    col_ids[c, k] = particle
+    col_count[c] = k + 1
+    return True
+
+
+@jit
+def column_remove(col_data, col_ids, col_count, c, particle):
+    """Remove ``particle`` from column ``c`` (swap with the last slot)."""
+    k = col_count[c]
+    for s in range(k):
+        if col_ids[c, s] == particle:
+            last = k - 1
+            col_data[c, s, 0] = col_data[c, last, 0]
+            col_data[c, s, 1] = col_data[c, last, 1]
+            col_data[c, s, 2] = col_data[c, last, 2]
+            col_ids[c, s] = col_ids[c, last]
+            col_count[c] = last
+            return True
+    return False
+
+
+@jit
+def fill_columns(positions, radii, in_surface, n_fixed, col_data, col_ids,
+                 col_count, col_x0, col_w, clamp):
+    """(Re)build the columns from the surface flags of particles < n_fixed.
+
+    Returns -1 on success, else the index of the first particle that did not
+    fit (column out of range or full).
+    """
+    ncol = col_count.shape[0]
+    col_count[:] = 0
+    for i in range(n_fixed):
+        if not in_surface[i]:
+            continue
+        c = column_of(positions[i, 0], col_x0, col_w, ncol, clamp)
+        if c < 0 or c >= ncol:
+            return i
+        if not column_insert(col_data, col_ids, col_count, c, positions[i, 0],
+                             positions[i, 1], radii[i], i):
+            return i
+    return -1
+
+
+@jit
+def hash_key(cx, cy, mask):
+    """Slot of cell (cx, cy) in a hash table of size ``mask + 1``."""
+    return ((cx * 73856093) ^ (cy * 19349663)) & mask
+
+
+@jit
+def hash_cell(x, y, cell, ncx):
+    """Cell coordinates of a point; x wraps over ``ncx`` cells when ncx > 0."""
+    cx = int(np.floor(x / cell))
+    if ncx > 0:
+        cx = ((cx % ncx) + ncx) % ncx
+    cy = int(np.floor(y / cell))
+    return cx, cy
+
+
+@jit
+def hash_insert(head, nxt, particle, x, y, cell, ncx):
+    """Insert a particle into the hash grid of all fixed particles."""
+    cx, cy = hash_cell(x, y, cell, ncx)
+    key = hash_key(cx, cy, head.shape[0] - 1)
+    nxt[particle] = head[key]
+    head[key] = particle

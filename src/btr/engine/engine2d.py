@@ -1,0 +1,193 @@
+"""State of the 2D kernel between calls: surface columns, hash grid, masks.
+
+The kernel :func:`btr.backend.deposit2d.deposit` stops with a status when its
+arrays are too small (an open floor's columns do not reach far enough, a
+column is full); :class:`Engine2D` grows them and calls again. Because the
+kernel's random draws are counter-based, such restarts do not change the
+result.
+"""
+import math
+
+import numpy as np
+
+from ..backend import codes
+from ..backend import deposit2d
+from ..backend.spatial2d import fill_columns
+from ..errors import DepositionError
+
+_INITIAL_CAPACITY = 16
+
+
+def _next_power_of_two(value):
+    return 1 << max(int(value - 1).bit_length(), 10)
+
+
+class Engine2D:
+    """Drive the 2D kernel over arrays owned by the caller.
+
+    Args:
+        container: a :class:`~btr.containers.Container`.
+        positions: ``(N, 2)`` array in the engine frame (modified in place).
+        radii: ``(N,)`` radii of all particles, existing and new.
+        supports: ``(N, 2)`` int64 array (modified in place).
+        n_fixed: particles ``0 .. n_fixed-1`` are already in place.
+        probe: smallest radius still to come (decides which disks are buried).
+        rmax: largest radius of all particles.
+        seed: engine seed (uint64) for tie-breaking.
+    """
+
+    def __init__(self, container, positions, radii, supports, n_fixed, probe, rmax, seed):
+        self.container = container
+        self.positions = positions
+        self.radii = radii
+        self.supports = supports
+        self.kind = container.code
+        self.width = float(container.width) if container.width is not None else 0.0
+        self.probe = float(probe)
+        self.rmax = float(rmax)
+        self.seed = np.uint64(seed)
+        total = radii.shape[0]
+        self.masks = np.zeros(total, dtype=np.uint64)
+        self.in_surface = np.zeros(total, dtype=np.bool_)
+        self.head = np.full(_next_power_of_two(total), -1, dtype=np.int32)
+        self.next = np.full(total, -1, dtype=np.int32)
+        self.cell = 2.0 * (self.rmax + self.probe)
+        self.ncx = 0
+        if self.kind == codes.PERIODIC:
+            self.ncx = max(1, int(self.width // self.cell))
+            self.cell = self.width / self.ncx
+        self.counters = np.zeros(2, dtype=np.int64)
+        self.n_fixed = 0
+        self._setup_columns(n_fixed)
+        self._register_existing(n_fixed)
+
+    # columns ----------------------------------------------------------------
+    def _setup_columns(self, n_fixed):
+        col_w = 2.0 * self.rmax
+        if self.kind == codes.OPEN:
+            if n_fixed:
+                lo = float(self.positions[:n_fixed, 0].min())
+                hi = float(self.positions[:n_fixed, 0].max())
+            else:
+                lo = hi = 0.0
+            margin = 64.0 * col_w
+            self.col_x0 = lo - margin
+            ncol = int(math.ceil((hi - lo + 2 * margin) / col_w)) + 1
+        else:
+            ncol = max(1, int(self.width // col_w))
+            col_w = self.width / ncol
+            self.col_x0 = 0.0
+        self.col_w = col_w
+        self._allocate_columns(ncol, _INITIAL_CAPACITY)
+
+    def _allocate_columns(self, ncol, capacity):
+        self.col_data = np.zeros((ncol, capacity, 3))
+        self.col_ids = np.full((ncol, capacity), -1, dtype=np.int64)
+        self.col_count = np.zeros(ncol, dtype=np.int32)
+
+    def _clamp(self):
+        return self.kind != codes.OPEN
+
+    def _refill(self):
+        failed = fill_columns(self.positions, self.radii, self.in_surface, self.n_fixed,
+                              self.col_data, self.col_ids, self.col_count, self.col_x0,
+                              self.col_w, self._clamp())
+        return failed
+
+    def _grow_range(self, x_needed):
+        ncol = self.col_count.shape[0]
+        x_hi = self.col_x0 + ncol * self.col_w
+        add = ncol  # double the range on the side that is too short
+        if x_needed < self.col_x0:
+            extra = int(math.ceil((self.col_x0 - x_needed) / self.col_w)) + add
+            self.col_x0 -= extra * self.col_w
+            ncol += extra
+        if x_needed >= x_hi:
+            ncol += int(math.ceil((x_needed - x_hi) / self.col_w)) + 1 + add
+        self._allocate_columns(ncol, self.col_ids.shape[1])
+
+    def _grow_capacity(self):
+        self._allocate_columns(self.col_count.shape[0], 2 * self.col_ids.shape[1])
+
+    def _rebuild(self):
+        while True:
+            failed = self._refill()
+            if failed < 0:
+                return
+            c = int(math.floor((self.positions[failed, 0] - self.col_x0) / self.col_w))
+            if self.kind == codes.OPEN and not 0 <= c < self.col_count.shape[0]:
+                self._grow_range(self.positions[failed, 0])
+            else:
+                self._grow_capacity()
+
+    def _register_existing(self, n_fixed):
+        while True:
+            failed = deposit2d.register_existing(
+                self.positions, self.radii, n_fixed, self.masks, self.in_surface,
+                self.head, self.next, self.cell, self.ncx, self.probe,
+                self.kind == codes.BOX, self.width, self._period(), self.col_data,
+                self.col_ids, self.col_count, self.col_x0, self.col_w, self._clamp())
+            if failed < 0:
+                break
+            self.masks[:] = 0
+            self.in_surface[:] = False
+            c = int(math.floor((self.positions[failed, 0] - self.col_x0) / self.col_w))
+            if self.kind == codes.OPEN and not 0 <= c < self.col_count.shape[0]:
+                self._grow_range(self.positions[failed, 0])
+            else:
+                self._grow_capacity()
+        self.n_fixed = n_fixed
+
+    def _period(self):
+        return self.width if self.kind == codes.PERIODIC else 0.0
+
+    # deposition -------------------------------------------------------------
+    def run(self, insert_x, first_new, stop, max_events):
+        """Deposit particles ``n_fixed .. stop-1``; ``insert_x[n - first_new]``
+        is where particle ``n`` enters (engine frame)."""
+        while self.n_fixed < stop:
+            status, particle, extra = deposit2d.deposit(
+                self.positions, self.radii, self.supports, insert_x, first_new,
+                self.n_fixed, stop, self.masks, self.in_surface, self.head, self.next,
+                self.cell, self.ncx, self.col_data, self.col_ids, self.col_count,
+                self.col_x0, self.col_w, self.kind, self.width, self.probe, self.rmax,
+                self.seed, max_events, self.counters)
+            self.n_fixed = particle
+            if status == codes.OK:
+                return
+            if status == codes.GROW_RANGE:
+                ncol = self.col_count.shape[0]
+                x_needed = self.col_x0 + (extra + 0.5) * self.col_w
+                if extra < 0:
+                    x_needed = self.col_x0 + (extra - 0.5) * self.col_w
+                elif extra < ncol:  # pragma: no cover - kernel reports only out-of-range columns
+                    raise DepositionError("internal error: column growth requested in range")
+                self._grow_range(x_needed)
+                self._rebuild()
+            elif status == codes.GROW_CAPACITY:
+                self._grow_capacity()
+                self._rebuild()
+            elif status == codes.MAX_EVENTS:
+                raise DepositionError(
+                    f"particle {particle} did not come to rest within {max_events} events")
+            elif status == codes.OVERLAP:
+                raise DepositionError(
+                    f"internal consistency check failed: particle {particle} would "
+                    f"overlap particle {extra}")
+            else:
+                raise DepositionError(
+                    f"particle {particle}: more than {extra} simultaneous contacts")
+
+    @property
+    def events(self):
+        """Total number of events (falls and rolls) so far."""
+        return int(self.counters[0])
+
+    @property
+    def max_events_one_particle(self):
+        """Largest number of events one particle needed."""
+        return int(self.counters[1])
+
+    def surface_count(self):
+        """Number of particles currently in the surface set."""
+        return int(self.in_surface[: self.n_fixed].sum())

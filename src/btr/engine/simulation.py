@@ -1,0 +1,216 @@
+"""The :class:`Simulation`: a container, a seed and the particles deposited
+so far; each :meth:`Simulation.deposit` call adds a batch (a heap, a layer)."""
+import numpy as np
+
+from .. import __version__
+from .._checks import count
+from ..backend import codes
+from ..backend.deposit2d import TOL_CONTACT
+from ..containers import Container, OpenFloor
+from ..errors import ConfigurationError
+from ..packing import Packing
+from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
+from ..sources import PointSource, Source, UniformRain, source_from_dict
+from .engine2d import Engine2D
+
+#: default bound on the events (falls and rolls) of one particle
+DEFAULT_MAX_EVENTS = 1_000_000
+
+
+class Simulation:
+    """Sequential deposition of disks into a container.
+
+    Args:
+        container: where to deposit (default: :class:`~btr.containers.OpenFloor`).
+        seed: integer seed; the same seed and the same calls give a bitwise
+            identical packing.
+        packing: an existing :class:`~btr.packing.Packing` to deposit onto
+            (its particles stay where they are).
+
+    Example:
+        >>> import btr
+        >>> sim = btr.Simulation(btr.Box(20.0), seed=3)
+        >>> sim.deposit(200, btr.Monodisperse(0.5)).packing.n
+        200
+        >>> btr.validate(sim.packing).ok
+        True
+    """
+
+    def __init__(self, container=None, seed=0, packing=None):
+        container = OpenFloor() if container is None else container
+        if not isinstance(container, Container):
+            raise ConfigurationError(f"not a container: {container!r}")
+        self.container = container
+        self.seed = count(seed, "seed")
+        self.last_engine = None
+        if packing is not None:
+            if packing.dim != 2:
+                raise ConfigurationError("only 2D packings can be continued by the 2D engine")
+            if packing.container != container:
+                raise ConfigurationError(
+                    f"the packing was made in {packing.container!r}, not {container!r}")
+            self._positions = np.array(packing.positions)
+            self._radii = np.array(packing.radii)
+            self._supports = np.array(packing.supports)
+            self._surface = np.array(packing.surface)
+        else:
+            self._positions = np.zeros((0, 2))
+            self._radii = np.zeros(0)
+            self._supports = np.zeros((0, 2), dtype=np.int64)
+            self._surface = np.zeros(0, dtype=bool)
+        self.initial_count = self._radii.shape[0]
+        self._steps = []
+        self._origin = None
+
+    @property
+    def n(self):
+        """Number of particles deposited so far (including the initial ones)."""
+        return int(self._radii.shape[0])
+
+    @property
+    def packing(self):
+        """The current :class:`~btr.packing.Packing` (a snapshot)."""
+        meta = {
+            "btr_version": __version__,
+            "dim": 2,
+            "container": self.container.to_dict(),
+            "seed": self.seed,
+            "initial_count": self.initial_count,
+            "steps": [dict(step) for step in self._steps],
+            "tolerance": TOL_CONTACT,
+        }
+        return Packing(self._positions, self._radii, self._supports, meta, self._surface)
+
+    def _default_source(self):
+        if isinstance(self.container, OpenFloor):
+            return PointSource(0.0)
+        return UniformRain()
+
+    def _frame_origin(self, source):
+        """x of the engine frame's origin (only an open floor has a free one).
+
+        Working relative to the source keeps round-off independent of where
+        the user put the heap.
+        """
+        if self._origin is None:
+            if not isinstance(self.container, OpenFloor):
+                self._origin = 0.0
+            elif self.n:
+                self._origin = float(np.median(self._positions[:, 0]))
+            else:
+                self._origin = float(source.reference_x())
+        return self._origin
+
+    def deposit(self, n, sizes=None, source=None, progress=False,
+                max_events=DEFAULT_MAX_EVENTS):
+        """Deposit ``n`` particles, one after the other.
+
+        Args:
+            n: number of particles (>= 0).
+            sizes: a :class:`~btr.sizes.SizeDistribution` (default radius 1).
+            source: a :class:`~btr.sources.Source` (default: point source at
+                x = 0 on an open floor, uniform rain in boxes).
+            progress: show a progress bar on standard error.
+            max_events: bound on the falls and rolls of one particle; a
+                particle exceeding it raises :class:`~btr.errors.DepositionError`.
+
+        Returns:
+            self, so that calls chain.
+        """
+        n = count(n, "particle count")
+        max_events = count(max_events, "max_events", minimum=1)
+        sizes = Monodisperse(1.0) if sizes is None else sizes
+        source = self._default_source() if source is None else source
+        if not isinstance(sizes, SizeDistribution):
+            raise ConfigurationError(f"not a size distribution: {sizes!r}")
+        if not isinstance(source, Source):
+            raise ConfigurationError(f"not a source: {source!r}")
+        step_index = len(self._steps)
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, step_index, 0]))
+        engine_seed = np.random.SeedSequence([self.seed, step_index, 1]).generate_state(
+            1, dtype=np.uint64)[0]
+        new_radii = np.asarray(sizes.sample(n, rng), dtype=np.float64)
+        if new_radii.shape != (n,) or not np.all(np.isfinite(new_radii)) \
+                or np.any(new_radii <= 0):
+            raise ConfigurationError("the size distribution produced invalid radii")
+        insert_x = np.ascontiguousarray(source.sample(new_radii, self.container, rng),
+                                        dtype=np.float64)
+        step = {"n": n, "sizes": sizes.to_dict(), "source": source.to_dict(),
+                "max_events": max_events}
+        if n == 0:
+            self._steps.append(step)
+            return self
+        radii = np.concatenate([self._radii, new_radii])
+        rmax = float(radii.max())
+        self.container.check_radius(rmax)
+        origin = self._frame_origin(source)
+        first = self.n
+        total = first + n
+        positions = np.zeros((total, 2))
+        positions[:first] = self._positions
+        positions[:first, 0] -= origin
+        insert_x -= origin
+        supports = np.full((total, 2), codes.NONE, dtype=np.int64)
+        supports[:first] = self._supports
+        engine = Engine2D(self.container, positions, radii, supports, first,
+                          float(new_radii.min()), rmax, engine_seed)
+        self._run(engine, insert_x, first, total, max_events, progress)
+        positions[:, 0] += origin
+        self._positions = positions
+        self._radii = radii
+        self._supports = supports
+        self._surface = engine.in_surface
+        self._steps.append(step)
+        self.last_engine = engine
+        return self
+
+    @staticmethod
+    def _run(engine, insert_x, first, total, max_events, progress):
+        if not progress:
+            engine.run(insert_x, first, total, max_events)
+            return
+        from tqdm import tqdm
+
+        chunk = max(1000, (total - first) // 200)
+        with tqdm(total=total - first, unit="particle", unit_scale=True,
+                  desc="depositing", leave=False) as bar:
+            stop = first
+            while stop < total:
+                stop = min(total, stop + chunk)
+                engine.run(insert_x, first, stop, max_events)
+                bar.update(stop - bar.n - first)
+
+    @classmethod
+    def from_meta(cls, meta, base=None):
+        """Repeat the run described by ``meta`` (from :attr:`Packing.meta`).
+
+        Args:
+            meta: the metadata of a packing made by btr.
+            base: the initial particles (a Packing), if the run had any.
+        """
+        from ..containers import container_from_dict
+
+        try:
+            sim = cls(container_from_dict(meta["container"]), seed=meta["seed"], packing=base)
+            for step in meta["steps"]:
+                sim.deposit(step["n"], sizes_from_dict(step["sizes"]),
+                            source_from_dict(step["source"]),
+                            max_events=step.get("max_events", DEFAULT_MAX_EVENTS))
+        except (KeyError, TypeError) as error:
+            raise ConfigurationError(f"metadata cannot be replayed ({error})") from None
+        return sim
+
+
+def rerun(packing, progress=False):
+    """Regenerate ``packing`` from its metadata; returns the new Packing.
+
+    The first ``initial_count`` particles (those the run started from) are
+    taken from ``packing`` itself.
+    """
+    meta = packing.meta
+    initial = int(meta.get("initial_count", 0))
+    base = None
+    if initial:
+        base = Packing(packing.positions[:initial], packing.radii[:initial],
+                       packing.supports[:initial], meta, packing.surface[:initial])
+    return Simulation.from_meta(meta, base=base).packing

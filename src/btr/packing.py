@@ -1,0 +1,168 @@
+"""The :class:`Packing`: particles in deposition order, and its file format.
+
+File format (``.npz``, written without pickle, read with ``allow_pickle=False``):
+
+=============  ==============  ===============================================
+array          shape / dtype   meaning
+=============  ==============  ===============================================
+``positions``  (N, d) float64  centres, vertical axis last, deposition order
+``radii``      (N,) float64    radii
+``supports``   (N, d) int64    what each particle rests on: particle indices,
+                               or negative markers (:mod:`btr.backend.codes`)
+``surface``    (N,) bool       still touchable by a further particle
+``meta``       () str          JSON: format, version, container, seed, steps
+=============  ==============  ===============================================
+"""
+import io
+import json
+import os
+import tempfile
+import zipfile
+
+import numpy as np
+
+from .containers import container_from_dict
+from .errors import PackingFileError
+
+FORMAT_NAME = "btr-packing"
+FORMAT_VERSION = 1
+
+
+class Packing:
+    """A static packing of disks (2D) or spheres (3D).
+
+    Args:
+        positions: centres, shape ``(N, d)``, vertical coordinate last.
+        radii: shape ``(N,)``.
+        supports: shape ``(N, d)``: for each particle the particles (index
+            ``>= 0``) or boundaries (negative markers) it rests on.
+        meta: JSON-serialisable dict with at least ``container``.
+        surface: optional boolean array ``(N,)``: particles a further
+            particle could still touch.
+    """
+
+    def __init__(self, positions, radii, supports, meta, surface=None):
+        self._positions = np.ascontiguousarray(positions, dtype=np.float64)
+        self._radii = np.ascontiguousarray(radii, dtype=np.float64)
+        self._supports = np.ascontiguousarray(supports, dtype=np.int64)
+        n = self._radii.shape[0]
+        if self._positions.ndim != 2 or self._positions.shape[0] != n \
+                or self._positions.shape[1] not in (2, 3):
+            raise PackingFileError(f"positions must have shape (N, 2) or (N, 3) with N = {n}")
+        if self._supports.shape != self._positions.shape:
+            raise PackingFileError("supports must have the same shape as positions")
+        if surface is None:
+            surface = np.zeros(n, dtype=bool)
+        self._surface = np.ascontiguousarray(surface, dtype=bool)
+        if self._surface.shape != (n,):
+            raise PackingFileError("surface must have shape (N,)")
+        for array in (self._positions, self._radii, self._supports, self._surface):
+            array.flags.writeable = False
+        self._meta = dict(meta)
+        self.container = container_from_dict(self._meta.get("container"))
+
+    # read-only views -------------------------------------------------------
+    @property
+    def positions(self):
+        """Centres, ``(N, d)``, read-only."""
+        return self._positions
+
+    @property
+    def radii(self):
+        """Radii, ``(N,)``, read-only."""
+        return self._radii
+
+    @property
+    def supports(self):
+        """Support of each particle, ``(N, d)``; negative entries are markers."""
+        return self._supports
+
+    @property
+    def surface(self):
+        """Particles still touchable at the end of the run, ``(N,)`` bool."""
+        return self._surface
+
+    @property
+    def meta(self):
+        """Metadata (a copy): container, seed, steps, versions."""
+        return json.loads(json.dumps(self._meta))
+
+    @property
+    def n(self):
+        """Number of particles."""
+        return int(self._radii.shape[0])
+
+    @property
+    def dim(self):
+        """2 for disks, 3 for spheres."""
+        return int(self._positions.shape[1])
+
+    def __len__(self):
+        return self.n
+
+    def __repr__(self):
+        return f"<Packing n={self.n} dim={self.dim} container={self.container!r}>"
+
+    # files ------------------------------------------------------------------
+    def save(self, path):
+        """Write the packing to ``path`` (``.npz``) atomically: a partial file
+        never appears under the final name."""
+        path = os.fspath(path)
+        directory = os.path.dirname(os.path.abspath(path))
+        meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
+        handle, tmp = tempfile.mkstemp(prefix=".btr-", suffix=".npz.part", dir=directory)
+        try:
+            with os.fdopen(handle, "wb") as stream:
+                np.savez_compressed(
+                    stream, positions=self._positions, radii=self._radii,
+                    supports=self._supports, surface=self._surface,
+                    meta=np.array(json.dumps(meta)))
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+
+def load(path):
+    """Read a packing written by :meth:`Packing.save`.
+
+    Raises:
+        PackingFileError: the file is missing, unreadable, not a btr packing,
+            or its arrays are inconsistent.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as stream:
+            raw = stream.read()
+    except OSError as error:
+        raise PackingFileError(f"cannot read {path}: {error.strerror or error}") from None
+    try:
+        with np.load(io.BytesIO(raw), allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as error:
+        raise PackingFileError(f"{path} is not a btr packing file ({error})") from None
+    missing = [k for k in ("positions", "radii", "supports", "meta") if k not in arrays]
+    if missing:
+        raise PackingFileError(f"{path} is not a btr packing file (missing {', '.join(missing)})")
+    try:
+        meta = json.loads(str(arrays["meta"][()]))
+    except (ValueError, TypeError):
+        raise PackingFileError(f"{path}: metadata is not valid JSON") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+        raise PackingFileError(f"{path} is not a btr packing file (format tag missing)")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise PackingFileError(
+            f"{path}: unsupported format version {meta.get('format_version')!r}")
+    for key, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu")):
+        if arrays[key].dtype.kind not in kinds:
+            raise PackingFileError(f"{path}: array {key} has the wrong type {arrays[key].dtype}")
+    if not np.all(np.isfinite(arrays["positions"])) or not np.all(np.isfinite(arrays["radii"])):
+        raise PackingFileError(f"{path}: positions or radii are not finite")
+    try:
+        return Packing(arrays["positions"], arrays["radii"], arrays["supports"], meta,
+                       surface=arrays.get("surface"))
+    except PackingFileError as error:
+        raise PackingFileError(f"{path}: {error}") from None
+    except Exception as error:  # a corrupt container description, for instance
+        raise PackingFileError(f"{path}: inconsistent metadata ({error})") from None

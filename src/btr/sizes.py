@@ -1,0 +1,165 @@
+"""Particle size distributions.
+
+Each distribution draws radii from a NumPy ``Generator``; ``rmin`` and
+``rmax`` bound what it can draw (the engine sizes its search ranges and its
+surface test with them).
+"""
+import abc
+
+import numpy as np
+
+from ._checks import finite, positive_finite
+from .errors import ConfigurationError
+
+
+class SizeDistribution(abc.ABC):
+    """Base class. Subclasses set ``kind``, ``rmin``, ``rmax``."""
+
+    kind = ""
+
+    @abc.abstractmethod
+    def sample(self, n, rng):
+        """Radii of ``n`` particles, shape ``(n,)``."""
+
+    @abc.abstractmethod
+    def to_dict(self):
+        """JSON-ready description (inverse of :func:`sizes_from_dict`)."""
+
+    def __repr__(self):
+        args = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items() if k != "kind")
+        return f"{type(self).__name__}({args})"
+
+
+class Monodisperse(SizeDistribution):
+    """All particles have the same ``radius``."""
+
+    kind = "mono"
+
+    def __init__(self, radius):
+        self.radius = positive_finite(radius, "radius")
+        self.rmin = self.rmax = self.radius
+
+    def sample(self, n, rng):
+        return np.full(n, self.radius)
+
+    def to_dict(self):
+        return {"kind": self.kind, "radius": self.radius}
+
+
+class Discrete(SizeDistribution):
+    """A few radii with given number fractions (e.g. the bidisperse heap of
+    the paper's Fig. 8).
+
+    Args:
+        radii: the radii, each finite and > 0.
+        fractions: number fractions, one per radius (normalised); equal if None.
+    """
+
+    kind = "discrete"
+
+    def __init__(self, radii, fractions=None):
+        radii = [positive_finite(r, "radius") for r in np.atleast_1d(radii).tolist()]
+        if not radii:
+            raise ConfigurationError("at least one radius is needed")
+        if fractions is None:
+            fractions = [1.0] * len(radii)
+        fractions = [finite(f, "fraction") for f in np.atleast_1d(fractions).tolist()]
+        if len(fractions) != len(radii):
+            raise ConfigurationError(
+                f"{len(radii)} radii but {len(fractions)} fractions")
+        if any(f < 0 for f in fractions) or sum(fractions) <= 0:
+            raise ConfigurationError("fractions must be >= 0 with a positive sum")
+        total = sum(fractions)
+        self.radii = radii
+        self.fractions = [f / total for f in fractions]
+        used = [r for r, f in zip(radii, self.fractions) if f > 0]
+        self.rmin = min(used)
+        self.rmax = max(used)
+
+    def sample(self, n, rng):
+        index = rng.choice(len(self.radii), size=n, p=self.fractions)
+        return np.asarray(self.radii)[index]
+
+    def to_dict(self):
+        return {"kind": self.kind, "radii": self.radii, "fractions": self.fractions}
+
+
+class _Interval(SizeDistribution):
+    def __init__(self, rmin, rmax):
+        self.rmin = positive_finite(rmin, "rmin")
+        self.rmax = positive_finite(rmax, "rmax")
+        if self.rmin > self.rmax:
+            raise ConfigurationError(f"rmin ({self.rmin:g}) exceeds rmax ({self.rmax:g})")
+
+    def to_dict(self):
+        return {"kind": self.kind, "rmin": self.rmin, "rmax": self.rmax}
+
+
+class EqualMassPerRadius(_Interval):
+    """The paper's eq. (1): ``R = Rmin Rmax / (Rmax - z (Rmax - Rmin))`` with
+    z uniform in [0, 1).
+
+    The number density is proportional to ``R**-2`` on [Rmin, Rmax], so the
+    total area (2D mass) of the particles in (R, R + dR) does not depend on R.
+    """
+
+    kind = "eq1"
+
+    def sample(self, n, rng):
+        z = rng.random(n)
+        return self.rmin * self.rmax / (self.rmax - z * (self.rmax - self.rmin))
+
+
+class Uniform(_Interval):
+    """Radii uniform in [rmin, rmax]."""
+
+    kind = "uniform"
+
+    def sample(self, n, rng):
+        return rng.uniform(self.rmin, self.rmax, n)
+
+
+class Explicit(SizeDistribution):
+    """The given radii, in deposition order."""
+
+    kind = "explicit"
+
+    def __init__(self, radii):
+        radii = np.asarray(radii, dtype=float).ravel()
+        if radii.size == 0:
+            raise ConfigurationError("explicit radii must not be empty")
+        if not np.all(np.isfinite(radii)) or np.any(radii <= 0):
+            raise ConfigurationError("explicit radii must be finite and positive")
+        self.radii = radii
+        self.rmin = float(radii.min())
+        self.rmax = float(radii.max())
+
+    def sample(self, n, rng):
+        if n != self.radii.size:
+            raise ConfigurationError(
+                f"{self.radii.size} explicit radii given for {n} particles")
+        return self.radii.copy()
+
+    def to_dict(self):
+        return {"kind": self.kind, "radii": self.radii.tolist()}
+
+
+def sizes_from_dict(data):
+    """Size distribution from :meth:`SizeDistribution.to_dict` output."""
+    if not isinstance(data, dict):
+        raise ConfigurationError("size distribution description must be a mapping")
+    kind = data.get("kind")
+    try:
+        if kind == "mono":
+            return Monodisperse(data["radius"])
+        if kind == "discrete":
+            return Discrete(data["radii"], data.get("fractions"))
+        if kind == "eq1":
+            return EqualMassPerRadius(data["rmin"], data["rmax"])
+        if kind == "uniform":
+            return Uniform(data["rmin"], data["rmax"])
+        if kind == "explicit":
+            return Explicit(data["radii"])
+    except KeyError as missing:
+        raise ConfigurationError(f"size distribution {kind!r} lacks {missing}") from None
+    raise ConfigurationError(f"unknown size distribution {kind!r}")
