@@ -46,22 +46,94 @@ def bin_mask(lo, hi):
     return (bits << np.uint64(start)) | (bits >> np.uint64(NBINS - start))
 
 
+# an arc whose half-angle has a cosine above this is narrower than a bin
+_COS_BIN = math.cos(_BIN_WIDTH)
+# tangents of the bin boundaries inside one octant (bins 1..7 of a quadrant)
+_OCTANT_TAN = np.tan(np.arange(1, NBINS // 8) * _BIN_WIDTH)
+
+
 @jit
-def arc_mask(dx, dy, rho, sigma):
-    """Bins of the circle of radius ``rho`` around the origin lying strictly
-    inside the disk of radius ``sigma`` centred at (dx, dy)."""
+def _octant_bin(t):
+    """Bin (0..7) of an angle in [0, 45 deg) given by its tangent ``t``."""
+    k = 0
+    for threshold in _OCTANT_TAN:
+        if t >= threshold:
+            k += 1
+    return k
+
+
+@jit
+def bin_of(vx, vy):
+    """Angular bin (0..63) of the direction (vx, vy), without trigonometry.
+
+    Exact up to round-off at bin boundaries; callers shrink arcs by
+    :data:`MARGIN` first so that this never matters.
+    """
+    if vx > 0.0 and vy >= 0.0:
+        quadrant, along, across = 0, vx, vy
+    elif vx <= 0.0 and vy > 0.0:
+        quadrant, along, across = 1, vy, -vx
+    elif vx < 0.0 and vy <= 0.0:
+        quadrant, along, across = 2, -vx, -vy
+    else:
+        quadrant, along, across = 3, -vy, vx
+    if across < along:
+        k = _octant_bin(across / along)
+    else:
+        k = (NBINS // 4 - 1) - _octant_bin(along / across) if across > 0.0 else 0
+    return quadrant * (NBINS // 4) + k
+
+
+@jit
+def _bins_between(ax, ay, bx, by):
+    """Bins lying entirely on the counter-clockwise arc from direction A to B,
+    the arc first shrunk by :data:`MARGIN` at both ends."""
+    first = bin_of(ax - MARGIN * ay, ay + MARGIN * ax) + 1
+    last = bin_of(bx + MARGIN * by, by - MARGIN * bx)
+    count = ((last - first) % NBINS + NBINS) % NBINS
+    if count <= 0:
+        return np.uint64(0)
+    start = first % NBINS
+    bits = (_ONE << np.uint64(count)) - _ONE
+    if start == 0:
+        return bits
+    return (bits << np.uint64(start)) | (bits >> np.uint64(NBINS - start))
+
+
+@jit
+def pair_masks(dx, dy, rho_a, rho_b):
+    """Mutual coverage of two fixed disks a (at the origin) and b (at (dx, dy)).
+
+    ``rho_a``, ``rho_b`` are the radii of their probe circles (radius +
+    probe). Returns (bins of C_a inside b's exclusion disk, bins of C_b
+    inside a's). Both arcs end at the two intersection points of the circles.
+    """
     d2 = dx * dx + dy * dy
-    if d2 >= (rho + sigma) * (rho + sigma) or d2 <= 0.0:
-        return np.uint64(0)
+    reach = rho_a + rho_b
+    if d2 >= reach * reach or d2 <= 0.0:
+        return np.uint64(0), np.uint64(0)
     d = math.sqrt(d2)
-    c = (rho * rho + d2 - sigma * sigma) / (2.0 * rho * d)
-    if c >= 1.0:
-        return np.uint64(0)
-    if c <= -1.0:
-        return FULL
-    alpha = math.acos(c)
-    beta = math.atan2(dy, dx)
-    return bin_mask(beta - alpha + MARGIN, beta + alpha - MARGIN)
+    ux = dx / d
+    uy = dy / d
+    along = (rho_a * rho_a - rho_b * rho_b + d2) / (2.0 * d)
+    h2 = rho_a * rho_a - along * along
+    if h2 <= 0.0:
+        return np.uint64(0), np.uint64(0)
+    h = math.sqrt(h2)
+    # intersection points relative to a: along*u -/+ h*u_perp, u_perp = (-uy, ux)
+    p1x = along * ux + h * uy
+    p1y = along * uy - h * ux
+    p2x = along * ux - h * uy
+    p2y = along * uy + h * ux
+    # an arc narrower than one bin covers no bin (and its shrunk ends would cross)
+    mask_a = np.uint64(0)
+    if along < _COS_BIN * rho_a:
+        mask_a = _bins_between(p1x, p1y, p2x, p2y)
+    # relative to b the same points, counter-clockwise from p2 to p1
+    mask_b = np.uint64(0)
+    if d - along < _COS_BIN * rho_b:
+        mask_b = _bins_between(p2x - dx, p2y - dy, p1x - dx, p1y - dy)
+    return mask_a, mask_b
 
 
 @jit

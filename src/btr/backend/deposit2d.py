@@ -26,10 +26,10 @@ import math
 import numpy as np
 
 from . import codes
-from .coverage2d import FULL, arc_mask, boundary_mask
-from .jit import jit
+from .coverage2d import FULL, boundary_mask, pair_masks
+from .jit import jit, jit_inline
 from .rng import uniform
-from .spatial2d import (column_insert, column_of, column_remove, gather_columns,
+from .spatial2d import (column_insert, column_of, column_remove, column_span,
                         hash_cell, hash_insert, hash_key, wrap_dx, wrap_x)
 
 # relative gap below which two surfaces are in contact
@@ -50,7 +50,7 @@ ROLL = 1
 STABLE = 2
 
 
-@jit
+@jit_inline
 def _in_contacts(particle, c_ids, nc):
     for k in range(nc):
         if c_ids[k] == particle:
@@ -58,7 +58,7 @@ def _in_contacts(particle, c_ids, nc):
     return False
 
 
-@jit
+@jit_inline
 def _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls, width,
                       c_ids, c_nx, c_ny):
     """Contact set of a disk at (x, y): returns its size, or -1 - i when
@@ -68,15 +68,19 @@ def _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls, width,
         dx = x - buf_xyr[i, 0]
         dy = y - buf_xyr[i, 1]
         s = radius + buf_xyr[i, 2]
-        dist = math.sqrt(dx * dx + dy * dy)
+        d2 = dx * dx + dy * dy
+        if d2 > (s * (1.0 + TOL_CONTACT)) ** 2:
+            continue
+        dist = math.sqrt(d2)
         gap = dist - s
         if gap <= TOL_CONTACT * s:
             if gap < -OVERLAP_GUARD * s:
                 return -1 - i
             if nc < MAX_CONTACTS:
+                inv = 1.0 / dist
                 c_ids[nc] = buf_ids[i]
-                c_nx[nc] = dx / dist
-                c_ny[nc] = dy / dist
+                c_nx[nc] = dx * inv
+                c_ny[nc] = dy * inv
                 nc += 1
     tol = TOL_CONTACT * radius
     if y - radius <= tol and nc < MAX_CONTACTS:
@@ -98,7 +102,7 @@ def _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls, width,
     return nc
 
 
-@jit
+@jit_inline
 def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw, choice_k, choice_dir):
     """Next motion from the contact set: (mode, contact slot, direction, draws used)."""
     fall_ok = True
@@ -191,51 +195,98 @@ def _choose_supports(c_ids, c_nx, c_ny, nc):
     return left, right
 
 
-@jit
-def _roll_target(x, y, radius, px, py, rho, dirx, partner, buf_xyr, buf_ids, m,
-                 c_ids, nc, walls, width):
+@jit_inline
+def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, is_partner, leaving, hit):
+    """Update ``hit = (chord**2, x, y)`` (relative to the partner) with the
+    first intersection, ahead of the start S, of the roll circle (radius rho)
+    and a candidate's contact circle (radius s, centre (dx, dy))."""
+    if is_partner or d2 <= (rho - s) * (rho - s) or d2 >= (rho + s) * (rho + s):
+        return
+    # the two intersection points are alpha*D +- beta*D_perp, D = (dx, dy)
+    inv_d2 = 1.0 / d2
+    alpha = 0.5 * (rho * rho - s * s + d2) * inv_d2
+    beta2 = rho * rho * inv_d2 - alpha * alpha
+    beta = math.sqrt(beta2) if beta2 > 0.0 else 0.0
+    for sign in (-1.0, 1.0):
+        qx = alpha * dx - sign * beta * dy
+        qy = alpha * dy + sign * beta * dx
+        if qy < -TOL_DIRECTION * rho:
+            continue  # below the equator: not on the arc
+        if dirx * (sx * qy - sy * qx) > TOL_DIRECTION * rho * rho:
+            continue  # behind the start
+        chord = (qx - sx) ** 2 + (qy - sy) ** 2
+        if leaving and chord <= (TOL_START * rho) ** 2:
+            continue  # the contact being left at the start
+        if chord < hit[0]:
+            hit[0] = chord
+            hit[1] = qx
+            hit[2] = qy
+
+
+@jit_inline
+def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
+                 col_count, col_x0, col_w, period, rmax, buf_xyr, buf_ids,
+                 c_ids, nc, walls, width, hit):
     """End point of a roll on the partner at (px, py): the first new contact
-    along the arc, or the partner's equator."""
+    along the arc, or the partner's equator.
+
+    Scans the surface columns under the arc; the candidates that can touch
+    the arc are copied to the buffer (for the contact set at the end point).
+    ``hit`` is scratch space of 3 floats. Returns (x, y, number of buffered
+    candidates).
+    """
     sx = x - px
     sy = y - py
     ex = dirx * rho
     ey = 0.0
-    best = (ex - sx) ** 2 + (ey - sy) ** 2
-    bx = ex
-    by = ey
+    hit[0] = (ex - sx) ** 2 + (ey - sy) ** 2
+    hit[1] = ex
+    hit[2] = ey
     tol_behind = TOL_DIRECTION * rho * rho
-    tol_start2 = (TOL_START * rho) ** 2
-    for i in range(m):
-        other = buf_ids[i]
-        if other == partner:
-            continue
-        s = radius + buf_xyr[i, 2]
-        dx = buf_xyr[i, 0] - px
-        dy = buf_xyr[i, 1] - py
-        d2 = dx * dx + dy * dy
-        if d2 >= (rho + s) * (rho + s) or d2 <= (rho - s) * (rho - s):
-            continue
-        leaving = _in_contacts(other, c_ids, nc)
-        d = math.sqrt(d2)
-        a = (rho * rho - s * s + d2) / (2.0 * d)
-        h2 = rho * rho - a * a
-        h = math.sqrt(h2) if h2 > 0.0 else 0.0
-        ux = dx / d
-        uy = dy / d
-        for sign in (-1.0, 1.0):
-            qx = a * ux - sign * h * uy
-            qy = a * uy + sign * h * ux
-            if qy < -TOL_DIRECTION * rho:
-                continue  # below the equator: not on the arc
-            if dirx * (sx * qy - sy * qx) > tol_behind:
-                continue  # behind the start
-            chord = (qx - sx) ** 2 + (qy - sy) ** 2
-            if leaving and chord <= tol_start2:
+    # candidates that can touch the circle of the roll are moved to the front
+    # of the buffer: only they can be in contact at the end point
+    kept = 0
+    ncol = col_count.shape[0]
+    if dirx > 0:
+        c_lo, c_hi = column_span(col_x0, col_w, ncol, period, x - radius - rmax,
+                                 px + rho + radius + rmax)
+    else:
+        c_lo, c_hi = column_span(col_x0, col_w, ncol, period, px - rho - radius - rmax,
+                                 x + radius + rmax)
+    for c in range(c_lo, c_hi + 1):
+        cc = c
+        if period > 0.0:
+            cc = ((c % ncol) + ncol) % ncol
+        for slot in range(col_count[cc]):
+            s = radius + col_data[cc, slot, 2]
+            reach = s * (1.0 + TOL_CONTACT)
+            # the arc ahead lies in x between S and E and in y between P and S:
+            # a candidate that cannot reach that box is neither hit nor touched
+            dy = col_data[cc, slot, 1] - py
+            if dy < -reach or dy > sy + reach:
                 continue
-            if chord < best:
-                best = chord
-                bx = qx
-                by = qy
+            dx = col_data[cc, slot, 0] - px
+            if period > 0.0:
+                dx = wrap_dx(dx, period)
+            if dirx > 0:
+                if dx < sx - reach or dx > rho + reach:
+                    continue
+            elif dx > sx + reach or dx < -rho - reach:
+                continue
+            d2 = dx * dx + dy * dy
+            if d2 > (rho + reach) ** 2:
+                continue
+            other = col_ids[cc, slot]
+            buf_xyr[kept, 0] = px + dx
+            buf_xyr[kept, 1] = py + dy
+            buf_xyr[kept, 2] = s - radius
+            buf_ids[kept] = other
+            kept += 1
+            _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, other == partner,
+                      _in_contacts(other, c_ids, nc), hit)
+    best = hit[0]
+    bx = hit[1]
+    by = hit[2]
     # floor line y = radius
     fy = radius - py
     if 0.0 <= fy <= sy:
@@ -255,7 +306,7 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, buf_xyr, buf_ids, m,
                     best = chord
                     bx = wx
                     by = wy
-    return px + bx, py + by
+    return px + bx, py + by, kept
 
 
 @jit
@@ -304,9 +355,10 @@ def register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell, ncx,
                 sigma_k = radii[k] + probe
                 reach = rho + sigma_k
                 if dx * dx + dy * dy < reach * reach:
-                    mask |= arc_mask(dx, dy, rho, sigma_k)
+                    mask_n, mask_k = pair_masks(dx, dy, rho, sigma_k)
+                    mask |= mask_n
                     if in_surface[k]:
-                        mk = masks[k] | arc_mask(-dx, -dy, sigma_k, rho)
+                        mk = masks[k] | mask_k
                         masks[k] = mk
                         if mk == FULL:
                             in_surface[k] = False
@@ -353,7 +405,8 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
     """Deposit particles ``start .. stop-1`` (radii already set).
 
     ``insert_x[n - first_new]`` is the abscissa at which particle ``n`` enters.
-    ``counters`` accumulates (events, largest event count of one particle).
+    ``counters`` accumulates (events, largest event count of one particle,
+    candidates kept by the geometric filters).
 
     Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
     ``particle == stop``, or a code for the particle that could not be
@@ -371,6 +424,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
     c_ny = np.empty(MAX_CONTACTS)
     choice_k = np.empty(2 * MAX_CONTACTS, dtype=np.int64)
     choice_dir = np.empty(2 * MAX_CONTACTS, dtype=np.int64)
+    hit = np.empty(3)
     for n in range(start, stop):
         radius = radii[n]
         x = insert_x[n - first_new]
@@ -386,36 +440,46 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             events += 1
             x = wrap_x(x, period)
             if mode == FALL:
-                m = gather_columns(col_data, col_ids, col_count, col_x0, col_w,
-                                   period, x, x - radius - rmax, x + radius + rmax,
-                                   -np.inf, y + radius + rmax, buf_xyr, buf_ids)
                 best = radius  # the floor
-                for i in range(m):
-                    if _in_contacts(buf_ids[i], c_ids, nc):
-                        continue
-                    dx = buf_xyr[i, 0] - x
-                    s = radius + buf_xyr[i, 2]
-                    if abs(dx) >= s:
-                        continue
-                    contact_y = buf_xyr[i, 1] + math.sqrt(s * s - dx * dx)
-                    if contact_y <= y and contact_y > best:
-                        best = contact_y
+                m = 0  # candidates that can touch the vertical line go to the buffer
+                c_lo, c_hi = column_span(col_x0, col_w, ncol, period,
+                                         x - radius - rmax, x + radius + rmax)
+                for c in range(c_lo, c_hi + 1):
+                    cc = c
+                    if period > 0.0:
+                        cc = ((c % ncol) + ncol) % ncol
+                    for slot in range(col_count[cc]):
+                        s = radius + col_data[cc, slot, 2]
+                        dx = col_data[cc, slot, 0] - x
+                        if period > 0.0:
+                            dx = wrap_dx(dx, period)
+                        if abs(dx) > s * (1.0 + TOL_CONTACT):
+                            continue
+                        cy = col_data[cc, slot, 1]
+                        if cy > y + s:
+                            continue  # above the particle
+                        other = col_ids[cc, slot]
+                        buf_xyr[m, 0] = x + dx
+                        buf_xyr[m, 1] = cy
+                        buf_xyr[m, 2] = s - radius
+                        buf_ids[m] = other
+                        m += 1
+                        if abs(dx) >= s or _in_contacts(other, c_ids, nc):
+                            continue
+                        contact_y = cy + math.sqrt(s * s - dx * dx)
+                        if contact_y <= y and contact_y > best:
+                            best = contact_y
+                counters[2] += m
                 y = best
             else:
                 px = x + wrap_dx(positions[partner, 0] - x, period)
                 py = positions[partner, 1]
                 rho = radius + radii[partner]
-                if dirx > 0:
-                    x_lo = x - radius - rmax
-                    x_hi = px + rho + radius + rmax
-                else:
-                    x_lo = px - rho - radius - rmax
-                    x_hi = x + radius + rmax
-                m = gather_columns(col_data, col_ids, col_count, col_x0, col_w,
-                                   period, x, x_lo, x_hi, py - radius - rmax,
-                                   y + radius + rmax, buf_xyr, buf_ids)
-                x, y = _roll_target(x, y, radius, px, py, rho, dirx, partner,
-                                    buf_xyr, buf_ids, m, c_ids, nc, walls, width)
+                x, y, m = _roll_target(x, y, radius, px, py, rho, dirx, partner,
+                                       col_data, col_ids, col_count, col_x0, col_w,
+                                       period, rmax, buf_xyr, buf_ids, c_ids, nc,
+                                       walls, width, hit)
+                counters[2] += m
             nc = _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls,
                                    width, c_ids, c_nx, c_ny)
             if nc < 0:

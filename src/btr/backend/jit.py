@@ -20,3 +20,10 @@ JIT_OPTIONS = {
 def jit(function):
     """Compile ``function`` with :data:`JIT_OPTIONS`."""
     return numba.njit(**JIT_OPTIONS)(function)
+
+
+def jit_inline(function):
+    """Like :func:`jit`, but inlined into its callers at the Numba IR level:
+    for small helpers on the per-event path, where a call with many array
+    arguments would cost more than the helper itself."""
+    return numba.njit(inline="always", **JIT_OPTIONS)(function)

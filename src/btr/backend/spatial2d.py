@@ -51,44 +51,24 @@ def column_of(x, col_x0, col_w, ncol, clamp):
 
 
 @jit
-def gather_columns(col_data, col_ids, col_count, col_x0, col_w, period,
-                   x_ref, x_lo, x_hi, y_lo, y_hi, out_xyr, out_ids):
-    """Copy the surface particles of the columns covering [x_lo, x_hi] whose
-    centre height lies in [y_lo, y_hi] into ``out_xyr`` / ``out_ids``.
+def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
+    """First and last column (unwrapped) covering [x_lo, x_hi].
 
-    With a period, x is returned as the image nearest to ``x_ref``.
-    Returns the number of particles copied.
+    Without a period the span is clipped to the existing columns (it may be
+    empty: first > last). With a period, map a column ``c`` of the span to
+    ``c mod ncol``; a span longer than the period covers every column once.
     """
-    ncol = col_count.shape[0]
     c_lo = int(np.floor((x_lo - col_x0) / col_w))
     c_hi = int(np.floor((x_hi - col_x0) / col_w))
     if period > 0.0:
         if c_hi - c_lo + 1 >= ncol:
-            c_lo = 0
-            c_hi = ncol - 1
-    else:
-        if c_lo < 0:
-            c_lo = 0
-        if c_hi > ncol - 1:
-            c_hi = ncol - 1
-    m = 0
-    for c in range(c_lo, c_hi + 1):
-        cc = c
-        if period > 0.0:
-            cc = ((c % ncol) + ncol) % ncol
-        for s in range(col_count[cc]):
-            y = col_data[cc, s, 1]
-            if y < y_lo or y > y_hi:
-                continue
-            x = col_data[cc, s, 0]
-            if period > 0.0:
-                x = x_ref + wrap_dx(x - x_ref, period)
-            out_xyr[m, 0] = x
-            out_xyr[m, 1] = y
-            out_xyr[m, 2] = col_data[cc, s, 2]
-            out_ids[m] = col_ids[cc, s]
-            m += 1
-    return m
+            return 0, ncol - 1
+        return c_lo, c_hi
+    if c_lo < 0:
+        c_lo = 0
+    if c_hi > ncol - 1:
+        c_hi = ncol - 1
+    return c_lo, c_hi
 
 
 @jit

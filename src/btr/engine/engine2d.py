@@ -16,6 +16,8 @@ from ..backend.spatial2d import fill_columns
 from ..errors import DepositionError
 
 _INITIAL_CAPACITY = 16
+# surface column width in units of the largest radius (buffer sizes assume >= 1)
+COLUMN_WIDTH_IN_RMAX = 1.0
 
 
 def _next_power_of_two(value):
@@ -56,14 +58,14 @@ class Engine2D:
         if self.kind == codes.PERIODIC:
             self.ncx = max(1, int(self.width // self.cell))
             self.cell = self.width / self.ncx
-        self.counters = np.zeros(2, dtype=np.int64)
+        self.counters = np.zeros(3, dtype=np.int64)
         self.n_fixed = 0
         self._setup_columns(n_fixed)
         self._register_existing(n_fixed)
 
     # columns ----------------------------------------------------------------
     def _setup_columns(self, n_fixed):
-        col_w = 2.0 * self.rmax
+        col_w = COLUMN_WIDTH_IN_RMAX * self.rmax
         if self.kind == codes.OPEN:
             if n_fixed:
                 lo = float(self.positions[:n_fixed, 0].min())
