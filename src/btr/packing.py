@@ -137,6 +137,8 @@ def load(path):
             raw = stream.read()
     except OSError as error:
         raise PackingFileError(f"cannot read {path}: {error.strerror or error}") from None
+    if not raw.startswith(b"PK"):
+        raise PackingFileError(f"{path} is not a btr packing file (not an .npz archive)")
     try:
         with np.load(io.BytesIO(raw), allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}

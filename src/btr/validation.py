@@ -14,9 +14,9 @@ neighbour search is SciPy's k-d tree. Checks:
 import json
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .containers import Box, PeriodicBox
+from .neighbors import contact_pairs
 
 #: default relative tolerance of the checks
 DEFAULT_TOLERANCE = 1e-7
@@ -72,41 +72,6 @@ def _describe(problem):
     return f"particle {problem['particle']}: {kind.replace('_', ' ')} by {problem['amount']:.3e}"
 
 
-def _tree(points, radii, container):
-    """k-d tree over the centres; periodic along x for a periodic box."""
-    if isinstance(container, PeriodicBox):
-        shifted = np.array(points)
-        shifted[:, 0] = np.mod(shifted[:, 0], container.width)
-        shifted[:, -1] -= shifted[:, -1].min()
-        box = np.empty(points.shape[1])
-        box[0] = container.width
-        box[1:] = shifted[:, 1:].max(axis=0) + 4.0 * radii.max() + 1.0
-        shifted = np.minimum(shifted, np.nextafter(box, 0))
-        return cKDTree(shifted, boxsize=box), box
-    return cKDTree(points), None
-
-
-def _pairs(positions, radii, container, tol):
-    """Pairs (i < j) whose gap is at most ``tol`` of their radius sum; returns
-    i, j, centre distance, radius sum and the unit normals from i to j."""
-    tree, box = _tree(positions, radii, container)
-    reach = 2.0 * radii.max() * (1.0 + tol)
-    pairs = tree.query_pairs(reach, output_type="ndarray")
-    if pairs.size == 0:
-        empty = np.zeros(0)
-        return (np.zeros(0, int), np.zeros(0, int), empty, empty,
-                np.zeros((0, positions.shape[1])))
-    i, j = pairs[:, 0], pairs[:, 1]
-    delta = positions[j] - positions[i]
-    if box is not None:
-        delta[:, 0] -= container.width * np.round(delta[:, 0] / container.width)
-    dist = np.linalg.norm(delta, axis=1)
-    rsum = radii[i] + radii[j]
-    keep = dist <= rsum * (1.0 + tol)
-    i, j, delta, dist, rsum = i[keep], j[keep], delta[keep], dist[keep], rsum[keep]
-    return i, j, dist, rsum, delta / np.maximum(dist, 1e-300)[:, None]
-
-
 def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
     """Check a packing; returns a :class:`ValidationReport`.
 
@@ -148,7 +113,7 @@ def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
         bad = np.flatnonzero((x < 0.0) | (x >= container.width))
         report("outside_cell", bad, np.where(x[bad] < 0, -x[bad], x[bad] - container.width))
 
-    i, j, dist, rsum, normal = _pairs(positions, radii, container, tol)
+    i, j, dist, rsum, normal = contact_pairs(positions, radii, container, tol)
     overlap = (rsum - dist) / rsum
     max_overlap = float(max(overlap.max(initial=0.0), 0.0))
     bad = np.flatnonzero(overlap > tol)

@@ -1,0 +1,100 @@
+"""Contact network: from geometry, and from the supports the engine recorded."""
+import numpy as np
+
+from ..containers import Box
+from ..neighbors import contact_pairs
+from .windows import bulk_window
+
+
+class Contacts:
+    """Contacts per particle.
+
+    Args:
+        tol: relative gap tolerance for a geometric contact.
+        window: ``(x0, x1, y0, y1)`` of the bulk; default :func:`bulk_window`.
+    """
+
+    def __init__(self, tol=1e-7, window=None):
+        self.tol = tol
+        self.window = window
+        self._counts = None
+
+    def compute(self, packing):
+        """Count contacts (particles, floor, walls); returns self."""
+        positions = packing.positions
+        radii = packing.radii
+        n = packing.n
+        i, j, _, _, _ = contact_pairs(positions, radii, packing.container, self.tol)
+        self._pairs = np.stack([i, j], axis=1)
+        counts = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+        boundary = np.abs(positions[:, -1] - radii) <= self.tol * radii
+        if isinstance(packing.container, Box):
+            x = positions[:, 0]
+            boundary = boundary.astype(int) + (np.abs(x - radii) <= self.tol * radii) + (
+                np.abs(packing.container.width - x - radii) <= self.tol * radii)
+        self._counts = counts
+        self._with_boundaries = counts + boundary
+        supports = packing.supports
+        links = supports[supports >= 0]
+        owners = np.repeat(np.arange(n), supports.shape[1]).reshape(supports.shape)[supports >= 0]
+        self._support_degree = np.bincount(links, minlength=n) + np.bincount(owners, minlength=n)
+        window = self.window if self.window is not None else bulk_window(packing)
+        self._used_window = window
+        if window is None:
+            self._bulk = np.zeros(n, dtype=bool)
+        else:
+            x0, x1, y0, y1 = window
+            self._bulk = ((positions[:, 0] >= x0) & (positions[:, 0] <= x1)
+                          & (positions[:, -1] >= y0) & (positions[:, -1] <= y1))
+        return self
+
+    @property
+    def pairs(self):
+        """Geometric contact pairs ``(M, 2)``."""
+        return self._pairs
+
+    @property
+    def counts(self):
+        """Particle-particle contacts of each particle ``(N,)``."""
+        return self._counts
+
+    @property
+    def counts_with_boundaries(self):
+        """Contacts including the floor and walls ``(N,)``."""
+        return self._with_boundaries
+
+    @property
+    def mean(self):
+        """Mean particle-particle contacts over all particles."""
+        return float(self._counts.mean()) if self._counts.size else float("nan")
+
+    @property
+    def mean_bulk(self):
+        """Mean contacts of the particles centred in the bulk window (NaN if none)."""
+        if not self._bulk.any():
+            return float("nan")
+        return float(self._with_boundaries[self._bulk].mean())
+
+    @property
+    def mean_support_links_bulk(self):
+        """Mean degree in the recorded support network, bulk particles."""
+        if not self._bulk.any():
+            return float("nan")
+        return float(self._support_degree[self._bulk].mean())
+
+    @property
+    def distribution(self):
+        """Fraction of particles with k contacts, k = 0, 1, ... ``(K,)``."""
+        return np.bincount(self._with_boundaries) / max(1, self._with_boundaries.size)
+
+    def plot(self, ax=None):
+        """Bar chart of the coordination distribution; returns the Axes."""
+        if ax is None:
+            from matplotlib.figure import Figure
+
+            ax = Figure().subplots()
+        dist = self.distribution
+        ax.bar(np.arange(dist.size), dist)
+        ax.set_xlabel("contacts per particle")
+        ax.set_ylabel("fraction of particles")
+        return ax

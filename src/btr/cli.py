@@ -1,0 +1,391 @@
+"""The ``btr`` command line. Every command has ``--help``; errors are one
+line on standard error with a non-zero exit status."""
+import argparse
+import json
+import math
+import os
+import sys
+
+from . import __version__
+from .errors import BTRError, ConfigurationError
+
+EXIT_INVALID = 1  # btr check: the packing is not valid
+EXIT_ERROR = 2    # bad input, unreadable file, failed run
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage dump)."""
+
+    def error(self, message):
+        self.exit(EXIT_ERROR, f"{self.prog}: error: {message}\n")
+
+
+def _count(text):
+    """A particle count: a whole number, '1e5' allowed."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value < 0 or not value.is_integer():
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}")
+    return int(value)
+
+
+def _real(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _positive(text):
+    value = _real(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return value
+
+
+def _real_list(text):
+    try:
+        return [_real(part) for part in text.split(",") if part.strip()]
+    except argparse.ArgumentTypeError as error:
+        raise argparse.ArgumentTypeError(f"{error} in list {text!r}") from None
+
+
+def _window(text):
+    values = _real_list(text)
+    if len(values) != 4:
+        raise argparse.ArgumentTypeError(f"a window is x0,x1,y0,y1, got {text!r}")
+    return tuple(values)
+
+
+def _seed(text):
+    value = _count(text)
+    return value
+
+
+def _add_size_options(parser, default_help):
+    group = parser.add_argument_group("particle sizes", default_help)
+    group.add_argument("--radius", type=_positive, help="one radius for all particles")
+    group.add_argument("--rmin", type=_positive, help="smallest radius (eq. (1) or --uniform)")
+    group.add_argument("--rmax", type=_positive, help="largest radius (eq. (1) or --uniform)")
+    group.add_argument("--uniform", action="store_true",
+                       help="radii uniform in [rmin, rmax] instead of the paper's eq. (1)")
+    group.add_argument("--radii", type=_real_list, help="comma-separated radii, e.g. 0.5,1.0")
+    group.add_argument("--fractions", type=_real_list,
+                       help="number fractions of --radii (default: equal)")
+
+
+def _sizes(args, default):
+    from .sizes import Discrete, EqualMassPerRadius, Monodisperse, Uniform
+
+    chosen = [name for name in ("radius", "radii") if getattr(args, name) is not None]
+    interval = args.rmin is not None or args.rmax is not None
+    if len(chosen) + interval > 1:
+        raise ConfigurationError("give only one of --radius, --radii, or --rmin/--rmax")
+    if args.fractions is not None and args.radii is None:
+        raise ConfigurationError("--fractions needs --radii")
+    if args.uniform and not interval:
+        raise ConfigurationError("--uniform needs --rmin and --rmax")
+    if args.radius is not None:
+        return Monodisperse(args.radius)
+    if args.radii is not None:
+        return Discrete(args.radii, args.fractions)
+    if interval:
+        if args.rmin is None or args.rmax is None:
+            raise ConfigurationError("give both --rmin and --rmax")
+        return (Uniform if args.uniform else EqualMassPerRadius)(args.rmin, args.rmax)
+    return default
+
+
+def _check_writable(path):
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise ConfigurationError(f"cannot write {path}: directory {directory} does not exist")
+    if not os.access(directory, os.W_OK):
+        raise ConfigurationError(f"cannot write {path}: directory {directory} is not writable")
+
+
+def _add_run_options(parser, default_output):
+    parser.add_argument("-n", "--count", type=_count, default=None,
+                        help="number of particles (default 100000)")
+    parser.add_argument("--seed", type=_seed, default=1, help="random seed (default 1)")
+    parser.add_argument("-o", "--output", default=default_output,
+                        help=f"packing file to write (default {default_output})")
+    parser.add_argument("--png", default=None,
+                        help="also write a picture here (default: next to the output, .png)")
+    parser.add_argument("--no-png", action="store_true", help="do not write a picture")
+    parser.add_argument("--onto", default=None, metavar="FILE",
+                        help="deposit onto the packing in FILE (same container)")
+    parser.add_argument("--max-events", type=_count, default=None,
+                        help="bound on the falls and rolls of one particle")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+
+
+def _run_deposition(args, container, sizes, source):
+    from .engine.simulation import DEFAULT_MAX_EVENTS, Simulation
+    from .packing import load
+
+    n = 100_000 if args.count is None else args.count
+    _check_writable(args.output)
+    png = None if args.no_png else (args.png or os.path.splitext(args.output)[0] + ".png")
+    if png:
+        _check_writable(png)
+    base = load(args.onto) if args.onto else None
+    if base is not None and base.container != container:
+        raise ConfigurationError(
+            f"{args.onto} was made in {base.container!r}, not {container!r}")
+    sim = Simulation(container, seed=args.seed, packing=base)
+    sim.deposit(n, sizes, source, progress=not args.quiet and sys.stderr.isatty(),
+                max_events=args.max_events or DEFAULT_MAX_EVENTS)
+    packing = sim.packing
+    packing.save(args.output)
+    if png:
+        from .pictures import render
+
+        render(packing, png, color_by="radius")
+    if not args.quiet:
+        written = args.output + (f" and {png}" if png else "")
+        print(f"deposited {n} particles ({packing.n} in all): wrote {written}")
+    return 0
+
+
+def cmd_heap(args):
+    from .containers import OpenFloor
+    from .sizes import EqualMassPerRadius
+    from .sources import PointSource
+
+    sizes = _sizes(args, EqualMassPerRadius(0.5, 1.0))
+    return _run_deposition(args, OpenFloor(), sizes, PointSource(args.source_x))
+
+
+def cmd_box(args):
+    from .containers import Box, PeriodicBox
+    from .sizes import Monodisperse
+    from .sources import PointSource, UniformRain
+
+    width = args.width
+    if width is None and args.onto:
+        from .packing import load
+
+        width = load(args.onto).container.width
+    if width is None:
+        raise ConfigurationError("--width is required")
+    container = PeriodicBox(width) if args.periodic else Box(width)
+    sizes = _sizes(args, Monodisperse(1.0))
+    source = PointSource(args.source_x) if args.source_x is not None else UniformRain()
+    return _run_deposition(args, container, sizes, source)
+
+
+def cmd_check(args):
+    from .packing import load
+    from .validation import validate
+
+    report = validate(load(args.file), tol=args.tol)
+    if args.json:
+        print(report.to_json())
+    else:
+        print("\n".join(report.lines()))
+    return 0 if report.ok else EXIT_INVALID
+
+
+def _info(packing):
+    import numpy as np
+
+    from .analysis import Contacts, PackingFraction
+
+    radii = packing.radii
+    distinct = np.unique(radii)
+    out = {
+        "n": packing.n,
+        "dim": packing.dim,
+        "container": packing.container.to_dict(),
+        "seed": packing.meta.get("seed"),
+        "radius_min": float(radii.min()) if packing.n else None,
+        "radius_max": float(radii.max()) if packing.n else None,
+        "radius_classes": int(distinct.size) if distinct.size <= 8 else None,
+    }
+    if packing.n:
+        lo = packing.positions - radii[:, None]
+        hi = packing.positions + radii[:, None]
+        out["extent"] = {"x": [float(lo[:, 0].min()), float(hi[:, 0].max())],
+                         "height": float(hi[:, -1].max())}
+        out["surface_particles"] = int(packing.surface.sum())
+        if packing.dim == 2:
+            fraction = PackingFraction().compute(packing)
+            contacts = Contacts().compute(packing)
+            out["bulk_window"] = fraction.used_window
+            out["packing_fraction_bulk"] = _finite_or_none(fraction.fraction)
+            out["mean_contacts"] = contacts.mean
+            out["mean_contacts_bulk"] = _finite_or_none(contacts.mean_bulk)
+            out["mean_support_links_bulk"] = _finite_or_none(contacts.mean_support_links_bulk)
+    return out
+
+
+def _finite_or_none(value):
+    return value if value is not None and math.isfinite(value) else None
+
+
+def cmd_info(args):
+    from .packing import load
+
+    info = _info(load(args.file))
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    for key, value in info.items():
+        if isinstance(value, float):
+            value = f"{value:.6g}"
+        print(f"{key:26s} {value}")
+    return 0
+
+
+def cmd_render(args):
+    from .packing import load
+    from .pictures import render
+
+    packing = load(args.file)
+    _check_writable(args.output)
+    render(packing, args.output, color_by=args.color_by, highlight_surface=args.surface,
+           window=args.window, closeups=args.closeup or None, width_px=args.width_px)
+    if not args.quiet:
+        print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_rerun(args):
+    import numpy as np
+
+    from .engine.simulation import rerun
+    from .packing import load
+
+    original = load(args.file)
+    _check_writable(args.output)
+    again = rerun(original, progress=not args.quiet and sys.stderr.isatty())
+    again.save(args.output)
+    same = all(np.array_equal(getattr(original, key), getattr(again, key))
+               for key in ("positions", "radii", "supports"))
+    print(f"wrote {args.output}: {'identical to' if same else 'DIFFERENT from'} {args.file}")
+    return 0 if same else EXIT_INVALID
+
+
+def cmd_bench(args):
+    from . import bench
+
+    def log(line):
+        if not args.json:
+            print(line, file=sys.stderr, flush=True)
+
+    result = bench.run_benchmark(max_n=args.max_n, min_n=args.min_n, repeats=args.repeats,
+                                 box_n=args.box_n, box_width=args.box_width, seed=args.seed,
+                                 measure_compile=not args.no_compile, log=log)
+    if args.png:
+        _check_writable(args.png)
+        bench.write_plot(result, args.png)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(bench.format_table(result))
+    return 0
+
+
+def build_parser():
+    parser = _Parser(prog="btr", description="Granular packings by Bottom-To-Top Reconstruction.")
+    parser.add_argument("--version", action="version", version=f"btr {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    heap = sub.add_parser("heap", help="a heap poured from a point source on an open floor",
+                          description="A 2D heap poured from a point source on an open floor.")
+    _add_run_options(heap, "heap.npz")
+    heap.add_argument("--source-x", type=_real, default=0.0, help="abscissa of the source")
+    _add_size_options(heap, "default: the paper's eq. (1) in [0.5, 1]")
+    heap.set_defaults(func=cmd_heap)
+
+    box = sub.add_parser("box", help="rain into a box with walls (or periodic)",
+                         description="Particles rained into a box with walls at 0 and width, "
+                                     "or periodic with --periodic.")
+    _add_run_options(box, "box.npz")
+    box.add_argument("--width", type=_positive, help="box width (required unless --onto)")
+    box.add_argument("--periodic", action="store_true", help="periodic in x instead of walls")
+    box.add_argument("--source-x", type=_real, default=None,
+                     help="pour from a point source at this x instead of uniform rain")
+    _add_size_options(box, "default: radius 1")
+    box.set_defaults(func=cmd_box)
+
+    check = sub.add_parser("check", help="validate a packing file (exit 0 valid, 1 invalid)")
+    check.add_argument("file")
+    check.add_argument("--json", action="store_true", help="machine-readable report")
+    check.add_argument("--tol", type=_positive, default=1e-7, help="relative tolerance")
+    check.set_defaults(func=cmd_check)
+
+    info = sub.add_parser("info", help="N, radii, extent, packing fraction, contacts")
+    info.add_argument("file")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(func=cmd_info)
+
+    render = sub.add_parser("render", help="draw a packing to a picture")
+    render.add_argument("file")
+    render.add_argument("-o", "--output", required=True, help="picture file (.png, .pdf, .svg)")
+    render.add_argument("--color-by", choices=("radius", "order", "none"), default="radius")
+    render.add_argument("--surface", action="store_true",
+                        help="fill the surface particles, outline the rest (paper Fig. 6)")
+    render.add_argument("--window", type=_window, help="draw only x0,x1,y0,y1")
+    render.add_argument("--closeup", type=_window, action="append",
+                        help="add a close-up panel x0,x1,y0,y1 (repeatable, paper Fig. 8)")
+    render.add_argument("--width-px", type=_count, default=1600, help="picture width in pixels")
+    render.add_argument("-q", "--quiet", action="store_true")
+    render.set_defaults(func=cmd_render)
+
+    rerun = sub.add_parser("rerun", help="regenerate a packing from its metadata")
+    rerun.add_argument("file")
+    rerun.add_argument("-o", "--output", required=True)
+    rerun.add_argument("-q", "--quiet", action="store_true")
+    rerun.set_defaults(func=cmd_rerun)
+
+    bench = sub.add_parser("bench", help="CPU time against N (the paper's Fig. 15)")
+    bench.add_argument("--max-n", type=_count, default=1_000_000, help="largest heap (default 1e6)")
+    bench.add_argument("--min-n", type=_count, default=1_000, help="smallest heap")
+    bench.add_argument("--repeats", type=_count, default=3, help="runs per size (median)")
+    bench.add_argument("--box-n", type=_count, default=1_000_000,
+                       help="particles rained into the box (0: skip)")
+    bench.add_argument("--box-width", type=_positive, default=1e4)
+    bench.add_argument("--seed", type=_seed, default=1)
+    bench.add_argument("--png", default="bench.png", help="log-log plot (default bench.png)")
+    bench.add_argument("--no-compile", action="store_true",
+                       help="skip the cold-start compile measurement")
+    bench.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``btr`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except BTRError as error:
+        print(f"btr {args.command}: error: {error}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as error:
+        print(f"btr {args.command}: error: {error.strerror or error}"
+              f"{': ' + error.filename if getattr(error, 'filename', None) else ''}",
+              file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print(f"btr {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:  # an internal error: still one line unless asked
+        if os.environ.get("BTR_DEBUG"):
+            raise
+        print(f"btr {args.command}: internal error: {type(error).__name__}: {error} "
+              f"(set BTR_DEBUG=1 for a traceback)", file=sys.stderr)
+        return EXIT_ERROR
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

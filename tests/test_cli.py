@@ -1,0 +1,130 @@
+"""The command line: the documented commands, and one-line errors."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import btr
+from btr.cli import main
+
+
+def run(argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_heap_check_info_render_rerun(tmp_path, capsys):
+    out_file = tmp_path / "heap.npz"
+    code, out, _ = run(["heap", "-n", "1500", "--radius", "1", "--seed", "1",
+                        "-o", str(out_file)], capsys)
+    assert code == 0 and out_file.exists() and (tmp_path / "heap.png").exists()
+    code, out, _ = run(["check", str(out_file)], capsys)
+    assert code == 0 and out.startswith("valid")
+    code, out, _ = run(["check", str(out_file), "--json"], capsys)
+    assert json.loads(out)["ok"] is True
+    code, out, _ = run(["info", str(out_file), "--json"], capsys)
+    info = json.loads(out)
+    assert info["n"] == 1500 and info["dim"] == 2
+    assert info["radius_classes"] == 1
+    code, out, _ = run(["render", str(out_file), "-o", str(tmp_path / "r.png"),
+                        "--color-by", "order", "--surface"], capsys)
+    assert code == 0 and (tmp_path / "r.png").stat().st_size > 1000
+    code, out, _ = run(["rerun", str(out_file), "-o", str(tmp_path / "again.npz")], capsys)
+    assert code == 0 and "identical" in out
+
+
+def test_size_options(tmp_path, capsys):
+    for extra, check in [
+        (["--rmin", "0.5", "--rmax", "1"], lambda r: 0.5 <= r.min() and r.max() <= 1),
+        (["--radii", "0.5,1.0", "--fractions", "0.2,0.8"], lambda r: set(r) == {0.5, 1.0}),
+        (["--rmin", "0.5", "--rmax", "1", "--uniform"], lambda r: r.std() > 0),
+    ]:
+        path = tmp_path / "h.npz"
+        assert run(["heap", "-n", "400", "--no-png", "-o", str(path)] + extra, capsys)[0] == 0
+        assert check(btr.load(path).radii)
+
+
+def test_box_walls_and_periodic(tmp_path, capsys):
+    for extra, kind in [([], "box"), (["--periodic"], "periodic")]:
+        path = tmp_path / f"{kind}.npz"
+        code, _, _ = run(["box", "-n", "800", "--width", "40", "--radius", "1", "--no-png",
+                          "-o", str(path)] + extra, capsys)
+        assert code == 0
+        packing = btr.load(path)
+        assert packing.container.kind == kind and btr.validate(packing).ok
+
+
+def test_onto_continues_a_bed(tmp_path, capsys):
+    bed = tmp_path / "bed.npz"
+    top = tmp_path / "top.npz"
+    run(["box", "-n", "300", "--width", "30", "--no-png", "-o", str(bed)], capsys)
+    code, _, _ = run(["box", "-n", "200", "--radius", "0.5", "--onto", str(bed), "--no-png",
+                      "-o", str(top)], capsys)
+    assert code == 0
+    packing = btr.load(top)
+    assert packing.n == 500 and btr.validate(packing).ok
+
+
+def test_check_fails_on_an_invalid_packing(tmp_path, capsys):
+    p = btr.Simulation(btr.Box(20.0), seed=1).deposit(100, btr.Monodisperse(1.0)).packing
+    positions = np.array(p.positions)
+    positions[50] = positions[49]
+    bad = btr.Packing(positions, p.radii, p.supports, p.meta)
+    bad.save(tmp_path / "bad.npz")
+    code, out, _ = run(["check", str(tmp_path / "bad.npz")], capsys)
+    assert code == 1 and "overlap" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["heap", "-n", "-5"], "whole number"),
+    (["heap", "-n", "abc"], "not a number"),
+    (["heap", "-n", "2.5"], "whole number"),
+    (["heap", "--radius", "0"], "positive"),
+    (["heap", "--radius", "-1"], "positive"),
+    (["heap", "--radius", "inf"], "finite"),
+    (["heap", "--rmin", "2", "--rmax", "1"], "exceeds"),
+    (["heap", "--rmin", "0.5"], "both"),
+    (["heap", "--radii", "1,x"], "not a number"),
+    (["heap", "--radii", "0.5,1", "--fractions", "1"], "fractions"),
+    (["box", "-n", "10", "--width", "1.5"], "narrower"),
+    (["box", "-n", "10", "--width", "5", "--periodic"], "at least 8"),
+    (["box", "-n", "10"], "--width is required"),
+    (["heap", "--bogus"], "unrecognized"),
+    (["check", "missing.npz"], "cannot read"),
+    (["heap", "-n", "10", "-o", "/nonexistent-dir/x.npz"], "does not exist"),
+])
+def test_bad_input_is_one_line_and_leaves_no_file(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argparse rejects the argument itself
+        code = stop.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unreadable_file_for_every_reading_command(tmp_path, capsys):
+    junk = tmp_path / "junk.npz"
+    junk.write_text("not a packing")
+    for argv in (["check", str(junk)], ["info", str(junk)],
+                 ["render", str(junk), "-o", str(tmp_path / "x.png")],
+                 ["rerun", str(junk), "-o", str(tmp_path / "y.npz")]):
+        code, _, err = run(argv, capsys)
+        assert code == 2 and "not a btr packing" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["junk.npz"]
+
+
+def test_console_script_help_and_exit_codes(tmp_path):
+    for command in ("heap", "box", "check", "info", "render", "rerun", "bench"):
+        result = subprocess.run([sys.executable, "-m", "btr.cli", command, "--help"],
+                                capture_output=True, text=True)
+        assert result.returncode == 0 and "usage" in result.stdout
+    result = subprocess.run([sys.executable, "-m", "btr.cli", "heap", "-n", "-1"],
+                            capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr

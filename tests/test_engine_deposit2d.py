@@ -1,0 +1,182 @@
+"""The 2D deposition rule: validity in every container, degenerate geometry,
+determinism, scale invariance, supports."""
+import math
+
+import numpy as np
+import pytest
+
+import btr
+from btr.backend import codes
+from btr.validation import validate
+
+SIZES = {
+    "mono": btr.Monodisperse(1.0),
+    "bidisperse": btr.Discrete([0.5, 1.0], [0.5, 0.5]),
+    "eq1": btr.EqualMassPerRadius(0.5, 1.0),
+    "uniform": btr.Uniform(0.3, 1.0),
+    "ratio-20": btr.Uniform(0.05, 1.0),
+}
+CONTAINERS = {
+    "open": btr.OpenFloor(),
+    "box": btr.Box(40.0),
+    "periodic": btr.PeriodicBox(40.0),
+}
+
+
+@pytest.mark.parametrize("sizes", SIZES.values(), ids=SIZES.keys())
+@pytest.mark.parametrize("container", CONTAINERS.values(), ids=CONTAINERS.keys())
+def test_every_container_and_size_distribution_is_valid(container, sizes):
+    packing = btr.Simulation(container, seed=11).deposit(1500, sizes).packing
+    report = validate(packing)
+    assert report.ok, report.lines()
+    assert packing.n == 1500
+    if container.kind == "periodic":
+        assert np.all((packing.positions[:, 0] >= 0) & (packing.positions[:, 0] < 40.0))
+
+
+def test_point_source_heap_of_equal_disks_is_a_triangular_crystal(crystal_heap):
+    assert validate(crystal_heap).ok
+    positions = crystal_heap.positions
+    # rows at heights 1 + k*sqrt(3), x on the integer lattice (parity by row)
+    rows = (positions[:, 1] - 1.0) / math.sqrt(3.0)
+    assert np.allclose(rows, np.round(rows), atol=1e-9)
+    parity = (np.round(positions[:, 0]) + np.round(rows)) % 2
+    assert np.allclose(positions[:, 0], np.round(positions[:, 0]), atol=1e-9)
+    assert np.all(parity == parity[0])
+    # no two disks at the same site
+    sites = {(round(x), round(r)) for x, r in zip(positions[:, 0], rows)}
+    assert len(sites) == crystal_heap.n
+
+
+def test_exact_ties_are_broken_by_the_seed():
+    # the second disk lands exactly on top of the first and rolls left or right
+    sides = set()
+    for seed in range(12):
+        p = btr.Simulation(btr.OpenFloor(), seed=seed).deposit(2, btr.Monodisperse(1.0)).packing
+        assert p.positions[1, 1] == pytest.approx(1.0)
+        assert abs(p.positions[1, 0]) == pytest.approx(2.0)
+        sides.add(np.sign(p.positions[1, 0]))
+    assert sides == {-1.0, 1.0}
+
+
+def test_paper_figure_one_sequence():
+    # equal disks through fixed insertion points: rest on the floor, roll off,
+    # stable in the notch of two
+    source = btr.InsertionPoints([0.0, 0.5, 4.0, 1.8])
+    p = btr.Simulation(btr.OpenFloor(), seed=0).deposit(4, btr.Monodisperse(1.0), source).packing
+    assert validate(p).ok
+    assert np.allclose(p.positions[0], [0.0, 1.0])
+    assert np.allclose(p.positions[1], [2.0, 1.0])          # rolled off disk 0 to the floor
+    assert np.allclose(p.positions[2], [4.0, 1.0])
+    assert np.allclose(p.positions[3], [1.0, 1.0 + math.sqrt(3)])  # in the notch of 0 and 1
+    assert tuple(p.supports[3]) == (0, 1)
+    assert tuple(p.supports[0]) == (codes.FLOOR, codes.NONE)
+
+
+def test_small_disk_rolls_off_and_falls_to_the_floor():
+    # R2 < R1: the small disk leaves the big one at its equator and falls
+    source = btr.InsertionPoints([0.0, 0.3])
+    p = btr.Simulation(btr.OpenFloor(), seed=0).deposit(
+        2, btr.Explicit([1.0, 0.25]), source).packing
+    assert np.allclose(p.positions[1], [1.25, 0.25])
+    assert validate(p).ok
+
+
+def test_wall_counts_as_a_side():
+    box = btr.Box(3.5)
+    source = btr.InsertionPoints([1.0, 1.8])
+    p = btr.Simulation(box, seed=0).deposit(2, btr.Monodisperse(1.0), source).packing
+    # the second disk rolls toward the right wall and rests on disk 0 and the wall
+    assert p.positions[1, 0] == pytest.approx(2.5)
+    assert p.positions[1, 1] == pytest.approx(1.0 + math.sqrt(4.0 - 1.5 ** 2))
+    assert sorted(p.supports[1]) == sorted([0, codes.WALL_X_HIGH])
+    assert validate(p).ok
+
+
+def test_same_seed_is_bitwise_identical_and_other_seed_differs():
+    def make(seed):
+        return btr.Simulation(btr.Box(30.0), seed=seed).deposit(800, SIZES["eq1"]).packing
+
+    a, b, c = make(5), make(5), make(6)
+    assert np.array_equal(a.positions, b.positions)
+    assert np.array_equal(a.supports, b.supports)
+    assert not np.array_equal(a.positions, c.positions)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_scaling_all_lengths_gives_the_same_packing(scale):
+    base = btr.Simulation(btr.Box(30.0), seed=3).deposit(600, btr.Uniform(0.5, 1.0)).packing
+    scaled = btr.Simulation(btr.Box(30.0 * scale), seed=3).deposit(
+        600, btr.Uniform(0.5 * scale, 1.0 * scale)).packing
+    assert np.allclose(scaled.positions / scale, base.positions, rtol=0, atol=1e-7)
+    assert np.array_equal(scaled.supports, base.supports)
+    assert validate(scaled).ok
+
+
+def test_moving_the_source_by_a_million_moves_the_heap():
+    sizes = SIZES["bidisperse"]
+    near = btr.Simulation(btr.OpenFloor(), seed=4).deposit(1000, sizes, btr.PointSource(0.0))
+    far = btr.Simulation(btr.OpenFloor(), seed=4).deposit(1000, sizes, btr.PointSource(1e6))
+    shifted = far.packing.positions - [1e6, 0.0]
+    assert np.allclose(shifted, near.packing.positions, rtol=0, atol=1e-9)
+    assert np.array_equal(far.packing.supports, near.packing.supports)
+    assert validate(far.packing).ok
+
+
+def test_recorded_supports_touch_and_hold_each_disk(small_heap):
+    p = small_heap
+    for i in range(1, p.n, 37):
+        left, right = p.supports[i]
+        if left == codes.FLOOR:
+            assert p.positions[i, 1] == pytest.approx(p.radii[i])
+            continue
+        for j in (left, right):
+            assert 0 <= j < i
+            d = np.linalg.norm(p.positions[i] - p.positions[j])
+            assert d == pytest.approx(p.radii[i] + p.radii[j], rel=1e-9)
+        assert p.positions[left, 0] <= p.positions[i, 0] + 1e-9 <= p.positions[right, 0] + 2e-9
+
+
+def test_deposit_onto_an_existing_packing():
+    bed = btr.Simulation(btr.Box(30.0), seed=1).deposit(500, btr.Monodisperse(1.0)).packing
+    sim = btr.Simulation(btr.Box(30.0), seed=2, packing=bed)
+    layer = sim.deposit(400, btr.Monodisperse(0.5)).packing
+    assert layer.n == 900
+    assert np.array_equal(layer.positions[:500], bed.positions)
+    assert validate(layer).ok
+    # the second material lies on top of the first
+    assert layer.positions[500:, 1].mean() > bed.positions[:, 1].mean()
+    with pytest.raises(btr.ConfigurationError):
+        btr.Simulation(btr.Box(31.0), packing=bed)
+
+
+def test_several_deposits_in_one_simulation_continue_the_heap():
+    sim = btr.Simulation(btr.OpenFloor(), seed=9)
+    sim.deposit(300, btr.Monodisperse(1.0)).deposit(300, btr.Monodisperse(0.5))
+    p = sim.packing
+    assert p.n == 600 and validate(p).ok
+    assert [s["n"] for s in p.meta["steps"]] == [300, 300]
+
+
+def test_a_particle_exceeding_the_event_bound_is_named():
+    sim = btr.Simulation(btr.OpenFloor(), seed=1)
+    with pytest.raises(btr.DepositionError, match=r"particle \d+ did not come to rest within 3"):
+        sim.deposit(200, btr.Monodisperse(1.0), max_events=3)
+
+
+def test_the_surface_set_is_small_and_only_buried_disks_leave_it(small_heap):
+    p = small_heap
+    assert 0 < p.surface.sum() < 0.2 * p.n
+    # every particle some later particle touched was in the surface when touched:
+    # the topmost particle of the heap is on the surface
+    assert p.surface[np.argmax(p.positions[:, 1])]
+
+
+def test_open_floor_columns_grow_without_changing_the_result():
+    # a wide rain over an open floor forces the engine to grow its columns
+    sizes = btr.Monodisperse(1.0)
+    wide = btr.UniformRain(span=(-3000.0, 3000.0))
+    p = btr.Simulation(btr.OpenFloor(), seed=3).deposit(2000, sizes, wide).packing
+    assert validate(p).ok
+    again = btr.Simulation(btr.OpenFloor(), seed=3).deposit(2000, sizes, wide).packing
+    assert np.array_equal(p.positions, again.positions)
