@@ -51,121 +51,86 @@ STABLE = 2
 
 
 @jit_inline
-def _in_contacts(particle, c_ids, nc):
-    for k in range(nc):
-        if c_ids[k] == particle:
-            return True
-    return False
+def _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
+    """Whether rolling on contact ``k`` in direction ``dirx`` (+1: clockwise,
+    to the right) presses into none of the other contacts."""
+    tx = dirx * c_ny[k]  # unit tangent of the roll
+    ty = -dirx * c_nx[k]
+    for j in range(nc):
+        if j != k and tx * c_nx[j] + ty * c_ny[j] < -TOL_DIRECTION:
+            return False
+    return True
 
 
 @jit_inline
-def _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls, width,
-                      c_ids, c_nx, c_ny):
-    """Contact set of a disk at (x, y): returns its size, or -1 - i when
-    candidate i overlaps beyond :data:`OVERLAP_GUARD`."""
-    nc = 0
-    for i in range(m):
-        dx = x - buf_xyr[i, 0]
-        dy = y - buf_xyr[i, 1]
-        s = radius + buf_xyr[i, 2]
-        d2 = dx * dx + dy * dy
-        if d2 > (s * (1.0 + TOL_CONTACT)) ** 2:
-            continue
-        dist = math.sqrt(d2)
-        gap = dist - s
-        if gap <= TOL_CONTACT * s:
-            if gap < -OVERLAP_GUARD * s:
-                return -1 - i
-            if nc < MAX_CONTACTS:
-                inv = 1.0 / dist
-                c_ids[nc] = buf_ids[i]
-                c_nx[nc] = dx * inv
-                c_ny[nc] = dy * inv
-                nc += 1
-    tol = TOL_CONTACT * radius
-    if y - radius <= tol and nc < MAX_CONTACTS:
-        c_ids[nc] = codes.FLOOR
-        c_nx[nc] = 0.0
-        c_ny[nc] = 1.0
-        nc += 1
-    if walls:
-        if x - radius <= tol and nc < MAX_CONTACTS:
-            c_ids[nc] = codes.WALL_X_LOW
-            c_nx[nc] = 1.0
-            c_ny[nc] = 0.0
-            nc += 1
-        if (width - radius) - x <= tol and nc < MAX_CONTACTS:
-            c_ids[nc] = codes.WALL_X_HIGH
-            c_nx[nc] = -1.0
-            c_ny[nc] = 0.0
-            nc += 1
-    return nc
+def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
+    """Next motion from the contact set: (mode, contact slot, direction, draws used).
 
-
-@jit_inline
-def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw, choice_k, choice_dir):
-    """Next motion from the contact set: (mode, contact slot, direction, draws used)."""
-    fall_ok = True
+    Steepest descent under one-sided constraints: fall if no contact pushes
+    back; else roll on the contact whose feasible roll is fastest; else stable.
+    Ties between equally fast rolls (a disk balanced on a top) are broken by
+    a counter-based draw over the choices in canonical order (partner id,
+    direction).
+    """
+    # one return statement: with several, Numba's reference-count pruning
+    # leaves an incref/decref pair per array argument on every event
+    mode = FALL
+    pick_k = -1
+    pick_dir = 0
+    used = 0
     for k in range(nc):
         if c_ny[k] > TOL_DIRECTION:
-            fall_ok = False
+            mode = STABLE  # a contact pushes back: roll, or stable if no roll is possible
             break
-    if fall_ok:
-        return FALL, -1, 0, 0
     best = -1.0
     nchoice = 0
-    for k in range(nc):
-        if c_ids[k] < 0:
-            continue  # floor and walls are not rolled on
-        nx = c_nx[k]
-        ny = c_ny[k]
-        if ny <= TOL_DIRECTION:
-            continue
-        for dirx in (-1, 1):
-            if abs(nx) > TOL_TOP and (nx > 0.0) != (dirx > 0):
-                continue
-            # unit tangent of the roll: clockwise for dirx = +1
-            tx = dirx * ny
-            ty = -dirx * nx
-            feasible = True
-            for j in range(nc):
-                if j != k and tx * c_nx[j] + ty * c_ny[j] < -TOL_DIRECTION:
-                    feasible = False
-                    break
-            if not feasible:
-                continue
-            speed = abs(nx)
-            if speed > best + TOL_DIRECTION:
-                best = speed
-                nchoice = 0
-            if speed >= best - TOL_DIRECTION:
-                choice_k[nchoice] = k
-                choice_dir[nchoice] = dirx
-                nchoice += 1
-    if nchoice == 0:
-        return STABLE, -1, 0, 0
-    if nchoice == 1:
-        return ROLL, choice_k[0], choice_dir[0], 0
-    # a tie: pick the r-th choice in a canonical order (partner id, direction)
-    rank = int(uniform(seed, particle, draw) * nchoice)
-    if rank >= nchoice:
-        rank = nchoice - 1
-    used = np.zeros(nchoice, dtype=np.bool_)
-    pick = -1
-    for _ in range(rank + 1):
-        pick = -1
-        for q in range(nchoice):
-            if used[q]:
-                continue
-            if pick < 0:
-                pick = q
-                continue
-            a = c_ids[choice_k[q]]
-            b = c_ids[choice_k[pick]]
-            if a < b or (a == b and choice_dir[q] < choice_dir[pick]):
-                pick = q
-        used[pick] = True
-    return ROLL, choice_k[pick], choice_dir[pick], 1
+    if mode != FALL:
+        for k in range(nc):
+            if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
+                continue  # floor and walls are not rolled on; nor are side contacts
+            for dirx in (-1, 1):
+                if abs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
+                    continue
+                if not _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
+                    continue
+                speed = abs(c_nx[k])
+                if speed > best + TOL_DIRECTION:
+                    best = speed
+                    nchoice = 0
+                if speed >= best - TOL_DIRECTION:
+                    nchoice += 1
+    if nchoice > 0:
+        mode = ROLL
+        rank = 0
+        if nchoice > 1:
+            rank = min(int(uniform(seed, particle, draw) * nchoice), nchoice - 1)
+            used = 1
+        # the rank-th (in canonical order) of the choices within tolerance of best
+        last_id = -(2 ** 62)
+        last_dir = -2
+        for _ in range(rank + 1):
+            pick_k = -1
+            for k in range(nc):
+                if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
+                    continue
+                if abs(c_nx[k]) < best - TOL_DIRECTION:
+                    continue
+                for dirx in (-1, 1):
+                    if abs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
+                        continue
+                    after_last = c_ids[k] > last_id or (c_ids[k] == last_id and dirx > last_dir)
+                    if not after_last:
+                        continue
+                    if pick_k >= 0 and (c_ids[k] > c_ids[pick_k] or (
+                            c_ids[k] == c_ids[pick_k] and dirx > pick_dir)):
+                        continue
+                    if not _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
+                        continue
+                    pick_k = k
+                    pick_dir = dirx
+            last_id = c_ids[pick_k]
+            last_dir = pick_dir
+    return mode, pick_k, pick_dir, used
 
 
 @jit
@@ -196,12 +161,14 @@ def _choose_supports(c_ids, c_nx, c_ny, nc):
 
 
 @jit_inline
-def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, is_partner, leaving, hit):
-    """Update ``hit = (chord**2, x, y)`` (relative to the partner) with the
-    first intersection, ahead of the start S, of the roll circle (radius rho)
-    and a candidate's contact circle (radius s, centre (dx, dy))."""
-    if is_partner or d2 <= (rho - s) * (rho - s) or d2 >= (rho + s) * (rho + s):
-        return
+def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
+    """The first intersection, ahead of the start S, of the roll circle
+    (radius rho) and a candidate's contact circle (radius s, centre (dx, dy)),
+    if it comes before the current best ``(chord**2, bx, by)`` (relative to
+    the partner). Returns the updated best. Scalars only: array arguments
+    would cost reference counting on every candidate."""
+    if d2 <= (rho - s) * (rho - s) or d2 >= (rho + s) * (rho + s):
+        return best, bx, by
     # the two intersection points are alpha*D +- beta*D_perp, D = (dx, dy)
     inv_d2 = 1.0 / d2
     alpha = 0.5 * (rho * rho - s * s + d2) * inv_d2
@@ -217,31 +184,31 @@ def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, is_partner, leaving, hit):
         chord = (qx - sx) ** 2 + (qy - sy) ** 2
         if leaving and chord <= (TOL_START * rho) ** 2:
             continue  # the contact being left at the start
-        if chord < hit[0]:
-            hit[0] = chord
-            hit[1] = qx
-            hit[2] = qy
+        if chord < best:
+            best = chord
+            bx = qx
+            by = qy
+    return best, bx, by
 
 
 @jit_inline
 def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
                  col_count, col_x0, col_w, period, rmax, buf_xyr, buf_ids,
-                 c_ids, nc, walls, width, hit):
+                 c_ids, nc, walls, width):
     """End point of a roll on the partner at (px, py): the first new contact
     along the arc, or the partner's equator.
 
     Scans the surface columns under the arc; the candidates that can touch
     the arc are copied to the buffer (for the contact set at the end point).
-    ``hit`` is scratch space of 3 floats. Returns (x, y, number of buffered
-    candidates).
+    Returns (x, y, number of buffered candidates).
     """
     sx = x - px
     sy = y - py
     ex = dirx * rho
     ey = 0.0
-    hit[0] = (ex - sx) ** 2 + (ey - sy) ** 2
-    hit[1] = ex
-    hit[2] = ey
+    best = (ex - sx) ** 2 + (ey - sy) ** 2
+    bx = ex
+    by = ey
     tol_behind = TOL_DIRECTION * rho * rho
     # candidates that can touch the circle of the roll are moved to the front
     # of the buffer: only they can be in contact at the end point
@@ -282,11 +249,13 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
             buf_xyr[kept, 2] = s - radius
             buf_ids[kept] = other
             kept += 1
-            _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, other == partner,
-                      _in_contacts(other, c_ids, nc), hit)
-    best = hit[0]
-    bx = hit[1]
-    by = hit[2]
+            if other == partner:
+                continue
+            leaving = False
+            for k in range(nc):
+                if c_ids[k] == other:
+                    leaving = True
+            best, bx, by = _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by)
     # floor line y = radius
     fy = radius - py
     if 0.0 <= fy <= sy:
@@ -397,16 +366,28 @@ def register_existing(positions, radii, n_fixed, masks, in_surface, head, nxt,
     return -1
 
 
+def scratch_arrays(capacity):
+    """Scratch arrays of :func:`deposit` for surface columns of ``capacity``
+    slots (a search spans at most 8 columns)."""
+    size = 8 * capacity + 8
+    return (np.empty((size, 3)), np.empty(size, dtype=np.int64),
+            np.empty(MAX_CONTACTS, dtype=np.int64), np.empty(MAX_CONTACTS),
+            np.empty(MAX_CONTACTS))
+
+
 @jit
 def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             masks, in_surface, head, nxt, cell, ncx,
             col_data, col_ids, col_count, col_x0, col_w,
-            kind, width, probe, rmax, seed, max_events, counters):
+            kind, width, probe, rmax, seed, max_events, counters,
+            buf_xyr, buf_ids, c_ids, c_nx, c_ny):
     """Deposit particles ``start .. stop-1`` (radii already set).
 
     ``insert_x[n - first_new]`` is the abscissa at which particle ``n`` enters.
     ``counters`` accumulates (events, largest event count of one particle,
-    candidates kept by the geometric filters).
+    candidates kept by the geometric filters). The last five arrays are
+    scratch space from :func:`scratch_arrays` (allocated by the caller: arrays
+    allocated here would be reference-counted on every event).
 
     Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
     ``particle == stop``, or a code for the particle that could not be
@@ -417,14 +398,6 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
     period = width if kind == codes.PERIODIC else 0.0
     ncol = col_count.shape[0]
     cap = col_ids.shape[1]
-    buf_xyr = np.empty((8 * cap + 8, 3))
-    buf_ids = np.empty(8 * cap + 8, dtype=np.int64)
-    c_ids = np.empty(MAX_CONTACTS, dtype=np.int64)
-    c_nx = np.empty(MAX_CONTACTS)
-    c_ny = np.empty(MAX_CONTACTS)
-    choice_k = np.empty(2 * MAX_CONTACTS, dtype=np.int64)
-    choice_dir = np.empty(2 * MAX_CONTACTS, dtype=np.int64)
-    hit = np.empty(3)
     for n in range(start, stop):
         radius = radii[n]
         x = insert_x[n - first_new]
@@ -464,7 +437,13 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                         buf_xyr[m, 2] = s - radius
                         buf_ids[m] = other
                         m += 1
-                        if abs(dx) >= s or _in_contacts(other, c_ids, nc):
+                        if abs(dx) >= s:
+                            continue
+                        leaving = False
+                        for k in range(nc):
+                            if c_ids[k] == other:
+                                leaving = True
+                        if leaving:
                             continue
                         contact_y = cy + math.sqrt(s * s - dx * dx)
                         if contact_y <= y and contact_y > best:
@@ -478,16 +457,52 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 x, y, m = _roll_target(x, y, radius, px, py, rho, dirx, partner,
                                        col_data, col_ids, col_count, col_x0, col_w,
                                        period, rmax, buf_xyr, buf_ids, c_ids, nc,
-                                       walls, width, hit)
+                                       walls, width)
                 counters[2] += m
-            nc = _collect_contacts(x, y, radius, buf_xyr, buf_ids, m, walls,
-                                   width, c_ids, c_nx, c_ny)
-            if nc < 0:
-                return codes.OVERLAP, n, buf_ids[-1 - nc]
-            if nc >= MAX_CONTACTS:
-                return codes.TOO_MANY_CONTACTS, n, nc
-            mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw,
-                                             choice_k, choice_dir)
+            # the complete contact set at the new position (written here, not in
+            # a helper: array writes in a callee cost reference counting)
+            nc = 0
+            for i in range(m):
+                dx = x - buf_xyr[i, 0]
+                dy = y - buf_xyr[i, 1]
+                s = radius + buf_xyr[i, 2]
+                d2 = dx * dx + dy * dy
+                if d2 > (s * (1.0 + TOL_CONTACT)) ** 2:
+                    continue
+                dist = math.sqrt(d2)
+                if dist - s < -OVERLAP_GUARD * s:
+                    return codes.OVERLAP, n, buf_ids[i]
+                if nc == MAX_CONTACTS:
+                    return codes.TOO_MANY_CONTACTS, n, nc
+                inv = 1.0 / dist
+                c_ids[nc] = buf_ids[i]
+                c_nx[nc] = dx * inv
+                c_ny[nc] = dy * inv
+                nc += 1
+            tol = TOL_CONTACT * radius
+            boundary = 0
+            if y - radius <= tol:
+                boundary = codes.FLOOR
+            elif walls and x - radius <= tol:
+                boundary = codes.WALL_X_LOW
+            elif walls and (width - radius) - x <= tol:
+                boundary = codes.WALL_X_HIGH
+            if boundary != 0:
+                if nc + 2 > MAX_CONTACTS:
+                    return codes.TOO_MANY_CONTACTS, n, nc
+                c_ids[nc] = boundary
+                c_nx[nc] = 1.0 if boundary == codes.WALL_X_LOW else (
+                    -1.0 if boundary == codes.WALL_X_HIGH else 0.0)
+                c_ny[nc] = 1.0 if boundary == codes.FLOOR else 0.0
+                nc += 1
+                # a disk in a corner touches the floor and a wall
+                if boundary == codes.FLOOR and walls and (
+                        x - radius <= tol or (width - radius) - x <= tol):
+                    c_ids[nc] = codes.WALL_X_LOW if x - radius <= tol else codes.WALL_X_HIGH
+                    c_nx[nc] = 1.0 if x - radius <= tol else -1.0
+                    c_ny[nc] = 0.0
+                    nc += 1
+            mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw)
             draw += used
             if mode == STABLE:
                 stable = True

@@ -17,10 +17,10 @@ Periodic boxes store x in [0, period) and use the minimum image.
 """
 import numpy as np
 
-from .jit import jit
+from .jit import jit, jit_inline
 
 
-@jit
+@jit_inline
 def wrap_dx(dx, period):
     """Minimum-image difference for ``period > 0``, else ``dx`` unchanged."""
     if period > 0.0:
@@ -28,7 +28,7 @@ def wrap_dx(dx, period):
     return dx
 
 
-@jit
+@jit_inline
 def wrap_x(x, period):
     """Position folded into [0, period) for ``period > 0``."""
     if period > 0.0:
@@ -38,7 +38,7 @@ def wrap_x(x, period):
     return x
 
 
-@jit
+@jit_inline
 def column_of(x, col_x0, col_w, ncol, clamp):
     """Column index of abscissa ``x``; clamped into range when ``clamp``."""
     c = int(np.floor((x - col_x0) / col_w))
@@ -50,7 +50,7 @@ def column_of(x, col_x0, col_w, ncol, clamp):
     return c
 
 
-@jit
+@jit_inline
 def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
     """First and last column (unwrapped) covering [x_lo, x_hi].
 
@@ -71,7 +71,7 @@ def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
     return c_lo, c_hi
 
 
-@jit
+@jit_inline
 def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
     """Append a particle to column ``c``; False when the column is full."""
     k = col_count[c]
@@ -85,7 +85,7 @@ def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
     return True
 
 
-@jit
+@jit_inline
 def column_remove(col_data, col_ids, col_count, c, particle):
     """Remove ``particle`` from column ``c`` (swap with the last slot)."""
     k = col_count[c]
@@ -123,13 +123,13 @@ def fill_columns(positions, radii, in_surface, n_fixed, col_data, col_ids,
     return -1
 
 
-@jit
+@jit_inline
 def hash_key(cx, cy, mask):
     """Slot of cell (cx, cy) in a hash table of size ``mask + 1``."""
     return ((cx * 73856093) ^ (cy * 19349663)) & mask
 
 
-@jit
+@jit_inline
 def hash_cell(x, y, cell, ncx):
     """Cell coordinates of a point; x wraps over ``ncx`` cells when ncx > 0."""
     cx = int(np.floor(x / cell))
@@ -139,7 +139,7 @@ def hash_cell(x, y, cell, ncx):
     return cx, cy
 
 
-@jit
+@jit_inline
 def hash_insert(head, nxt, particle, x, y, cell, ncx):
     """Insert a particle into the hash grid of all fixed particles."""
     cx, cy = hash_cell(x, y, cell, ncx)

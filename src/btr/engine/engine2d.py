@@ -153,7 +153,8 @@ class Engine2D:
                 self.n_fixed, stop, self.masks, self.in_surface, self.head, self.next,
                 self.cell, self.ncx, self.col_data, self.col_ids, self.col_count,
                 self.col_x0, self.col_w, self.kind, self.width, self.probe, self.rmax,
-                self.seed, max_events, self.counters)
+                self.seed, max_events, self.counters,
+                *deposit2d.scratch_arrays(self.col_ids.shape[1]))
             self.n_fixed = particle
             if status == codes.OK:
                 return

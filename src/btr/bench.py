@@ -1,0 +1,629 @@
+"""Speed benchmark of the 2D engine (the paper's Fig. 15, on this machine).
+
+The CPU time to build a 2D heap of N particles from a point source grows as
+N^{3/2} in the paper. :func:`run_benchmark` times such heaps on a 1-3-10
+(half-decade) grid of N, fits the exponent, times a uniform rain into a
+walled box, measures the peak memory of one run of each kind with
+:mod:`tracemalloc`, and (optionally) the Numba compile time of a cold start.
+:func:`format_table` and :func:`write_plot` present the result.
+
+All times are wall-clock seconds measured with :func:`time.perf_counter`
+around :meth:`btr.Simulation.deposit` alone (building the Simulation is not
+timed); Numba compilation (or cache loading) is done by a warm-up deposit
+before any timing.
+"""
+import gc
+import math
+import os
+import platform
+import secrets
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+
+import numpy as np
+
+from . import __version__
+from ._checks import count, positive_finite
+from .containers import Box, OpenFloor
+from .engine.simulation import Simulation
+from .errors import ConfigurationError
+from .sizes import EqualMassPerRadius, Monodisperse
+from .sources import PointSource
+
+#: sizes of the heap benchmark: radii uniform in mass per radius between these (length units)
+HEAP_RADII = (0.5, 1.0)
+#: radius of the box-rain particles (length units)
+BOX_RADIUS = 1.0
+#: mantissas of the half-decade grid of N
+GRID_MANTISSAS = (1, 3)
+#: the heap exponent is fitted over N >= this
+EXPONENT_MIN_N = 10_000
+
+#: the issue's targets: key -> (description, limit, unit)
+TARGETS = {
+    "heap_1e5_seconds": ("heap of 1e5 particles", 4.0, "s"),
+    "heap_1e6_seconds": ("heap of 1e6 particles", 100.0, "s"),
+    "box_1e6_seconds": ("box rain, 1e6 particles, width 1e4", 2.0, "s"),
+    "heap_memory_1e6": ("heap memory at 1e6 particles", 100.0, "bytes/particle"),
+    "box_memory_1e6": ("box memory at 1e6 particles", 100.0, "bytes/particle"),
+}
+
+# the cold-start command: a tiny deposit of each kind (compiles every kernel)
+_COMPILE_CODE = (
+    "import btr\n"
+    "btr.Simulation(btr.OpenFloor(), seed=1).deposit("
+    f"100, btr.EqualMassPerRadius{HEAP_RADII!r}, btr.PointSource(0.0))\n"
+    f"btr.Simulation(btr.Box(20.0), seed=1).deposit(100, btr.Monodisperse({BOX_RADIUS!r}))\n"
+)
+
+
+# ----------------------------------------------------------------------------
+# the benchmark
+
+
+def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, large_n=200_000,
+                  box_n=1_000_000, box_width=1e4, seed=1, measure_compile=True, log=None):
+    """Time heaps from a point source and a rain into a box.
+
+    Parameters
+    ----------
+    max_n : int
+        Largest heap (particles); always part of the grid.
+    min_n : int
+        Smallest heap (particles). The heaps are ``min_n``, ``max_n`` and the
+        half-decade values 1, 3, 10, 30, ... x 10^k between them.
+    repeats : int
+        Timed runs of each heap with N <= ``large_n`` (and of the box if
+        ``box_n <= large_n``).
+    large_repeats : int
+        Timed runs of each size above ``large_n``.
+    large_n : int
+        Particle count above which ``large_repeats`` applies.
+    box_n : int
+        Particles rained into the box; 0 skips the box benchmark.
+    box_width : float
+        Distance between the box walls (length units; the particles have radius 1).
+    seed : int
+        Seed of every simulation (the runs of one size are identical, so
+        their spread is timing noise only).
+    measure_compile : bool
+        Also time a cold start (empty Numba cache) and a warm start in a
+        subprocess; takes some seconds.
+    log : callable or None
+        Called with a short progress line (str) after each measurement.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable result with keys
+
+        ``machine``
+            python, numpy, numba and btr versions, CPU count, platform.
+        ``parameters``
+            the arguments above (except ``log``).
+        ``heap``
+            one record per N, ascending: ``n``, ``seconds`` (median of the
+            runs, s), ``seconds_min``, ``seconds_max``, ``runs`` (list of
+            s), ``events`` (falls and rolls), ``events_per_particle``,
+            ``ns_per_event`` (median time per event, ns), ``us_per_particle``
+            (median time per particle, microseconds), ``surface`` (particles
+            in the final surface set).
+        ``heap_exponent``
+            least-squares exponent p of t ~ N^p over the heaps with
+            N >= 1e4 (all heaps if fewer than two), None if only one N.
+        ``box``
+            the same record for the box (plus ``width``), or None.
+        ``memory``
+            ``heap_bytes_per_particle`` (at N = ``max_n``) and
+            ``box_bytes_per_particle`` (None without box): peak traced
+            memory of one untimed deposit divided by N (also ``heap_n``,
+            ``box_n``, ``heap_peak_bytes``, ``box_peak_bytes``).
+        ``compile``
+            ``cold_seconds``, ``warm_seconds`` (wall time of the whole
+            subprocess, s) and ``compile_seconds`` (their difference), or
+            None.
+        ``targets``
+            for each speed target whose size was run (keys of
+            :data:`TARGETS`): ``{"limit": ..., "measured": ..., "met": bool}``.
+    """
+    max_n = count(max_n, "max_n", minimum=1)
+    min_n = count(min_n, "min_n", minimum=1)
+    if min_n > max_n:
+        raise ConfigurationError(f"min_n ({min_n}) must not exceed max_n ({max_n})")
+    repeats = count(repeats, "repeats", minimum=1)
+    large_repeats = count(large_repeats, "large_repeats", minimum=1)
+    large_n = count(large_n, "large_n")
+    box_n = count(box_n, "box_n")
+    box_width = positive_finite(box_width, "box_width")
+    seed = count(seed, "seed")
+    if log is not None and not callable(log):
+        raise ConfigurationError(f"log must be callable or None, got {log!r}")
+    say = log if log is not None else (lambda line: None)
+
+    def runs_for(n):
+        return repeats if n <= large_n else large_repeats
+
+    result = {
+        "machine": machine_info(),
+        "parameters": {
+            "max_n": max_n, "min_n": min_n, "repeats": repeats,
+            "large_repeats": large_repeats, "large_n": large_n, "box_n": box_n,
+            "box_width": box_width, "seed": seed, "measure_compile": bool(measure_compile),
+        },
+    }
+
+    # warm-up: compile (or load from the cache) every kernel before timing
+    start = time.perf_counter()
+    _heap_deposit(50, seed)
+    if box_n:
+        _box_deposit(50, box_width, seed)
+    say(f"warm-up (compilation / cache loading): {time.perf_counter() - start:.2f} s")
+
+    heap = []
+    for n in heap_sizes(min_n, max_n):
+        record = _timed(lambda n=n: _heap_deposit(n, seed), n, runs_for(n), f"heap N={n}", say)
+        heap.append(record)
+    result["heap"] = heap
+    try:
+        result["heap_exponent"] = fit_exponent([r["n"] for r in heap],
+                                               [r["seconds"] for r in heap],
+                                               min_n=EXPONENT_MIN_N)
+    except ValueError:
+        result["heap_exponent"] = None
+    if result["heap_exponent"] is not None:
+        say(f"heap exponent: {result['heap_exponent']:.3f}")
+
+    box = None
+    if box_n:
+        box = _timed(lambda: _box_deposit(box_n, box_width, seed), box_n, runs_for(box_n),
+                     f"box N={box_n} width={box_width:g}", say)
+        box["width"] = box_width
+    result["box"] = box
+
+    memory = {"heap_n": max_n}
+    peak = _peak_memory(lambda: _heap_deposit(max_n, seed))
+    memory["heap_peak_bytes"] = peak
+    memory["heap_bytes_per_particle"] = peak / max_n
+    say(f"memory heap N={max_n}: {peak / max_n:.1f} bytes/particle")
+    memory["box_n"] = box_n if box_n else None
+    memory["box_peak_bytes"] = None
+    memory["box_bytes_per_particle"] = None
+    if box_n:
+        peak = _peak_memory(lambda: _box_deposit(box_n, box_width, seed))
+        memory["box_peak_bytes"] = peak
+        memory["box_bytes_per_particle"] = peak / box_n
+        say(f"memory box N={box_n}: {peak / box_n:.1f} bytes/particle")
+    result["memory"] = memory
+
+    result["compile"] = None
+    if measure_compile:
+        result["compile"] = _measure_compile()
+        c = result["compile"]
+        say(f"cold start {c['cold_seconds']:.2f} s, warm start {c['warm_seconds']:.2f} s, "
+            f"compile {c['compile_seconds']:.2f} s")
+
+    result["targets"] = _evaluate_targets(result)
+    return result
+
+
+def heap_sizes(min_n, max_n):
+    """The heap sizes: ``min_n``, ``max_n`` and the half-decade values between.
+
+    Parameters
+    ----------
+    min_n, max_n : int
+        Smallest and largest number of particles (``1 <= min_n <= max_n``).
+
+    Returns
+    -------
+    list of int
+        Ascending, without duplicates; ``(1000, 10**6)`` gives
+        ``[1000, 3000, 10000, 30000, 100000, 300000, 1000000]``.
+
+    Examples
+    --------
+    >>> heap_sizes(1000, 1_000_000)
+    [1000, 3000, 10000, 30000, 100000, 300000, 1000000]
+    >>> heap_sizes(2000, 50_000)
+    [2000, 3000, 10000, 30000, 50000]
+    """
+    sizes = {min_n, max_n}
+    decade = 10 ** int(math.floor(math.log10(min_n)))
+    while decade <= max_n:
+        for mantissa in GRID_MANTISSAS:
+            value = mantissa * decade
+            if min_n <= value <= max_n:
+                sizes.add(value)
+        decade *= 10
+    return sorted(sizes)
+
+
+def _heap_deposit(n, seed):
+    """A heap of ``n`` particles from a point source; returns (Simulation, seconds)."""
+    sim = Simulation(OpenFloor(), seed=seed)
+    sizes = EqualMassPerRadius(*HEAP_RADII)
+    source = PointSource(0.0)
+    start = time.perf_counter()
+    sim.deposit(n, sizes, source)
+    return sim, time.perf_counter() - start
+
+
+def _box_deposit(n, width, seed):
+    """A uniform rain of ``n`` particles into a box; returns (Simulation, seconds)."""
+    sim = Simulation(Box(width), seed=seed)
+    sizes = Monodisperse(BOX_RADIUS)
+    start = time.perf_counter()
+    sim.deposit(n, sizes)
+    return sim, time.perf_counter() - start
+
+
+def _timed(deposit, n, runs, label, say):
+    """Run ``deposit`` ``runs`` times; the record of :func:`run_benchmark`."""
+    seconds = []
+    events = surface = None
+    for run in range(runs):
+        gc.collect()
+        sim, elapsed = deposit()
+        seconds.append(elapsed)
+        events = sim.last_engine.events
+        surface = sim.last_engine.surface_count()
+        del sim
+        say(f"{label} run {run + 1}/{runs}: {elapsed:.3f} s, {events} events")
+    median = float(np.median(seconds))
+    return {
+        "n": int(n),
+        "seconds": median,
+        "seconds_min": float(min(seconds)),
+        "seconds_max": float(max(seconds)),
+        "runs": [float(s) for s in seconds],
+        "events": int(events),
+        "events_per_particle": events / n,
+        "ns_per_event": median / events * 1e9 if events else None,
+        "us_per_particle": median / n * 1e6,
+        "surface": int(surface),
+    }
+
+
+def _peak_memory(deposit):
+    """Peak memory (bytes) traced by :mod:`tracemalloc` during ``deposit()``,
+    including the Simulation's arrays; NumPy allocations are traced."""
+    gc.collect()
+    was_tracing = tracemalloc.is_tracing()
+    if was_tracing:
+        tracemalloc.stop()
+    tracemalloc.start()
+    try:
+        sim, _ = deposit()
+        _, peak = tracemalloc.get_traced_memory()
+        del sim
+    finally:
+        tracemalloc.stop()
+        if was_tracing:
+            tracemalloc.start()
+    return int(peak)
+
+
+def _time_subprocess(code, env):
+    """Wall time (s) of ``python -c code`` in a fresh interpreter.
+
+    Parameters
+    ----------
+    code : str
+        Python source run with :data:`sys.executable` ``-c``.
+    env : dict
+        The subprocess's complete environment.
+
+    Returns
+    -------
+    float
+        Seconds from launch to exit (interpreter start-up included).
+
+    Raises
+    ------
+    RuntimeError
+        If the command exits with a non-zero status (its stderr is quoted).
+    """
+    start = time.perf_counter()
+    completed = subprocess.run([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, check=False)
+    elapsed = time.perf_counter() - start
+    if completed.returncode != 0:
+        tail = completed.stderr.strip().splitlines()[-5:]
+        raise RuntimeError(f"benchmark subprocess failed with status {completed.returncode}: "
+                           + " | ".join(tail))
+    return elapsed
+
+
+def _measure_compile(code=_COMPILE_CODE):
+    """Cold and warm start of ``code`` with a fresh Numba cache directory.
+
+    Returns
+    -------
+    dict
+        ``cold_seconds`` (empty cache: every kernel compiles), ``warm_seconds``
+        (same cache directory: kernels are loaded) and ``compile_seconds``
+        (their difference), all in s.
+    """
+    cache = tempfile.mkdtemp(prefix="btr-bench-numba-")
+    try:
+        env = dict(os.environ)
+        env["NUMBA_CACHE_DIR"] = cache
+        # the subprocess imports the same btr as this process
+        package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env["PYTHONPATH"] = os.pathsep.join(
+            [package_root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+        cold = _time_subprocess(code, env)
+        warm = _time_subprocess(code, env)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    return {"cold_seconds": cold, "warm_seconds": warm, "compile_seconds": cold - warm}
+
+
+def _evaluate_targets(result):
+    """The entries of :data:`TARGETS` whose size was run."""
+    measured = {}
+    heap = {record["n"]: record for record in result["heap"]}
+    if 100_000 in heap:
+        measured["heap_1e5_seconds"] = heap[100_000]["seconds"]
+    if 1_000_000 in heap:
+        measured["heap_1e6_seconds"] = heap[1_000_000]["seconds"]
+    box = result.get("box")
+    if box is not None and box["n"] == 1_000_000 and box["width"] == 1e4:
+        measured["box_1e6_seconds"] = box["seconds"]
+    memory = result.get("memory") or {}
+    if memory.get("heap_n") == 1_000_000:
+        measured["heap_memory_1e6"] = memory["heap_bytes_per_particle"]
+    if memory.get("box_n") == 1_000_000:
+        measured["box_memory_1e6"] = memory["box_bytes_per_particle"]
+    targets = {}
+    for key, (_, limit, _) in TARGETS.items():
+        if key in measured:
+            targets[key] = {"limit": limit, "measured": float(measured[key]),
+                            "met": bool(measured[key] <= limit)}
+    return targets
+
+
+def machine_info():
+    """Versions and hardware of this machine (JSON-ready dict)."""
+    import numba
+
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not on Linux
+        usable = None
+    return {
+        "python": platform.python_version(),
+        "implementation": platform.python_implementation(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "btr": __version__,
+        "cpu_count": os.cpu_count(),
+        "cpu_usable": usable,
+        "processor": platform.processor() or platform.machine(),
+        "platform": platform.platform(),
+    }
+
+
+# ----------------------------------------------------------------------------
+# fit, table, plot
+
+
+def _fit_mask(ns, min_n):
+    """The points a fit uses: N >= min_n, or all if fewer than two qualify."""
+    keep = np.asarray(ns) >= min_n
+    if np.count_nonzero(keep) < 2:
+        keep = np.ones(keep.shape, dtype=bool)
+    return keep
+
+
+def _power_law(ns, seconds, min_n):
+    """Least-squares fit ``log t = log c + p log N``; returns (p, c)."""
+    ns = np.asarray(ns, dtype=np.float64)
+    seconds = np.asarray(seconds, dtype=np.float64)
+    if ns.shape != seconds.shape or ns.ndim != 1:
+        raise ValueError("ns and seconds must be 1D sequences of the same length")
+    if not (np.all(ns > 0) and np.all(seconds > 0)
+            and np.all(np.isfinite(ns)) and np.all(np.isfinite(seconds))):
+        raise ValueError("ns and seconds must be positive and finite")
+    keep = _fit_mask(ns, min_n)
+    x = np.log(ns[keep])
+    y = np.log(seconds[keep])
+    if x.size < 2 or np.ptp(x) == 0.0:
+        raise ValueError("fitting an exponent needs at least two different N")
+    xm, ym = x.mean(), y.mean()
+    slope = float(np.sum((x - xm) * (y - ym)) / np.sum((x - xm) ** 2))
+    return slope, float(math.exp(ym - slope * xm))
+
+
+def fit_exponent(ns, seconds, min_n=10_000):
+    """Exponent p of a power law t = c N^p fitted to timings.
+
+    Parameters
+    ----------
+    ns : sequence of int
+        Particle counts.
+    seconds : sequence of float
+        Times (s, > 0), one per N.
+    min_n : int
+        Use only the points with N >= ``min_n``; if fewer than two qualify,
+        all points are used.
+
+    Returns
+    -------
+    float
+        Least-squares slope of log t against log N.
+
+    Raises
+    ------
+    ValueError
+        Fewer than two different N, mismatched lengths, or non-positive values.
+
+    Examples
+    --------
+    >>> round(fit_exponent([1e4, 1e5, 1e6], [0.1, 0.1 * 10 ** 1.5, 100.0]), 6)
+    1.5
+    """
+    return _power_law(ns, seconds, min_n)[0]
+
+
+def _fmt(value, spec):
+    return "-" if value is None else format(value, spec)
+
+
+def format_table(result):
+    """A human-readable report of a :func:`run_benchmark` result.
+
+    Parameters
+    ----------
+    result : dict
+        As returned by :func:`run_benchmark` (or read back from its JSON).
+
+    Returns
+    -------
+    str
+        Machine line, heap table (one row per N), exponent, box rain,
+        memory, compile time and targets, one per line (no final newline).
+    """
+    lines = []
+    machine = result.get("machine") or {}
+    if machine:
+        lines.append(f"python {machine.get('python')}, numpy {machine.get('numpy')}, "
+                     f"numba {machine.get('numba')}, {machine.get('cpu_count')} CPUs, "
+                     f"{machine.get('platform')}")
+        lines.append("")
+    header = (f"{'N':>9} {'runs':>4} {'median s':>10} {'min s':>10} {'max s':>10} "
+              f"{'events':>12} {'ev/part':>9} {'ns/event':>9} {'us/part':>10} {'surface':>8}")
+
+    def row(label, record):
+        return (f"{label:>9} {len(record['runs']):>4} {record['seconds']:>10.4f} "
+                f"{record['seconds_min']:>10.4f} {record['seconds_max']:>10.4f} "
+                f"{record['events']:>12d} {record['events_per_particle']:>9.2f} "
+                f"{_fmt(record['ns_per_event'], '9.1f'):>9} "
+                f"{record['us_per_particle']:>10.2f} {record['surface']:>8d}")
+
+    lines.append("heap from a point source (open floor, radii 0.5-1, equal mass per radius)")
+    lines.append(header)
+    for record in result.get("heap", []):
+        lines.append(row(str(record["n"]), record))
+    exponent = result.get("heap_exponent")
+    lines.append(f"fitted exponent t ~ N^p (N >= {EXPONENT_MIN_N} if available): "
+                 f"p = {_fmt(exponent, '.3f')}  (paper: 1.5)")
+    box = result.get("box")
+    if box is not None:
+        lines.append("")
+        lines.append(f"uniform rain into a box of width {box.get('width', float('nan')):g} "
+                     f"(radius {BOX_RADIUS:g})")
+        lines.append(header)
+        lines.append(row(str(box["n"]), box))
+    memory = result.get("memory")
+    if memory:
+        lines.append("")
+        lines.append(f"peak traced memory: heap N={memory.get('heap_n')}: "
+                     f"{_fmt(memory.get('heap_bytes_per_particle'), '.1f')} bytes/particle")
+        if memory.get("box_bytes_per_particle") is not None:
+            lines.append(f"                    box  N={memory.get('box_n')}: "
+                         f"{memory['box_bytes_per_particle']:.1f} bytes/particle")
+    compile_ = result.get("compile")
+    if compile_:
+        lines.append("")
+        lines.append(f"cold start {compile_['cold_seconds']:.2f} s, warm start "
+                     f"{compile_['warm_seconds']:.2f} s: compile time "
+                     f"{compile_['compile_seconds']:.2f} s")
+    targets = result.get("targets") or {}
+    if targets:
+        lines.append("")
+        lines.append("targets:")
+        for key, target in targets.items():
+            description, _, unit = TARGETS.get(key, (key, None, ""))
+            verdict = "met" if target["met"] else "NOT met"
+            lines.append(f"  {description:<38} {target['measured']:>10.3f} {unit} "
+                         f"(limit {target['limit']:g} {unit}): {verdict}")
+    return "\n".join(lines)
+
+
+def write_plot(result, path, dpi=120):
+    """Log-log plot of the heap times, written atomically as a PNG.
+
+    Shows the median time of each heap with the min/max of its runs as
+    error bars, the fitted power law (over the points used for
+    ``heap_exponent``), a reference N^{3/2} line through the largest heap
+    and, if present, the box rain as a separate marker.
+
+    Parameters
+    ----------
+    result : dict
+        As returned by :func:`run_benchmark`.
+    path : str or os.PathLike
+        Output file (PNG whatever the extension). It is written to a
+        temporary file in the same directory and moved into place with
+        :func:`os.replace`; the temporary file is removed on error.
+    dpi : int
+        Resolution (dots per inch) of the 6.4 x 4.8 inch figure.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    heap = result.get("heap") or []
+    if not heap:
+        raise ValueError("the result has no heap timings to plot")
+    ns = np.array([r["n"] for r in heap], dtype=np.float64)
+    med = np.array([r["seconds"] for r in heap])
+    low = med - np.array([r["seconds_min"] for r in heap])
+    high = np.array([r["seconds_max"] for r in heap]) - med
+
+    figure = Figure(figsize=(6.4, 4.8), dpi=dpi)
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot(1, 1, 1)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.errorbar(ns, med, yerr=np.vstack([np.maximum(low, 0), np.maximum(high, 0)]),
+                fmt="o", color="C0", capsize=3, label="heap (median, min-max)", zorder=3)
+    span = np.geomspace(ns.min(), ns.max(), 50) if ns.size > 1 else ns
+    try:
+        exponent, prefactor = _power_law(ns, med, EXPONENT_MIN_N)
+    except ValueError:
+        exponent = None
+    if exponent is not None:
+        used = ns[_fit_mask(ns, EXPONENT_MIN_N)]
+        ax.plot(span, prefactor * span ** exponent, "-", color="C1",
+                label=f"fit over N = {int(used.min())}-{int(used.max())}: "
+                      f"$t \\propto N^{{{exponent:.3f}}}$")
+    largest = int(np.argmax(ns))
+    ax.plot(span, med[largest] * (span / ns[largest]) ** 1.5, "--", color="0.4",
+            label="reference $N^{3/2}$ through the largest heap")
+    box = result.get("box")
+    if box is not None:
+        ax.errorbar([box["n"]], [box["seconds"]],
+                    yerr=[[max(box["seconds"] - box["seconds_min"], 0)],
+                          [max(box["seconds_max"] - box["seconds"], 0)]],
+                    fmt="s", mfc="none", color="C2", capsize=3,
+                    label=f"box rain, width {box.get('width', float('nan')):g}")
+    ax.set_xlabel("N (particles)")
+    ax.set_ylabel("wall time (s)")
+    ax.set_title("2D heap from a point source: time to build (cf. Fig. 15)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper left", fontsize="small")
+    figure.tight_layout()
+    _save_png_atomically(figure, path, dpi)
+
+
+def _save_png_atomically(figure, path, dpi):
+    """Write ``figure`` as PNG to ``path`` via a temporary file in the same
+    directory and :func:`os.replace`; the temporary file is removed on error."""
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}.part")
+    # os.open honours the umask (mkstemp would give 0600)
+    handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            figure.savefig(stream, format="png", dpi=dpi)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
