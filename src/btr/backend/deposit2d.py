@@ -372,7 +372,7 @@ def scratch_arrays(capacity):
     size = 8 * capacity + 8
     return (np.empty((size, 3)), np.empty(size, dtype=np.int64),
             np.empty(MAX_CONTACTS, dtype=np.int64), np.empty(MAX_CONTACTS),
-            np.empty(MAX_CONTACTS))
+            np.empty(MAX_CONTACTS), np.empty(MAX_CONTACTS, dtype=np.int64))
 
 
 @jit
@@ -380,12 +380,12 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             masks, in_surface, head, nxt, cell, ncx,
             col_data, col_ids, col_count, col_x0, col_w,
             kind, width, probe, rmax, seed, max_events, counters,
-            buf_xyr, buf_ids, c_ids, c_nx, c_ny):
+            buf_xyr, buf_ids, c_ids, c_nx, c_ny, c_slot):
     """Deposit particles ``start .. stop-1`` (radii already set).
 
     ``insert_x[n - first_new]`` is the abscissa at which particle ``n`` enters.
     ``counters`` accumulates (events, largest event count of one particle,
-    candidates kept by the geometric filters). The last five arrays are
+    candidates kept by the geometric filters). The last six arrays are
     scratch space from :func:`scratch_arrays` (allocated by the caller: arrays
     allocated here would be reference-counted on every event).
 
@@ -405,6 +405,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
         nc = 0
         mode = FALL
         partner = -1
+        px = py = partner_radius = 0.0
         dirx = 0
         draw = 0
         stable = False
@@ -451,9 +452,8 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 counters[2] += m
                 y = best
             else:
-                px = x + wrap_dx(positions[partner, 0] - x, period)
-                py = positions[partner, 1]
-                rho = radius + radii[partner]
+                rho = radius + partner_radius
+                px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
                 x, y, m = _roll_target(x, y, radius, px, py, rho, dirx, partner,
                                        col_data, col_ids, col_count, col_x0, col_w,
                                        period, rmax, buf_xyr, buf_ids, c_ids, nc,
@@ -475,6 +475,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 if nc == MAX_CONTACTS:
                     return codes.TOO_MANY_CONTACTS, n, nc
                 inv = 1.0 / dist
+                c_slot[nc] = i
                 c_ids[nc] = buf_ids[i]
                 c_nx[nc] = dx * inv
                 c_ny[nc] = dy * inv
@@ -508,7 +509,12 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 stable = True
                 break
             if mode == ROLL:
+                # the partner's data from the buffer, not from positions[]:
+                # a random access into a large array on every event is a cache miss
                 partner = c_ids[slot]
+                px = buf_xyr[c_slot[slot], 0]
+                py = buf_xyr[c_slot[slot], 1]
+                partner_radius = buf_xyr[c_slot[slot], 2]
         if not stable:
             return codes.MAX_EVENTS, n, events
         x = wrap_x(x, period)
