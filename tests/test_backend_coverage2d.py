@@ -1,7 +1,6 @@
 """The angular coverage masks that decide which disks leave the surface."""
 import math
 
-import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from btr.backend.coverage2d import NBINS, bin_of, boundary_mask, pair_masks

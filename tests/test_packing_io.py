@@ -1,7 +1,5 @@
 """Packing files: round trip, refusal of foreign and corrupt files, no pickle."""
 import json
-import os
-import zipfile
 
 import numpy as np
 import pytest

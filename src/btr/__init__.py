@@ -27,3 +27,12 @@ __all__ = [
     "EqualMassPerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
     "PointSource", "UniformRain", "Simulation", "rerun", "validate",
 ]
+
+
+def __getattr__(name):
+    # submodules with heavier imports (matplotlib) load on first use
+    if name in ("analysis", "pictures", "bench"):
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -15,7 +15,8 @@ def _quadrant_area(x, y, radius):
     half = np.sqrt(np.maximum(radius * radius - y * y, 0.0))  # |u| < half: chord crosses v = y
 
     def integral(a, b):  # of sqrt(r^2 - u^2) over [a, b] (empty if b < a)
-        return np.where(b > a, _chord_integral(b, radius) - _chord_integral(np.minimum(a, b), radius), 0.0)
+        inside = _chord_integral(b, radius) - _chord_integral(np.minimum(a, b), radius)
+        return np.where(b > a, inside, 0.0)
 
     def length(a, b):
         return np.maximum(b - a, 0.0)

@@ -30,7 +30,7 @@ from .coverage2d import FULL, boundary_mask, pair_masks
 from .jit import jit, jit_inline
 from .rng import uniform
 from .spatial2d import (column_insert, column_of, column_remove, column_span,
-                        hash_cell, hash_insert, hash_key, wrap_dx, wrap_x)
+                        fold_column, hash_cell, hash_insert, hash_key, wrap_dx, wrap_x)
 
 # relative gap below which two surfaces are in contact
 TOL_CONTACT = 1e-9
@@ -221,9 +221,7 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
         c_lo, c_hi = column_span(col_x0, col_w, ncol, period, px - rho - radius - rmax,
                                  x + radius + rmax)
     for c in range(c_lo, c_hi + 1):
-        cc = c
-        if period > 0.0:
-            cc = ((c % ncol) + ncol) % ncol
+        cc = fold_column(c, ncol, period)
         for slot in range(col_count[cc]):
             s = radius + col_data[cc, slot, 2]
             reach = s * (1.0 + TOL_CONTACT)
@@ -419,9 +417,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 c_lo, c_hi = column_span(col_x0, col_w, ncol, period,
                                          x - radius - rmax, x + radius + rmax)
                 for c in range(c_lo, c_hi + 1):
-                    cc = c
-                    if period > 0.0:
-                        cc = ((c % ncol) + ncol) % ncol
+                    cc = fold_column(c, ncol, period)
                     for slot in range(col_count[cc]):
                         s = radius + col_data[cc, slot, 2]
                         dx = col_data[cc, slot, 0] - x

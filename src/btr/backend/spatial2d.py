@@ -51,6 +51,14 @@ def column_of(x, col_x0, col_w, ncol, clamp):
 
 
 @jit_inline
+def fold_column(c, ncol, period):
+    """Index in [0, ncol) of column ``c`` of a span (wraps only with a period)."""
+    if period > 0.0:
+        return ((c % ncol) + ncol) % ncol
+    return c
+
+
+@jit_inline
 def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
     """First and last column (unwrapped) covering [x_lo, x_hi].
 
