@@ -220,14 +220,22 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
     else:
         c_lo, c_hi = column_span(col_x0, col_w, ncol, period, px - rho - radius - rmax,
                                  x + radius + rmax)
+    # columns are sorted by decreasing height: skip above, stop below the arc
+    y_top = y + (radius + rmax) * (1.0 + TOL_CONTACT)
+    y_bottom = py - (radius + rmax) * (1.0 + TOL_CONTACT)
     for c in range(c_lo, c_hi + 1):
         cc = fold_column(c, ncol, period)
         for slot in range(col_count[cc]):
+            cy = col_data[cc, slot, 1]
+            if cy > y_top:
+                continue
+            if cy < y_bottom:
+                break
             s = radius + col_data[cc, slot, 2]
             reach = s * (1.0 + TOL_CONTACT)
             # the arc ahead lies in x between S and E and in y between P and S:
             # a candidate that cannot reach that box is neither hit nor touched
-            dy = col_data[cc, slot, 1] - py
+            dy = cy - py
             if dy < -reach or dy > sy + reach:
                 continue
             dx = col_data[cc, slot, 0] - px
@@ -413,21 +421,26 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             x = wrap_x(x, period)
             if mode == FALL:
                 best = radius  # the floor
+                reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
                 m = 0  # candidates that can touch the vertical line go to the buffer
                 c_lo, c_hi = column_span(col_x0, col_w, ncol, period,
                                          x - radius - rmax, x + radius + rmax)
                 for c in range(c_lo, c_hi + 1):
                     cc = fold_column(c, ncol, period)
                     for slot in range(col_count[cc]):
+                        # sorted by decreasing height: nothing further down can
+                        # touch the particle once it is above them by a reach
+                        cy = col_data[cc, slot, 1]
+                        if cy + reach_max < best:
+                            break
                         s = radius + col_data[cc, slot, 2]
+                        if cy > y + s:
+                            continue  # above the particle
                         dx = col_data[cc, slot, 0] - x
                         if period > 0.0:
                             dx = wrap_dx(dx, period)
                         if abs(dx) > s * (1.0 + TOL_CONTACT):
                             continue
-                        cy = col_data[cc, slot, 1]
-                        if cy > y + s:
-                            continue  # above the particle
                         other = col_ids[cc, slot]
                         buf_xyr[m, 0] = x + dx
                         buf_xyr[m, 1] = cy

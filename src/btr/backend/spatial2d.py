@@ -81,32 +81,46 @@ def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
 
 @jit_inline
 def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
-    """Append a particle to column ``c``; False when the column is full."""
+    """Insert a particle into column ``c``, keeping the column sorted by
+    decreasing height; False when the column is full.
+
+    The order lets searches skip what lies above their range and stop below
+    it: particles bordering closed pores never leave the surface set and
+    pile up deep in the columns of a large heap.
+    """
     k = col_count[c]
     if k >= col_ids.shape[1]:
         return False
+    while k > 0 and col_data[c, k - 1, 1] < y:
+        col_data[c, k, 0] = col_data[c, k - 1, 0]
+        col_data[c, k, 1] = col_data[c, k - 1, 1]
+        col_data[c, k, 2] = col_data[c, k - 1, 2]
+        col_ids[c, k] = col_ids[c, k - 1]
+        k -= 1
     col_data[c, k, 0] = x
     col_data[c, k, 1] = y
     col_data[c, k, 2] = radius
     col_ids[c, k] = particle
-    col_count[c] = k + 1
+    col_count[c] += 1
     return True
 
 
 @jit_inline
 def column_remove(col_data, col_ids, col_count, c, particle):
-    """Remove ``particle`` from column ``c`` (swap with the last slot)."""
+    """Remove ``particle`` from column ``c``, keeping the order."""
     k = col_count[c]
+    found = False
     for s in range(k):
-        if col_ids[c, s] == particle:
-            last = k - 1
-            col_data[c, s, 0] = col_data[c, last, 0]
-            col_data[c, s, 1] = col_data[c, last, 1]
-            col_data[c, s, 2] = col_data[c, last, 2]
-            col_ids[c, s] = col_ids[c, last]
-            col_count[c] = last
-            return True
-    return False
+        if found:
+            col_data[c, s - 1, 0] = col_data[c, s, 0]
+            col_data[c, s - 1, 1] = col_data[c, s, 1]
+            col_data[c, s - 1, 2] = col_data[c, s, 2]
+            col_ids[c, s - 1] = col_ids[c, s]
+        elif col_ids[c, s] == particle:
+            found = True
+    if found:
+        col_count[c] = k - 1
+    return found
 
 
 @jit
