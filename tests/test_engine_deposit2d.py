@@ -180,3 +180,30 @@ def test_open_floor_columns_grow_without_changing_the_result():
     assert validate(p).ok
     again = btr.Simulation(btr.OpenFloor(), seed=3).deposit(2000, sizes, wide).packing
     assert np.array_equal(p.positions, again.positions)
+
+
+# --- property: any sizes and insertion points give a valid packing ----------
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    radii=st.lists(st.sampled_from([0.25, 0.5, 1.0, 1.0, 1.0]) | st.floats(0.1, 1.0),
+                   min_size=1, max_size=60),
+    grid=st.booleans(),
+    container=st.sampled_from(["open", "box", "periodic"]),
+    data=st.data(),
+)
+def test_random_small_configurations_are_valid(radii, grid, container, data):
+    n = len(radii)
+    # insertion points on a coarse grid produce exact ties (landing on tops)
+    if grid:
+        xs = data.draw(st.lists(st.integers(4, 16).map(lambda k: 0.5 * k),
+                                min_size=n, max_size=n))
+    else:
+        xs = data.draw(st.lists(st.floats(2.0, 8.0), min_size=n, max_size=n))
+    box = {"open": btr.OpenFloor(), "box": btr.Box(10.0), "periodic": btr.PeriodicBox(10.0)}
+    packing = btr.Simulation(box[container], seed=0).deposit(
+        n, btr.Explicit(radii), btr.InsertionPoints(xs)).packing
+    report = validate(packing)
+    assert report.ok, report.lines()

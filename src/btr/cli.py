@@ -275,9 +275,8 @@ def cmd_rerun(args):
 def cmd_bench(args):
     from . import bench
 
-    def log(line):
-        if not args.json:
-            print(line, file=sys.stderr, flush=True)
+    def log(line):  # progress goes to stderr, so that --json output stays clean
+        print(line, file=sys.stderr, flush=True)
 
     result = bench.run_benchmark(max_n=args.max_n, min_n=args.min_n, repeats=args.repeats,
                                  box_n=args.box_n, box_width=args.box_width, seed=args.seed,
@@ -333,9 +332,11 @@ def build_parser():
     render.add_argument("--color-by", choices=("radius", "order", "none"), default="radius")
     render.add_argument("--surface", action="store_true",
                         help="fill the surface particles, outline the rest (paper Fig. 6)")
-    render.add_argument("--window", type=_window, help="draw only x0,x1,y0,y1")
+    render.add_argument("--window", type=_window,
+                        help="draw only x0,x1,y0,y1 (write --window=-5,5,0,10 when x0 < 0)")
     render.add_argument("--closeup", type=_window, action="append",
-                        help="add a close-up panel x0,x1,y0,y1 (repeatable, paper Fig. 8)")
+                        help="add a close-up panel x0,x1,y0,y1 (repeatable, paper Fig. 8; "
+                             "write --closeup=-5,5,0,10 when x0 < 0)")
     render.add_argument("--width-px", type=_count, default=1600, help="picture width in pixels")
     render.add_argument("-q", "--quiet", action="store_true")
     render.set_defaults(func=cmd_render)
