@@ -16,7 +16,6 @@ import gc
 import math
 import os
 import platform
-import secrets
 import shutil
 import subprocess
 import sys
@@ -31,6 +30,7 @@ from ._checks import count, positive_finite
 from .containers import Box, OpenFloor
 from .engine.simulation import Simulation
 from .errors import ConfigurationError
+from .pictures.files import save_figure
 from .sizes import EqualMassPerRadius, Monodisperse
 from .sources import PointSource
 
@@ -608,22 +608,4 @@ def write_plot(result, path, dpi=120):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper left", fontsize="small")
     figure.tight_layout()
-    _save_png_atomically(figure, path, dpi)
-
-
-def _save_png_atomically(figure, path, dpi):
-    """Write ``figure`` as PNG to ``path`` via a temporary file in the same
-    directory and :func:`os.replace`; the temporary file is removed on error."""
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}.part")
-    # os.open honours the umask (mkstemp would give 0600)
-    handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            figure.savefig(stream, format="png", dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    save_figure(figure, path, dpi, image_format="png")

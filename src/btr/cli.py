@@ -243,6 +243,37 @@ def cmd_info(args):
     return 0
 
 
+def cmd_analyze(args):
+    from .analysis.report import analyze, plot_report
+    from .packing import load
+
+    packing = load(args.file)
+    if packing.dim != 2:
+        raise ConfigurationError("btr analyze handles 2D packings")
+    if args.png:
+        _check_writable(args.png)
+    result = analyze(packing)
+    if args.png:
+        plot_report(packing, args.png)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    for key, value in result.items():
+        if isinstance(value, dict) and key == "stratification":
+            print(f"{'stratification':26s} detected={value['detected']} "
+                  f"significance={value['significance']}")
+            for name, part in value.items():
+                if isinstance(part, dict):
+                    print(f"  {name:24s} orientation {part['orientation_deg']:.1f} deg, "
+                          f"spacing {part['spacing']:.3g}, anisotropy {part['anisotropy']:.3g} "
+                          f"(sizes shuffled {part['null_anisotropy']:.3g})")
+            continue
+        if isinstance(value, float):
+            value = f"{value:.6g}"
+        print(f"{key:26s} {value}")
+    return 0
+
+
 def cmd_render(args):
     from .packing import load
     from .pictures import render
@@ -325,6 +356,13 @@ def build_parser():
     info.add_argument("file")
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=cmd_info)
+
+    analyze = sub.add_parser("analyze", help="packing fraction, contacts, heap angles, "
+                                             "segregation and stratification")
+    analyze.add_argument("file")
+    analyze.add_argument("--json", action="store_true", help="machine-readable output")
+    analyze.add_argument("--png", help="also draw the analyses into this picture")
+    analyze.set_defaults(func=cmd_analyze)
 
     render = sub.add_parser("render", help="draw a packing to a picture")
     render.add_argument("file")

@@ -11,8 +11,6 @@ touched.
 Lengths (positions, radii, windows) are in the packing's length units;
 picture sizes are in pixels (``width_px``) and dots per inch (``dpi``).
 """
-import os
-import secrets
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -26,6 +24,7 @@ import matplotlib
 
 from .._checks import count, finite, positive_finite
 from ..errors import ConfigurationError
+from .files import save_figure
 
 __all__ = ["render", "disks_in_window", "COLOR_BY_MODES"]
 
@@ -174,7 +173,7 @@ def render(packing, path=None, *, color_by="radius", highlight_surface=False, wi
     style.add_key(figure, overview_ax, key_boxes)
 
     if path is not None:
-        _save_atomically(figure, path, dpi if created else None)
+        save_figure(figure, path, dpi if created else None)
     return figure
 
 
@@ -565,24 +564,3 @@ def _as_list(items, name):
             f"{name} must be a list of (x0, x1, y0, y1) regions, got one region {items!r}; "
             "wrap it in a list")
     return regions
-
-
-def _save_atomically(figure, path, dpi):
-    """Write ``figure`` to ``path`` via a temporary file in the same directory
-    and ``os.replace``; the temporary file is removed on any error."""
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    extension = os.path.splitext(path)[1].lstrip(".").lower()
-    image_format = extension or None
-    tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}.part")
-    # os.open honours the umask (unlike mkstemp's 0600), so the picture gets
-    # the usual permissions of a new file
-    handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            figure.savefig(stream, format=image_format, dpi=dpi if dpi is not None else "figure")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
