@@ -236,11 +236,16 @@ def cmd_info(args):
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
-    for key, value in info.items():
+    _print_fields(info)
+    return 0
+
+
+def _print_fields(fields):
+    """One aligned ``key value`` line per entry (floats to six digits)."""
+    for key, value in fields.items():
         if isinstance(value, float):
             value = f"{value:.6g}"
         print(f"{key:26s} {value}")
-    return 0
 
 
 def cmd_analyze(args):
@@ -258,19 +263,16 @@ def cmd_analyze(args):
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    for key, value in result.items():
-        if isinstance(value, dict) and key == "stratification":
-            print(f"{'stratification':26s} detected={value['detected']} "
-                  f"significance={value['significance']}")
-            for name, part in value.items():
-                if isinstance(part, dict):
-                    print(f"  {name:24s} orientation {part['orientation_deg']:.1f} deg, "
-                          f"spacing {part['spacing']:.3g}, anisotropy {part['anisotropy']:.3g} "
-                          f"(sizes shuffled {part['null_anisotropy']:.3g})")
-            continue
-        if isinstance(value, float):
-            value = f"{value:.6g}"
-        print(f"{key:26s} {value}")
+    strat = result.pop("stratification", None)
+    _print_fields(result)
+    if strat is not None:
+        print(f"{'stratification':26s} detected={strat['detected']} "
+              f"significance={strat['significance']}")
+        for name, part in strat.items():
+            if isinstance(part, dict):
+                print(f"  {name:24s} orientation {part['orientation_deg']:.1f} deg, "
+                      f"spacing {part['spacing']:.3g}, anisotropy {part['anisotropy']:.3g} "
+                      f"(sizes shuffled {part['null_anisotropy']:.3g})")
     return 0
 
 
