@@ -49,6 +49,12 @@ FALL = 0
 ROLL = 1
 STABLE = 2
 
+# kinds of the entries of a recorded path
+PATH_START = 0  # insertion abscissa (height +inf)
+PATH_FALL = 1   # end of a vertical fall
+PATH_ROLL = 2   # end of a roll on the recorded partner
+PATH_REST = 3   # the final position
+
 
 @jit_inline
 def _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
@@ -381,12 +387,27 @@ def scratch_arrays(capacity):
             np.empty(MAX_CONTACTS), np.empty(MAX_CONTACTS, dtype=np.int64))
 
 
+@jit_inline
+def _record(path_xy, path_info, path_count, particle, kind, partner, x, y):
+    """Append one entry to the recorded paths (silently full at capacity)."""
+    k = path_count[0]
+    if k < path_xy.shape[0]:
+        path_xy[k, 0] = x
+        path_xy[k, 1] = y
+        path_info[k, 0] = particle
+        path_info[k, 1] = kind
+        path_info[k, 2] = partner
+        path_count[0] = k + 1
+    else:
+        path_count[1] = 1  # overflow
+
+
 @jit
 def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             masks, in_surface, head, nxt, cell, ncx,
             col_data, col_ids, col_count, col_x0, col_w,
             kind, width, probe, rmax, seed, max_events, counters,
-            buf_xyr, buf_ids, c_ids, c_nx, c_ny, c_slot):
+            buf_xyr, buf_ids, c_ids, c_nx, c_ny, c_slot, path_xy, path_info, path_count):
     """Deposit particles ``start .. stop-1`` (radii already set).
 
     ``insert_x[n - first_new]`` is the abscissa at which particle ``n`` enters.
@@ -394,6 +415,11 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
     candidates kept by the geometric filters). The last six arrays are
     scratch space from :func:`scratch_arrays` (allocated by the caller: arrays
     allocated here would be reference-counted on every event).
+
+    Paths are recorded when ``path_xy`` (K, 2) has rows: every event appends
+    (x, y) and (particle, kind, partner) to ``path_info`` (K, 3), see the
+    ``PATH_*`` kinds; ``path_count`` (2,) holds the number of entries and an
+    overflow flag.
 
     Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
     ``particle == stop``, or a code for the particle that could not be
@@ -416,6 +442,10 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
         draw = 0
         stable = False
         events = 0
+        recording = path_xy.shape[0] > 0
+        path_start = path_count[0]
+        if recording:
+            _record(path_xy, path_info, path_count, n, PATH_START, -1, x, y)
         while events < max_events:
             events += 1
             x = wrap_x(x, period)
@@ -512,6 +542,10 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                     c_nx[nc] = 1.0 if x - radius <= tol else -1.0
                     c_ny[nc] = 0.0
                     nc += 1
+            if recording:
+                _record(path_xy, path_info, path_count, n,
+                        PATH_FALL if mode == FALL else PATH_ROLL,
+                        -1 if mode == FALL else partner, x, y)
             mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw)
             draw += used
             if mode == STABLE:
@@ -528,10 +562,13 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             return codes.MAX_EVENTS, n, events
         x = wrap_x(x, period)
         c = column_of(x, col_x0, col_w, ncol, clamp)
-        if c < 0 or c >= ncol:
-            return codes.GROW_RANGE, n, c
-        if col_count[c] >= cap:
+        if c < 0 or c >= ncol or col_count[c] >= cap:
+            path_count[0] = path_start  # the particle is deposited again after growth
+            if c < 0 or c >= ncol:
+                return codes.GROW_RANGE, n, c
             return codes.GROW_CAPACITY, n, c
+        if recording:
+            _record(path_xy, path_info, path_count, n, PATH_REST, -1, x, y)
         left, right = _choose_supports(c_ids, c_nx, c_ny, nc)
         positions[n, 0] = x
         positions[n, 1] = y

@@ -59,6 +59,7 @@ class Engine2D:
             self.ncx = max(1, int(self.width // self.cell))
             self.cell = self.width / self.ncx
         self.counters = np.zeros(3, dtype=np.int64)
+        self.record_paths(0)
         self.n_fixed = 0
         self._setup_columns(n_fixed)
         self._register_existing(n_fixed)
@@ -154,7 +155,8 @@ class Engine2D:
                 self.cell, self.ncx, self.col_data, self.col_ids, self.col_count,
                 self.col_x0, self.col_w, self.kind, self.width, self.probe, self.rmax,
                 self.seed, max_events, self.counters,
-                *deposit2d.scratch_arrays(self.col_ids.shape[1]))
+                *deposit2d.scratch_arrays(self.col_ids.shape[1]),
+                self.path_xy, self.path_info, self.path_count)
             self.n_fixed = particle
             if status == codes.OK:
                 return
@@ -180,6 +182,25 @@ class Engine2D:
             else:
                 raise DepositionError(
                     f"particle {particle}: more than {extra} simultaneous contacts")
+
+    def record_paths(self, capacity):
+        """Record up to ``capacity`` path entries from now on (0: none)."""
+        self.path_xy = np.zeros((capacity, 2))
+        self.path_info = np.zeros((capacity, 3), dtype=np.int64)
+        self.path_count = np.zeros(2, dtype=np.int64)
+
+    def paths(self):
+        """Recorded paths: {particle: list of (kind, partner, x, y)} with the
+        ``PATH_*`` kinds of :mod:`btr.backend.deposit2d`. Raises if the
+        capacity was too small."""
+        if self.path_count[1]:
+            raise DepositionError("path recording capacity exceeded")
+        out = {}
+        for k in range(int(self.path_count[0])):
+            particle, kind, partner = (int(v) for v in self.path_info[k])
+            out.setdefault(particle, []).append(
+                (kind, partner, float(self.path_xy[k, 0]), float(self.path_xy[k, 1])))
+        return out
 
     @property
     def events(self):

@@ -61,6 +61,9 @@ class Simulation:
         self.initial_count = self._radii.shape[0]
         self._steps = []
         self._origin = None
+        #: recorded paths of the last deposit with ``record_paths``:
+        #: {particle: [(kind, partner, x, y), ...]}, kinds in btr.backend.deposit2d
+        self.paths = {}
 
     @property
     def n(self):
@@ -102,7 +105,7 @@ class Simulation:
         return self._origin
 
     def deposit(self, n, sizes=None, source=None, progress=False,
-                max_events=DEFAULT_MAX_EVENTS):
+                max_events=DEFAULT_MAX_EVENTS, record_paths=0):
         """Deposit ``n`` particles, one after the other.
 
         Args:
@@ -113,6 +116,8 @@ class Simulation:
             progress: show a progress bar on standard error.
             max_events: bound on the falls and rolls of one particle; a
                 particle exceeding it raises :class:`~btr.errors.DepositionError`.
+            record_paths: capacity (events) for recording the path of every
+                new particle; read them from :attr:`paths` (0: no recording).
 
         Returns:
             self, so that calls chain.
@@ -154,7 +159,12 @@ class Simulation:
         supports[:first] = self._supports
         engine = Engine2D(self.container, positions, radii, supports, first,
                           float(new_radii.min()), rmax, engine_seed)
+        engine.record_paths(count(record_paths, "record_paths"))
         self._run(engine, insert_x, first, total, max_events, progress)
+        if record_paths:
+            self.paths = {particle: [(kind, partner, x + origin, y)
+                                     for kind, partner, x, y in path]
+                          for particle, path in engine.paths().items()}
         positions[:, 0] += origin
         self._positions = positions
         self._radii = radii
