@@ -281,6 +281,18 @@ def cmd_render(args):
     from .pictures import render
 
     packing = load(args.file)
+    if args.movie:
+        from .pictures import movie
+
+        _check_writable(args.movie)
+        frames = movie(packing, args.movie, frames=args.frames, fps=args.fps,
+                       color_by="order" if args.color_by == "order" else "radius")
+        if not args.quiet:
+            print(f"wrote {args.movie} ({frames} frames)")
+        if args.output is None:
+            return 0
+    if args.output is None:
+        raise ConfigurationError("give -o OUT (a picture) and/or --movie OUT.gif")
     _check_writable(args.output)
     render(packing, args.output, color_by=args.color_by, highlight_surface=args.surface,
            window=args.window, closeups=args.closeup or None, width_px=args.width_px)
@@ -396,7 +408,11 @@ def build_parser():
 
     render = sub.add_parser("render", help="draw a packing to a picture")
     render.add_argument("file")
-    render.add_argument("-o", "--output", required=True, help="picture file (.png, .pdf, .svg)")
+    render.add_argument("-o", "--output", help="picture file (.png, .pdf, .svg)")
+    render.add_argument("--movie", help="growth movie in deposition order (.gif, or .mp4 "
+                                        "with ffmpeg)")
+    render.add_argument("--frames", type=_count, default=60, help="movie frames (default 60)")
+    render.add_argument("--fps", type=_count, default=12, help="movie frames per second")
     render.add_argument("--color-by", choices=("radius", "order", "none"), default="radius")
     render.add_argument("--surface", action="store_true",
                         help="fill the surface particles, outline the rest (paper Fig. 6)")

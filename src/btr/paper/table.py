@@ -24,9 +24,9 @@ def validation_rows(scale=1.0):
                  f"point-source heap of {n_heap} equal disks"))
     heap = analyze(Simulation(OpenFloor(), seed=1).deposit(
         n_heap, EqualMassPerRadius(0.5, 1.0)).packing)
+    left, right = heap["angle_of_repose_left_deg"], heap["angle_of_repose_right_deg"]
     rows.append(("heap angle, eq. (1) radii in [0.5, 1], 2D", "(measured here only)",
-                 f"{heap['angle_of_repose_deg']:.1f} deg (left {heap['angle_of_repose_left_deg']:.1f},"
-                 f" right {heap['angle_of_repose_right_deg']:.1f})",
+                 f"{heap['angle_of_repose_deg']:.1f} deg (left {left:.1f}, right {right:.1f})",
                  f"point-source heap of {n_heap} disks"))
     for quantity, expected in (
             ("bulk volume fraction, equal spheres, 3D", "0.582 (Tory et al.)"),

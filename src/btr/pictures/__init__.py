@@ -2,6 +2,7 @@
 
 >>> from btr.pictures import render
 """
+from .movie import movie
 from .render2d import render
 
-__all__ = ["render"]
+__all__ = ["movie", "render"]
