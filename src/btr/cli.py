@@ -345,6 +345,18 @@ def cmd_paper(args):
     return 0
 
 
+def cmd_export(args):
+    from .io import FORMATS, export
+    from .packing import load
+
+    packing = load(args.file)
+    output = args.output or os.path.splitext(args.file)[0] + FORMATS[args.format][1]
+    _check_writable(output)
+    export(packing, output, args.format)
+    print(f"wrote {output} ({packing.n} particles, {args.format})")
+    return 0
+
+
 def cmd_bench(args):
     from . import bench
 
@@ -430,6 +442,14 @@ def build_parser():
     rerun.add_argument("-o", "--output", required=True)
     rerun.add_argument("-q", "--quiet", action="store_true")
     rerun.set_defaults(func=cmd_rerun)
+
+    export = sub.add_parser("export", help="write XYZ, LAMMPS dump or VTK for OVITO, ParaView "
+                                           "and DEM codes")
+    export.add_argument("file")
+    export.add_argument("--format", required=True, choices=("xyz", "lammps", "vtk"))
+    export.add_argument("-o", "--output", help="output file (default: FILE with .xyz, .dump "
+                                               "or .vtu)")
+    export.set_defaults(func=cmd_export)
 
     paper = sub.add_parser("paper", help="regenerate the paper's figures and the validation table")
     paper.add_argument("figure", choices=("fig1", "fig6", "fig8", "fig15", "table", "all"))
