@@ -207,3 +207,19 @@ def test_random_small_configurations_are_valid(radii, grid, container, data):
         n, btr.Explicit(radii), btr.InsertionPoints(xs)).packing
     report = validate(packing)
     assert report.ok, report.lines()
+
+
+def test_box_exactly_one_diameter_wide_stacks_a_column():
+    # regression: both walls touch at once; the disk on top is held by both
+    p = btr.Simulation(btr.Box(2.0), seed=0).deposit(20, btr.Monodisperse(1.0)).packing
+    assert np.allclose(p.positions[:, 0], 1.0)
+    assert np.allclose(p.positions[:, 1], 1.0 + 2.0 * np.arange(20))
+    assert validate(p).ok
+    assert set(map(int, p.supports[5])) <= {4, codes.WALL_X_LOW, codes.WALL_X_HIGH}
+
+
+def test_disk_in_a_corner_touches_floor_and_wall():
+    p = btr.Simulation(btr.Box(10.0), seed=0).deposit(
+        3, btr.Monodisperse(1.0), btr.InsertionPoints([1.0, 1.5, 9.0])).packing
+    assert validate(p).ok
+    assert np.allclose(p.positions[1], [3.0, 1.0])  # rolled off disk 0 away from the wall

@@ -519,29 +519,26 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 c_nx[nc] = dx * inv
                 c_ny[nc] = dy * inv
                 nc += 1
+            # the floor and both walls, each independently: a disk can touch
+            # the floor and a wall, or both walls of a box exactly 2R wide
             tol = TOL_CONTACT * radius
-            boundary = 0
-            if y - radius <= tol:
-                boundary = codes.FLOOR
-            elif walls and x - radius <= tol:
-                boundary = codes.WALL_X_LOW
-            elif walls and (width - radius) - x <= tol:
-                boundary = codes.WALL_X_HIGH
-            if boundary != 0:
-                if nc + 2 > MAX_CONTACTS:
+            for boundary in (codes.FLOOR, codes.WALL_X_LOW, codes.WALL_X_HIGH):
+                if boundary == codes.FLOOR:
+                    touching = y - radius <= tol
+                elif boundary == codes.WALL_X_LOW:
+                    touching = walls and x - radius <= tol
+                else:
+                    touching = walls and (width - radius) - x <= tol
+                if not touching:
+                    continue
+                if nc == MAX_CONTACTS:
                     return codes.TOO_MANY_CONTACTS, n, nc
                 c_ids[nc] = boundary
                 c_nx[nc] = 1.0 if boundary == codes.WALL_X_LOW else (
                     -1.0 if boundary == codes.WALL_X_HIGH else 0.0)
                 c_ny[nc] = 1.0 if boundary == codes.FLOOR else 0.0
+                c_slot[nc] = -1
                 nc += 1
-                # a disk in a corner touches the floor and a wall
-                if boundary == codes.FLOOR and walls and (
-                        x - radius <= tol or (width - radius) - x <= tol):
-                    c_ids[nc] = codes.WALL_X_LOW if x - radius <= tol else codes.WALL_X_HIGH
-                    c_nx[nc] = 1.0 if x - radius <= tol else -1.0
-                    c_ny[nc] = 0.0
-                    nc += 1
             if recording:
                 _record(path_xy, path_info, path_count, n,
                         PATH_FALL if mode == FALL else PATH_ROLL,
