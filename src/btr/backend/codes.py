@@ -33,3 +33,4 @@ GROW_CAPACITY = 2  # a surface column is full
 MAX_EVENTS = 3  # a particle did not come to rest within the event bound
 OVERLAP = 4  # internal consistency guard: an overlap beyond round-off appeared
 TOO_MANY_CONTACTS = 5
+STUCK = 6  # a particle made no progress for many events (a defect of the engine)

@@ -44,6 +44,8 @@ OVERLAP_GUARD = 1e-6
 # the particle is leaving, not a new one
 TOL_START = 1e-6
 MAX_CONTACTS = 64
+# this many consecutive events without displacement stop the run with an error
+MAX_STILL_EVENTS = 64
 
 FALL = 0
 ROLL = 1
@@ -446,9 +448,12 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
         path_start = path_count[0]
         if recording:
             _record(path_xy, path_info, path_count, n, PATH_START, -1, x, y)
+        still = 0  # consecutive events that did not move the particle
         while events < max_events:
             events += 1
             x = wrap_x(x, period)
+            x_before = x
+            y_before = y
             if mode == FALL:
                 best = radius  # the floor
                 reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
@@ -545,6 +550,14 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                         -1 if mode == FALL else partner, x, y)
             mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw)
             draw += used
+            # a motion of length zero is legitimate now and then (a tie, a
+            # contact reached at the start); many in a row mean no progress
+            if x == x_before and y == y_before:
+                still += 1
+                if still > MAX_STILL_EVENTS and mode != STABLE:
+                    return codes.STUCK, n, events
+            else:
+                still = 0
             if mode == STABLE:
                 stable = True
                 break

@@ -175,6 +175,10 @@ class Engine2D:
             elif status == codes.MAX_EVENTS:
                 raise DepositionError(
                     f"particle {particle} did not come to rest within {max_events} events")
+            elif status == codes.STUCK:
+                raise DepositionError(
+                    f"particle {particle} stopped making progress after {extra} events "
+                    f"(please report this configuration)")
             elif status == codes.OVERLAP:
                 raise DepositionError(
                     f"internal consistency check failed: particle {particle} would "
