@@ -223,3 +223,53 @@ def test_disk_in_a_corner_touches_floor_and_wall():
         3, btr.Monodisperse(1.0), btr.InsertionPoints([1.0, 1.5, 9.0])).packing
     assert validate(p).ok
     assert np.allclose(p.positions[1], [3.0, 1.0])  # rolled off disk 0 away from the wall
+
+
+# --- regressions from the review of the engine --------------------------------
+@pytest.mark.parametrize("small", [1e-5, 1e-6, 1e-7])
+def test_tiny_disk_in_a_crevice_is_recognised_as_a_contact(small):
+    # a roll ended a few 1e-9 off the contact circle of a tiny disk and looped
+    p = btr.Simulation(btr.Box(4.0), seed=0).deposit(
+        4, btr.Explicit([1.0, 1.0, small, small]), btr.InsertionPoints([1.0, 3.0, 2.0, 1.5]))
+    assert validate(p.packing).ok
+
+
+@pytest.mark.parametrize("ratio", [1e4, 1e6])
+def test_extreme_size_ratios_in_a_heap(ratio):
+    rng = np.random.default_rng(1)
+    radii = np.where(rng.random(300) < 0.5, 1.0, 1.0 / ratio)
+    p = btr.Simulation(btr.OpenFloor(), seed=2).deposit(300, btr.Explicit(radii)).packing
+    assert validate(p).ok
+
+
+def test_small_disks_far_from_the_first_source():
+    # end points rounded to ulp(1e5) used to fall outside the contact tolerance
+    sim = btr.Simulation(btr.OpenFloor(), seed=1).deposit(1, btr.Monodisperse(1.0))
+    sim.deposit(300, btr.Monodisperse(1e-3), btr.PointSource(1e5))
+    assert validate(sim.packing).ok
+    radii = np.full(400, 1e-3)
+    radii[0] = 1.0
+    x = np.full(400, 1.5e5)
+    x[0] = 1.0
+    p = btr.Simulation(btr.Box(2e5), seed=1).deposit(400, btr.Explicit(radii),
+                                                      btr.InsertionPoints(x)).packing
+    assert validate(p).ok
+
+
+def test_existing_particles_do_not_move_by_a_single_ulp():
+    bed = btr.Simulation(btr.OpenFloor(), seed=1).deposit(
+        300, btr.Uniform(0.5, 1.0), btr.PointSource(12.345)).packing
+    more = btr.Simulation(btr.OpenFloor(), seed=2, packing=bed).deposit(
+        100, btr.Monodisperse(0.5), btr.PointSource(-3.21)).packing
+    assert np.array_equal(more.positions[:300], bed.positions)
+    assert validate(more).ok
+
+
+def test_absurd_layouts_get_a_clear_error():
+    with pytest.raises(btr.ConfigurationError, match="GiB"):
+        btr.Simulation(btr.Box(1e9)).deposit(1, btr.Monodisperse(1.0))
+    with pytest.raises(btr.ConfigurationError, match="GiB"):
+        btr.Simulation(btr.OpenFloor()).deposit(
+            2, btr.Monodisperse(1.0), btr.InsertionPoints([0.0, 1e9]))
+    with pytest.raises(btr.ConfigurationError, match="radii must lie"):
+        btr.Simulation(btr.Box(1e-150)).deposit(1, btr.Monodisperse(1e-160))

@@ -93,20 +93,22 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
     best = -1.0
     nchoice = 0
     if mode != FALL:
-        for k in range(nc):
-            if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
-                continue  # floor and walls are not rolled on; nor are side contacts
-            for dirx in (-1, 1):
-                if abs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
-                    continue
-                if not _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
-                    continue
-                speed = abs(c_nx[k])
-                if speed > best + TOL_DIRECTION:
-                    best = speed
-                    nchoice = 0
-                if speed >= best - TOL_DIRECTION:
-                    nchoice += 1
+        # the fastest feasible roll, then how many are as fast within tolerance
+        # (two passes: the count must not depend on the order of the contacts)
+        for count_pass in (False, True):
+            for k in range(nc):
+                if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
+                    continue  # floor and walls are not rolled on; nor are side contacts
+                for dirx in (-1, 1):
+                    if abs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
+                        continue
+                    if not _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
+                        continue
+                    speed = abs(c_nx[k])
+                    if not count_pass:
+                        best = max(best, speed)
+                    elif speed >= best - TOL_DIRECTION:
+                        nchoice += 1
     if nchoice > 0:
         mode = ROLL
         rank = 0
@@ -177,14 +179,18 @@ def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
     would cost reference counting on every candidate."""
     if d2 <= (rho - s) * (rho - s) or d2 >= (rho + s) * (rho + s):
         return best, bx, by
-    # the two intersection points are alpha*D +- beta*D_perp, D = (dx, dy)
-    inv_d2 = 1.0 / d2
-    alpha = 0.5 * (rho * rho - s * s + d2) * inv_d2
-    beta2 = rho * rho * inv_d2 - alpha * alpha
-    beta = math.sqrt(beta2) if beta2 > 0.0 else 0.0
+    # intersection points relative to the candidate, from factored
+    # differences: a tiny candidate near the roll circle (d ~ rho, s << rho)
+    # would otherwise lose its contact distance to cancellation
+    d = math.sqrt(d2)
+    b = ((d - rho) * (d + rho) + s * s) / (2.0 * d)
+    h2 = (rho + s + d) * ((rho - d) + s) * ((d - s) + rho) * ((d - rho) + s)
+    h = math.sqrt(h2) / (2.0 * d) if h2 > 0.0 else 0.0
+    ux = dx / d
+    uy = dy / d
     for sign in (-1.0, 1.0):
-        qx = alpha * dx - sign * beta * dy
-        qy = alpha * dy + sign * beta * dx
+        qx = dx - b * ux - sign * h * uy
+        qy = dy - b * uy + sign * h * ux
         if qy < -TOL_DIRECTION * rho:
             continue  # below the equator: not on the arc
         if dirx * (sx * qy - sy * qx) > TOL_DIRECTION * rho * rho:
@@ -208,7 +214,8 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
 
     Scans the surface columns under the arc; the candidates that can touch
     the arc are copied to the buffer (for the contact set at the end point).
-    Returns (x, y, number of buffered candidates).
+    Returns (x, y, number of buffered candidates, buffer slot of the
+    candidate the roll ends on or -1).
     """
     sx = x - px
     sy = y - py
@@ -221,6 +228,7 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
     # candidates that can touch the circle of the roll are moved to the front
     # of the buffer: only they can be in contact at the end point
     kept = 0
+    hit = -1  # buffer slot of the candidate the roll ends on
     ncol = col_count.shape[0]
     if dirx > 0:
         c_lo, c_hi = column_span(col_x0, col_w, ncol, period, x - radius - rmax,
@@ -269,7 +277,10 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
             for k in range(nc):
                 if c_ids[k] == other:
                     leaving = True
+            previous = best
             best, bx, by = _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by)
+            if best < previous:
+                hit = kept - 1
     # floor line y = radius
     fy = radius - py
     if 0.0 <= fy <= sy:
@@ -278,6 +289,7 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
         if chord < best:
             best = chord
             bx = fx
+            hit = -1
             by = fy
     if walls:
         wx = (radius - px) if dirx < 0 else (width - radius - px)
@@ -288,8 +300,9 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
                 if chord < best:
                     best = chord
                     bx = wx
+                    hit = -1
                     by = wy
-    return px + bx, py + by, kept
+    return px + bx, py + by, kept, hit
 
 
 @jit
@@ -456,6 +469,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             y_before = y
             if mode == FALL:
                 best = radius  # the floor
+                hit = -1  # buffer slot of the candidate the fall ends on
                 reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
                 m = 0  # candidates that can touch the vertical line go to the buffer
                 c_lo, c_hi = column_span(col_x0, col_w, ncol, period,
@@ -493,15 +507,16 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                         contact_y = cy + math.sqrt(s * s - dx * dx)
                         if contact_y <= y and contact_y > best:
                             best = contact_y
+                            hit = m - 1
                 counters[2] += m
                 y = best
             else:
                 rho = radius + partner_radius
                 px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
-                x, y, m = _roll_target(x, y, radius, px, py, rho, dirx, partner,
-                                       col_data, col_ids, col_count, col_x0, col_w,
-                                       period, rmax, buf_xyr, buf_ids, c_ids, nc,
-                                       walls, width)
+                x, y, m, hit = _roll_target(x, y, radius, px, py, rho, dirx, partner,
+                                            col_data, col_ids, col_count, col_x0, col_w,
+                                            period, rmax, buf_xyr, buf_ids, c_ids, nc,
+                                            walls, width)
                 counters[2] += m
             # the complete contact set at the new position (written here, not in
             # a helper: array writes in a callee cost reference counting)
@@ -511,7 +526,9 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 dy = y - buf_xyr[i, 1]
                 s = radius + buf_xyr[i, 2]
                 d2 = dx * dx + dy * dy
-                if d2 > (s * (1.0 + TOL_CONTACT)) ** 2:
+                # the candidate the motion ended on is in contact by construction,
+                # even if rounding of the stored end point put it beyond the tolerance
+                if d2 > (s * (1.0 + TOL_CONTACT)) ** 2 and i != hit:
                     continue
                 dist = math.sqrt(d2)
                 if dist - s < -OVERLAP_GUARD * s:

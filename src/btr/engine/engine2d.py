@@ -13,11 +13,14 @@ import numpy as np
 from ..backend import codes
 from ..backend import deposit2d
 from ..backend.spatial2d import fill_columns
-from ..errors import DepositionError
+from ..errors import ConfigurationError, DepositionError
 
 _INITIAL_CAPACITY = 16
 # surface column width in units of the largest radius (buffer sizes assume >= 1)
-COLUMN_WIDTH_IN_RMAX = 1.0
+COLUMN_WIDTH_IN_RMAX = 2.0
+# the surface columns are dense over the deposit's width: refuse layouts that
+# would need more memory than this for them
+MAX_COLUMN_BYTES = 4 * 2 ** 30
 
 
 def _next_power_of_two(value):
@@ -84,6 +87,14 @@ class Engine2D:
         self._allocate_columns(ncol, _INITIAL_CAPACITY)
 
     def _allocate_columns(self, ncol, capacity):
+        needed = ncol * (capacity * 32 + 4)
+        if needed > MAX_COLUMN_BYTES:
+            span = ncol * self.col_w
+            raise ConfigurationError(
+                f"the deposit spans {span:.3g} length units, {ncol} surface columns of width "
+                f"{self.col_w:.3g} with {capacity} slots: {needed / 2 ** 30:.1f} GiB, more than "
+                f"the {MAX_COLUMN_BYTES / 2 ** 30:.0f} GiB allowed; bring the insertion points "
+                f"closer together or use a narrower box")
         self.col_data = np.zeros((ncol, capacity, 3))
         self.col_ids = np.full((ncol, capacity), -1, dtype=np.int64)
         self.col_count = np.zeros(ncol, dtype=np.int32)

@@ -15,6 +15,9 @@ from .engine2d import Engine2D
 
 #: default bound on the events (falls and rolls) of one particle
 DEFAULT_MAX_EVENTS = 1_000_000
+#: radii outside this range would make squared lengths under- or overflow
+MIN_RADIUS = 1e-100
+MAX_RADIUS = 1e100
 
 
 class Simulation:
@@ -60,7 +63,6 @@ class Simulation:
             self._surface = np.zeros(0, dtype=bool)
         self.initial_count = self._radii.shape[0]
         self._steps = []
-        self._origin = None
         #: recorded paths of the last deposit with ``record_paths``:
         #: {particle: [(kind, partner, x, y), ...]}, kinds in btr.backend.deposit2d
         self.paths = {}
@@ -90,19 +92,15 @@ class Simulation:
         return UniformRain()
 
     def _frame_origin(self, source):
-        """x of the engine frame's origin (only an open floor has a free one).
+        """x of the engine frame's origin for one deposit (only an open floor
+        has a free one): the source's reference point.
 
         Working relative to the source keeps round-off independent of where
         the user put the heap.
         """
-        if self._origin is None:
-            if not isinstance(self.container, OpenFloor):
-                self._origin = 0.0
-            elif self.n:
-                self._origin = float(np.median(self._positions[:, 0]))
-            else:
-                self._origin = float(source.reference_x())
-        return self._origin
+        if not isinstance(self.container, OpenFloor):
+            return 0.0
+        return float(source.reference_x())
 
     def deposit(self, n, sizes=None, source=None, progress=False,
                 max_events=DEFAULT_MAX_EVENTS, record_paths=0):
@@ -138,6 +136,10 @@ class Simulation:
         if new_radii.shape != (n,) or not np.all(np.isfinite(new_radii)) \
                 or np.any(new_radii <= 0):
             raise ConfigurationError("the size distribution produced invalid radii")
+        if n and (new_radii.min() < MIN_RADIUS or new_radii.max() > MAX_RADIUS):
+            raise ConfigurationError(
+                f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
+                f"neither underflow nor overflow)")
         insert_x = np.ascontiguousarray(source.sample(new_radii, self.container, rng),
                                         dtype=np.float64)
         step = {"n": n, "sizes": sizes.to_dict(), "source": source.to_dict(),
@@ -161,11 +163,14 @@ class Simulation:
                           float(new_radii.min()), rmax, engine_seed)
         engine.record_paths(count(record_paths, "record_paths"))
         self._run(engine, insert_x, first, total, max_events, progress)
+        # only the new rows go back to the user's frame: the old ones stay
+        # exactly as they were (x - origin + origin may differ by one ulp)
+        positions[first:, 0] += origin
+        positions[:first] = self._positions
         if record_paths:
             self.paths = {particle: [(kind, partner, x + origin, y)
                                      for kind, partner, x, y in path]
                           for particle, path in engine.paths().items()}
-        positions[:, 0] += origin
         self._positions = positions
         self._radii = radii
         self._supports = supports
