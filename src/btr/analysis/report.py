@@ -10,8 +10,8 @@ from .segregation import Segregation
 from .surface import SurfaceHeight
 
 #: spectral anisotropy this many times that of the shuffled sizes counts as
-#: stratification (a heuristic: the mean over 5 shuffles was 0.99-1.01 in our runs,
-#: 50:50 bidisperse heaps gave 1.5-1.6, radii uniform in [0.5, 1] gave 1.1)
+#: stratification. A heuristic: in our runs 50:50 bidisperse heaps of 4e4 to
+#: 1e5 disks gave 1.36 to 1.56, radii uniform in [0.5, 1] gave 1.07 to 1.14.
 STRATIFICATION_SIGNIFICANCE = 1.3
 
 

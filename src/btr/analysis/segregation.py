@@ -66,22 +66,30 @@ def stripe_analysis(field, cell, longest=None):
     band = (frequency >= 1.0 / longest) & (frequency <= 0.5 / cell)
     if not band.any() or not np.any(power[band] > 0):
         return {"orientation_deg": nan, "spacing": nan, "contrast": nan, "anisotropy": nan}
-    peak = np.argmax(np.where(band, power, -1.0))
-    px, py = kx.flat[peak], ky.flat[peak]
-    orientation = (math.degrees(math.atan2(py, px)) + 90.0) % 180.0
-    # power in a wedge of wave vectors around the peak's direction against the
-    # wedge at right angles: about 1 for an isotropic field
-    direction = np.arctan2(ky, kx)
-    peak_direction = math.atan2(py, px)
-
-    def wedge(centre):
-        offset = np.abs((direction - centre + 0.5 * math.pi) % math.pi - 0.5 * math.pi)
-        return power[band & (offset <= math.radians(WEDGE_HALF_ANGLE_DEG))].sum()
-
-    across = wedge(peak_direction + 0.5 * math.pi)
-    return {"orientation_deg": orientation, "spacing": float(1.0 / math.hypot(px, py)),
-            "contrast": float(power.flat[peak] / np.median(power[band])),
-            "anisotropy": float(wedge(peak_direction) / across) if across > 0 else nan}
+    # the direction of wave vectors that carries the most power (a wedge of
+    # +-WEDGE_HALF_ANGLE_DEG scanned in 1-degree steps) is normal to the
+    # stripes; the anisotropy compares it with the wedge at right angles
+    direction = np.arctan2(ky[band], kx[band])
+    weights = power[band]
+    bins = np.histogram(np.degrees(direction) % 180.0, bins=180, range=(0.0, 180.0),
+                        weights=weights)[0]
+    half = int(WEDGE_HALF_ANGLE_DEG)
+    wedges = np.array([bins.take(range(c - half, c + half + 1), mode="wrap").sum()
+                       for c in range(180)])
+    normal = int(np.argmax(wedges))
+    across = wedges[(normal + 90) % 180]
+    # the spacing: the strongest wave vector inside the winning wedge
+    offset = np.abs((np.degrees(direction) - normal + 90.0) % 180.0 - 90.0)
+    inside = offset <= WEDGE_HALF_ANGLE_DEG
+    peak = np.argmax(np.where(inside, weights, -1.0))
+    peak_x, peak_y = kx[band][peak], ky[band][peak]
+    frequency_peak = math.hypot(peak_x, peak_y)
+    # the orientation of the strongest wave vector in the wedge: exact for
+    # clean stripes, and within the wedge for noisy ones
+    return {"orientation_deg": (math.degrees(math.atan2(peak_y, peak_x)) + 90.0) % 180.0,
+            "spacing": float(1.0 / frequency_peak),
+            "contrast": float(weights[peak] / np.median(weights)),
+            "anisotropy": float(wedges[normal] / across) if across > 0 else nan}
 
 
 class Segregation:
