@@ -183,11 +183,12 @@ def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
     # differences: a tiny candidate near the roll circle (d ~ rho, s << rho)
     # would otherwise lose its contact distance to cancellation
     d = math.sqrt(d2)
-    b = ((d - rho) * (d + rho) + s * s) / (2.0 * d)
+    inv_d = 1.0 / d
+    b = 0.5 * ((d - rho) * (d + rho) + s * s) * inv_d
     h2 = (rho + s + d) * ((rho - d) + s) * ((d - s) + rho) * ((d - rho) + s)
-    h = math.sqrt(h2) / (2.0 * d) if h2 > 0.0 else 0.0
-    ux = dx / d
-    uy = dy / d
+    h = 0.5 * math.sqrt(h2) * inv_d if h2 > 0.0 else 0.0
+    ux = dx * inv_d
+    uy = dy * inv_d
     for sign in (-1.0, 1.0):
         qx = dx - b * ux - sign * h * uy
         qy = dy - b * uy + sign * h * ux
@@ -322,8 +323,6 @@ def register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell, ncx,
     cx, cy = hash_cell(x, y, cell, ncx)
     table = head.shape[0] - 1
     ncol = col_count.shape[0]
-    keys = np.empty(9, dtype=np.int64)
-    nkeys = 0
     if ncx > 0 and ncx < 3:
         x_lo = 0
         x_hi = ncx - 1
@@ -335,16 +334,10 @@ def register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell, ncx,
         if ncx > 0:
             kx = ((ix % ncx) + ncx) % ncx
         for iy in range(cy - 1, cy + 2):
-            key = hash_key(kx, iy, table)
-            seen = False
-            for q in range(nkeys):
-                if keys[q] == key:
-                    seen = True
-            if seen:
-                continue
-            keys[nkeys] = key
-            nkeys += 1
-            k = head[key]
+            # two of the nine cells may share a slot of the table: their
+            # chain is then visited twice, which changes nothing (the masks
+            # are or-ed; a buried particle is removed only once)
+            k = head[hash_key(kx, iy, table)]
             while k >= 0:
                 dx = wrap_dx(positions[k, 0] - x, period)
                 dy = positions[k, 1] - y
@@ -544,14 +537,15 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             # the floor and both walls, each independently: a disk can touch
             # the floor and a wall, or both walls of a box exactly 2R wide
             tol = TOL_CONTACT * radius
+            on_floor = y - radius <= tol
+            on_low = walls and x - radius <= tol
+            on_high = walls and (width - radius) - x <= tol
             for boundary in (codes.FLOOR, codes.WALL_X_LOW, codes.WALL_X_HIGH):
-                if boundary == codes.FLOOR:
-                    touching = y - radius <= tol
-                elif boundary == codes.WALL_X_LOW:
-                    touching = walls and x - radius <= tol
-                else:
-                    touching = walls and (width - radius) - x <= tol
-                if not touching:
+                if not (on_floor or on_low or on_high):
+                    break  # the common case: no boundary at all
+                if not ((boundary == codes.FLOOR and on_floor)
+                        or (boundary == codes.WALL_X_LOW and on_low)
+                        or (boundary == codes.WALL_X_HIGH and on_high)):
                     continue
                 if nc == MAX_CONTACTS:
                     return codes.TOO_MANY_CONTACTS, n, nc
