@@ -16,7 +16,7 @@ array          shape / dtype   meaning
 import io
 import json
 import os
-import tempfile
+import secrets
 import zipfile
 
 import numpy as np
@@ -110,7 +110,9 @@ class Packing:
         path = os.fspath(path)
         directory = os.path.dirname(os.path.abspath(path))
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
-        handle, tmp = tempfile.mkstemp(prefix=".btr-", suffix=".npz.part", dir=directory)
+        tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}.part")
+        # os.open honours the umask (mkstemp would give 0600)
+        handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         try:
             with os.fdopen(handle, "wb") as stream:
                 np.savez_compressed(
