@@ -9,17 +9,6 @@ NONE = -1
 FLOOR = -2
 WALL_X_LOW = -3
 WALL_X_HIGH = -4
-WALL_Y_LOW = -5
-WALL_Y_HIGH = -6
-
-MARKER_NAMES = {
-    NONE: "none",
-    FLOOR: "floor",
-    WALL_X_LOW: "wall x=0",
-    WALL_X_HIGH: "wall x=width",
-    WALL_Y_LOW: "wall y=0",
-    WALL_Y_HIGH: "wall y=depth",
-}
 
 # container kinds as the kernels see them
 OPEN = 0

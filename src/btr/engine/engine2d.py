@@ -128,11 +128,17 @@ class Engine2D:
             failed = self._refill()
             if failed < 0:
                 return
-            c = int(math.floor((self.positions[failed, 0] - self.col_x0) / self.col_w))
-            if self.kind == codes.OPEN and not 0 <= c < self.col_count.shape[0]:
-                self._grow_range(self.positions[failed, 0])
-            else:
-                self._grow_capacity()
+            self._grow_for(failed)
+
+    def _grow_for(self, particle):
+        """Grow the columns so that the fixed ``particle`` fits: widen an
+        open floor's range if it lies outside, else add slots."""
+        x = self.positions[particle, 0]
+        c = int(math.floor((x - self.col_x0) / self.col_w))
+        if self.kind == codes.OPEN and not 0 <= c < self.col_count.shape[0]:
+            self._grow_range(x)
+        else:
+            self._grow_capacity()
 
     def _register_existing(self, n_fixed):
         while True:
@@ -145,11 +151,7 @@ class Engine2D:
                 break
             self.masks[:] = 0
             self.in_surface[:] = False
-            c = int(math.floor((self.positions[failed, 0] - self.col_x0) / self.col_w))
-            if self.kind == codes.OPEN and not 0 <= c < self.col_count.shape[0]:
-                self._grow_range(self.positions[failed, 0])
-            else:
-                self._grow_capacity()
+            self._grow_for(failed)
         self.n_fixed = n_fixed
 
     def _period(self):
@@ -221,11 +223,6 @@ class Engine2D:
     def events(self):
         """Total number of events (falls and rolls) so far."""
         return int(self.counters[0])
-
-    @property
-    def max_events_one_particle(self):
-        """Largest number of events one particle needed."""
-        return int(self.counters[1])
 
     def surface_count(self):
         """Number of particles currently in the surface set."""
