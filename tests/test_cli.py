@@ -128,3 +128,84 @@ def test_console_script_help_and_exit_codes(tmp_path):
     result = subprocess.run([sys.executable, "-m", "btr.cli", "heap", "-n", "-1"],
                             capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2 and "Traceback" not in result.stderr
+
+
+# --- regressions from the review of the command line --------------------------
+def _code(argv):
+    try:
+        return main(argv)
+    except SystemExit as stop:
+        return stop.code
+
+
+def test_outputs_never_overwrite_each_other_or_the_input(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert _code(["heap", "-n", "20", "-o", "x.png"]) == 2  # packing and picture collide
+    assert list(tmp_path.iterdir()) == []
+    assert _code(["heap", "-n", "20", "-o", "a.npz", "--png", "a.npz"]) == 2
+    assert _code(["heap", "-n", "20", "-o", "a.npz", "--no-png", "-q"]) == 0
+    assert _code(["export", "a.npz", "--format", "xyz", "-o", "a.npz"]) == 2
+    assert btr.load(tmp_path / "a.npz").n == 20
+    assert "also the input" in capsys.readouterr().err
+
+
+def test_bad_picture_path_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert _code(["heap", "-n", "20", "-o", "a.npz", "--png", "a.xyzfoo"]) == 2
+    assert _code(["heap", "-n", "20", "-o", str(tmp_path), "--no-png"]) == 2
+    assert _code(["heap", "-n", "20", "-o", "", "--no-png"]) == 2
+    assert list(tmp_path.iterdir()) == []
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all("error" in line for line in err)
+
+
+def test_analyze_small_and_empty_packings(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert _code(["box", "-n", "20", "--width", "12", "--radii", "0.5,1", "-o", "b.npz",
+                  "--no-png", "-q"]) == 0
+    assert _code(["analyze", "b.npz"]) == 0
+    assert "n/a" in capsys.readouterr().out
+    assert _code(["heap", "-n", "0", "-o", "e.npz", "--no-png", "-q"]) == 0
+    assert _code(["analyze", "e.npz"]) == 0
+    assert _code(["analyze", "e.npz", "--png", "e.png"]) == 2
+    assert not (tmp_path / "e.png").exists()
+
+
+def test_load_refuses_damaged_and_inconsistent_archives(tmp_path, small_heap):
+    import json
+    import zipfile
+
+    path = tmp_path / "p.npz"
+    small_heap.save(path)
+    raw = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as archive:
+        info = archive.getinfo("positions.npy")
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 40
+    raw[start:start + 64] = b"\xff" * 64  # damage the deflate stream
+    bad = tmp_path / "damaged.npz"
+    bad.write_bytes(bytes(raw))
+    with pytest.raises(btr.PackingFileError):
+        btr.load(bad)
+    meta = dict(small_heap.meta, format="btr-packing", format_version=1)
+    cases = {
+        "radii2d": dict(radii=np.ones((small_heap.n, 2))),
+        "negative": dict(radii=-np.ones(small_heap.n)),
+        "supports": dict(supports=np.full((small_heap.n, 2), small_heap.n + 5)),
+    }
+    for name, change in cases.items():
+        arrays = dict(positions=small_heap.positions, radii=small_heap.radii,
+                      supports=small_heap.supports, meta=np.array(json.dumps(meta)))
+        arrays.update(change)
+        np.savez(tmp_path / f"{name}.npz", **arrays)
+        with pytest.raises(btr.PackingFileError):
+            btr.load(tmp_path / f"{name}.npz")
+    with pytest.raises(btr.ConfigurationError):
+        btr.Box(True)
+
+
+def test_movie_frames_are_capped_by_the_particle_count(tmp_path, capsys):
+    p = btr.Simulation(btr.Box(20.0), seed=1).deposit(12, btr.Monodisperse(1.0)).packing
+    p.save(tmp_path / "p.npz")
+    assert _code(["render", str(tmp_path / "p.npz"), "--movie", str(tmp_path / "m.gif"),
+                  "--frames", "1000000000"]) == 0
+    assert "12 frames" in capsys.readouterr().out

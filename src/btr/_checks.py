@@ -15,7 +15,9 @@ def positive_finite(value, name):
 
 def finite(value, name):
     """``value`` as a float, or ConfigurationError unless it is a finite real."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    if isinstance(value, bool):
+        raise ConfigurationError(f"{name} must be a number, got {value!r}")
+    if not isinstance(value, numbers.Real):
         try:
             value = float(value)
         except (TypeError, ValueError):

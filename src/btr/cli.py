@@ -101,7 +101,29 @@ def _sizes(args, default):
     return default
 
 
-def _check_writable(path):
+PICTURE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "tif", "tiff", "eps", "ps", "webp")
+
+
+def _check_writable(path, picture=False, avoid=()):
+    """Refuse an output path before any work is done: empty, a directory, in a
+    missing or read-only directory, an unknown picture format, or the same
+    file as one of ``avoid`` (an input, or another output of the command)."""
+    if not path:
+        raise ConfigurationError("an output path must not be empty")
+    if os.path.isdir(path):
+        raise ConfigurationError(f"cannot write {path}: it is a directory")
+    for other in avoid:
+        if other and os.path.abspath(other) == os.path.abspath(path) or (
+                other and os.path.exists(other) and os.path.exists(path)
+                and os.path.samefile(other, path)):
+            raise ConfigurationError(
+                f"{path} is also the input or another output of this command")
+    if picture:
+        extension = os.path.splitext(path)[1].lstrip(".").lower()
+        if extension not in PICTURE_FORMATS:
+            raise ConfigurationError(
+                f"cannot write a picture as {path!r}: use one of "
+                f"{', '.join('.' + f for f in PICTURE_FORMATS)}")
     directory = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(directory):
         raise ConfigurationError(f"cannot write {path}: directory {directory} does not exist")
@@ -130,23 +152,27 @@ def _run_deposition(args, container, sizes, source):
     from .packing import load
 
     n = 100_000 if args.count is None else args.count
-    _check_writable(args.output)
+    _check_writable(args.output, avoid=(args.onto,))
     png = None if args.no_png else (args.png or os.path.splitext(args.output)[0] + ".png")
     if png:
-        _check_writable(png)
+        _check_writable(png, picture=True, avoid=(args.output, args.onto))
     base = load(args.onto) if args.onto else None
     if base is not None and base.container != container:
         raise ConfigurationError(
             f"{args.onto} was made in {base.container!r}, not {container!r}")
     sim = Simulation(container, seed=args.seed, packing=base)
     sim.deposit(n, sizes, source, progress=not args.quiet and sys.stderr.isatty(),
-                max_events=args.max_events or DEFAULT_MAX_EVENTS)
+                max_events=DEFAULT_MAX_EVENTS if args.max_events is None else args.max_events)
     packing = sim.packing
     packing.save(args.output)
     if png:
         from .pictures import render
 
-        render(packing, png, color_by="radius")
+        try:
+            render(packing, png, color_by="radius")
+        except BaseException:
+            os.unlink(args.output)  # all or nothing
+            raise
     if not args.quiet:
         written = args.output + (f" and {png}" if png else "")
         print(f"deposited {n} particles ({packing.n} in all): wrote {written}")
@@ -256,7 +282,7 @@ def cmd_analyze(args):
     if packing.dim != 2:
         raise ConfigurationError("btr analyze handles 2D packings")
     if args.png:
-        _check_writable(args.png)
+        _check_writable(args.png, picture=True, avoid=(args.file,))
     result = analyze(packing)
     if args.png:
         plot_report(packing, args.png)
@@ -270,9 +296,11 @@ def cmd_analyze(args):
               f"significance={strat['significance']}")
         for name, part in strat.items():
             if isinstance(part, dict):
-                print(f"  {name:24s} orientation {part['orientation_deg']:.1f} deg, "
-                      f"spacing {part['spacing']:.3g}, anisotropy {part['anisotropy']:.3g} "
-                      f"(sizes shuffled {part['null_anisotropy']:.3g})")
+                shown = {k: ("n/a" if v is None else f"{v:.3g}") for k, v in part.items()
+                         if k != "region"}
+                print(f"  {name:24s} orientation {shown['orientation_deg']} deg, "
+                      f"spacing {shown['spacing']}, anisotropy {shown['anisotropy']} "
+                      f"(sizes shuffled {shown['null_anisotropy']})")
     return 0
 
 
@@ -281,21 +309,27 @@ def cmd_render(args):
     from .pictures import render
 
     packing = load(args.file)
+    if args.output is None and not args.movie:
+        raise ConfigurationError("give -o OUT (a picture) and/or --movie OUT.gif")
+    if args.output is not None:
+        _check_writable(args.output, picture=True, avoid=(args.file, args.movie))
     if args.movie:
         from .pictures import movie
 
-        _check_writable(args.movie)
+        _check_writable(args.movie, avoid=(args.file,))
         frames = movie(packing, args.movie, frames=args.frames, fps=args.fps,
                        color_by="order" if args.color_by == "order" else "radius")
         if not args.quiet:
             print(f"wrote {args.movie} ({frames} frames)")
         if args.output is None:
             return 0
-    if args.output is None:
-        raise ConfigurationError("give -o OUT (a picture) and/or --movie OUT.gif")
-    _check_writable(args.output)
-    render(packing, args.output, color_by=args.color_by, highlight_surface=args.surface,
-           window=args.window, closeups=args.closeup or None, width_px=args.width_px)
+    try:
+        render(packing, args.output, color_by=args.color_by, highlight_surface=args.surface,
+               window=args.window, closeups=args.closeup or None, width_px=args.width_px)
+    except BaseException:
+        if args.movie and os.path.exists(args.movie):
+            os.unlink(args.movie)  # all or nothing
+        raise
     if not args.quiet:
         print(f"wrote {args.output}")
     return 0
@@ -308,7 +342,7 @@ def cmd_rerun(args):
     from .packing import load
 
     original = load(args.file)
-    _check_writable(args.output)
+    _check_writable(args.output, avoid=(args.file,))
     again = rerun(original, progress=not args.quiet and sys.stderr.isatty())
     again.save(args.output)
     same = all(np.array_equal(getattr(original, key), getattr(again, key))
@@ -327,9 +361,14 @@ def cmd_paper(args):
         if name == "table":
             table = markdown(validation_rows())
             target = os.path.join(args.outdir, "validation_table.md")
-            with open(target + ".part", "w") as stream:
-                stream.write(table + "\n")
-            os.replace(target + ".part", target)
+            tmp = os.path.join(args.outdir, ".validation_table.md.part")
+            try:
+                with open(tmp, "w") as stream:
+                    stream.write(table + "\n")
+                os.replace(tmp, target)
+            finally:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
             print(table)
             print(f"wrote {target}")
             continue
@@ -351,7 +390,7 @@ def cmd_export(args):
 
     packing = load(args.file)
     output = args.output or os.path.splitext(args.file)[0] + FORMATS[args.format][1]
-    _check_writable(output)
+    _check_writable(output, avoid=(args.file,))
     export(packing, output, args.format)
     print(f"wrote {output} ({packing.n} particles, {args.format})")
     return 0
@@ -363,11 +402,12 @@ def cmd_bench(args):
     def log(line):  # progress goes to stderr, so that --json output stays clean
         print(line, file=sys.stderr, flush=True)
 
+    if args.png:
+        _check_writable(args.png, picture=True)
     result = bench.run_benchmark(max_n=args.max_n, min_n=args.min_n, repeats=args.repeats,
                                  box_n=args.box_n, box_width=args.box_width, seed=args.seed,
                                  measure_compile=not args.no_compile, log=log)
     if args.png:
-        _check_writable(args.png)
         bench.write_plot(result, args.png)
     if args.json:
         print(json.dumps(result, indent=2))

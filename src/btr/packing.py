@@ -17,7 +17,6 @@ import io
 import json
 import os
 import secrets
-import zipfile
 
 import numpy as np
 
@@ -51,6 +50,13 @@ class Packing:
             raise PackingFileError(f"positions must have shape (N, 2) or (N, 3) with N = {n}")
         if self._supports.shape != self._positions.shape:
             raise PackingFileError("supports must have the same shape as positions")
+        if self._radii.ndim != 1:
+            raise PackingFileError("radii must be a one-dimensional array")
+        if not (np.all(np.isfinite(self._radii)) and np.all(self._radii > 0)
+                and np.all(np.isfinite(self._positions))):
+            raise PackingFileError("radii must be finite and positive, positions finite")
+        if self._supports.size and (self._supports.max() >= n or self._supports.min() < -4):
+            raise PackingFileError("supports must be particle indices < N or markers -1..-4")
         if surface is None:
             surface = np.zeros(n, dtype=bool)
         self._surface = np.ascontiguousarray(surface, dtype=bool)
@@ -112,7 +118,10 @@ class Packing:
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
         tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}.part")
         # os.open honours the umask (mkstemp would give 0600)
-        handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        try:
+            handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except OSError as error:  # name the target, not the temporary file
+            raise OSError(error.errno, error.strerror, path) from None
         try:
             with os.fdopen(handle, "wb") as stream:
                 np.savez_compressed(
@@ -144,8 +153,10 @@ def load(path):
     try:
         with np.load(io.BytesIO(raw), allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}
-    except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as error:
-        raise PackingFileError(f"{path} is not a btr packing file ({error})") from None
+    except Exception as error:  # zlib, encryption, unknown compression, huge shapes...
+        raise PackingFileError(
+            f"{path} is not a readable btr packing file ({type(error).__name__}: {error})") \
+            from None
     missing = [k for k in ("positions", "radii", "supports", "meta") if k not in arrays]
     if missing:
         raise PackingFileError(f"{path} is not a btr packing file (missing {', '.join(missing)})")

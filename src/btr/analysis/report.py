@@ -87,8 +87,11 @@ def plot_report(packing, path):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    from ..errors import ConfigurationError
     from ..pictures.files import save_figure
 
+    if packing.n == 0:
+        raise ConfigurationError("the packing is empty: there is nothing to draw")
     figure = Figure(figsize=(11, 8))
     FigureCanvasAgg(figure)
     axes = figure.subplots(2, 2)

@@ -211,7 +211,7 @@ class Simulation:
                 sim.deposit(step["n"], sizes_from_dict(step["sizes"]),
                             source_from_dict(step["source"]),
                             max_events=step.get("max_events", DEFAULT_MAX_EVENTS))
-        except (KeyError, TypeError) as error:
+        except (KeyError, TypeError, ValueError) as error:
             raise ConfigurationError(f"metadata cannot be replayed ({error})") from None
         return sim
 
@@ -223,7 +223,12 @@ def rerun(packing, progress=False):
     taken from ``packing`` itself.
     """
     meta = packing.meta
-    initial = int(meta.get("initial_count", 0))
+    try:
+        initial = int(meta.get("initial_count", 0))
+    except (TypeError, ValueError):
+        raise ConfigurationError("metadata cannot be replayed (bad initial_count)") from None
+    if not 0 <= initial <= packing.n:
+        raise ConfigurationError("metadata cannot be replayed (bad initial_count)")
     base = None
     if initial:
         base = Packing(packing.positions[:initial], packing.radii[:initial],

@@ -62,6 +62,10 @@ def _atomic(path, write):
     try:
         write(tmp)
         os.replace(tmp, path)
+    except OSError as error:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OSError(error.errno, error.strerror, path) from None  # name the target
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -122,8 +122,9 @@ def figure8(path, n=100_000, seed=1):
             closeups.append((cx - size / 2, cx + size / 2, cy - size / 2, cy + size / 2))
     closeups.append((-30.0, 30.0, height - 60.0, height))
     strat = result["stratification"]
+    significance = "n/a" if strat["significance"] is None else f"{strat['significance']:.2f}"
     render(packing, path, color_by="radius", closeups=closeups,
-           title=f"N = {n}: stratification significance {strat['significance']:.2f}"
+           title=f"N = {n}: stratification significance {significance}"
                  f" ({'detected' if strat['detected'] else 'not detected'})")
     return {"n": n, "angle_of_repose_deg": result["angle_of_repose_deg"],
             "stratification": strat}

@@ -21,7 +21,10 @@ def save_figure(figure, path, dpi=None, image_format=None):
     tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}.part")
     # os.open honours the umask (unlike mkstemp's 0600), so the picture gets
     # the usual permissions of a new file
-    handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as error:  # name the target, not the temporary file
+        raise OSError(error.errno, error.strerror, path) from None
     try:
         with os.fdopen(handle, "wb") as stream:
             figure.savefig(stream, format=image_format, dpi=dpi if dpi is not None else "figure")

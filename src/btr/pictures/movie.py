@@ -43,7 +43,8 @@ def movie(packing, path, *, frames=60, fps=12, color_by="radius", width_px=800):
         raise ConfigurationError("movies are drawn for 2D packings")
     if packing.n == 0:
         raise ConfigurationError("the packing is empty")
-    frames = count(frames, "frames", minimum=1)
+    # no more frames than particles: frame k adds at least one particle
+    frames = min(count(frames, "frames", minimum=1), packing.n)
     fps = count(fps, "fps", minimum=1)
     path = os.fspath(path)
     extension = os.path.splitext(path)[1].lower()
