@@ -155,7 +155,7 @@ def load(path):
             arrays = {key: data[key] for key in data.files}
     except Exception as error:  # zlib, encryption, unknown compression, huge shapes...
         raise PackingFileError(
-            f"{path} is not a readable btr packing file ({type(error).__name__}: {error})") \
+            f"{path} is not a btr packing file ({type(error).__name__}: {error})") \
             from None
     missing = [k for k in ("positions", "radii", "supports", "meta") if k not in arrays]
     if missing:
