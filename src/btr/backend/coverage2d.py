@@ -101,12 +101,14 @@ def _bins_between(ax, ay, bx, by):
 
 
 @jit
-def pair_masks(dx, dy, rho_a, rho_b):
+def pair_masks(dx, dy, rho_a, rho_b, want_a=True, want_b=True):
     """Mutual coverage of two fixed disks a (at the origin) and b (at (dx, dy)).
 
     ``rho_a``, ``rho_b`` are the radii of their probe circles (radius +
     probe). Returns (bins of C_a inside b's exclusion disk, bins of C_b
-    inside a's). Both arcs end at the two intersection points of the circles.
+    inside a's); a side not wanted (``want_a``/``want_b`` False) is returned
+    as 0 without being computed. Both arcs end at the two intersection points
+    of the circles.
     """
     d2 = dx * dx + dy * dy
     reach = rho_a + rho_b
@@ -127,11 +129,11 @@ def pair_masks(dx, dy, rho_a, rho_b):
     p2y = along * uy + h * ux
     # an arc narrower than one bin covers no bin (and its shrunk ends would cross)
     mask_a = np.uint64(0)
-    if along < _COS_BIN * rho_a:
+    if want_a and along < _COS_BIN * rho_a:
         mask_a = _bins_between(p1x, p1y, p2x, p2y)
     # relative to b the same points, counter-clockwise from p2 to p1
     mask_b = np.uint64(0)
-    if d - along < _COS_BIN * rho_b:
+    if want_b and d - along < _COS_BIN * rho_b:
         mask_b = _bins_between(p2x - dx, p2y - dy, p1x - dx, p1y - dy)
     return mask_a, mask_b
 

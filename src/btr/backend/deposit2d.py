@@ -343,10 +343,13 @@ def register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell, ncx,
                 dy = positions[k, 1] - y
                 sigma_k = radii[k] + probe
                 reach = rho + sigma_k
-                if dx * dx + dy * dy < reach * reach:
-                    mask_n, mask_k = pair_masks(dx, dy, rho, sigma_k)
+                surface_k = in_surface[k]
+                # a buried neighbour only adds to n's mask; once that is full,
+                # only surface neighbours still need n's arc on their circle
+                if dx * dx + dy * dy < reach * reach and (surface_k or mask != FULL):
+                    mask_n, mask_k = pair_masks(dx, dy, rho, sigma_k, mask != FULL, surface_k)
                     mask |= mask_n
-                    if in_surface[k]:
+                    if surface_k:
                         mk = masks[k] | mask_k
                         masks[k] = mk
                         if mk == FULL:
