@@ -68,3 +68,12 @@ def test_rain_has_four_contacts_in_the_bulk():
     assert contacts.mean_support_links_bulk == pytest.approx(4.0, abs=0.05)
     fraction = PackingFraction().compute(packing).fraction
     assert 0.78 < fraction < 0.85
+
+
+def test_packing_fraction_profile_of_a_square_lattice():
+    packing = lattice_packing("square")
+    heights, values = PackingFraction(window=(0.0, 80.0, 10.0, 30.0), slab=2.0).compute(
+        packing).profile
+    inside = (heights > 1.0) & (heights < 39.0)
+    assert np.allclose(values[inside], math.pi / 4, rtol=1e-9)
+    assert values[heights > 41.0].max(initial=0.0) == 0.0

@@ -80,7 +80,7 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
         Timed runs of each heap with N <= ``large_n`` (and of the box if
         ``box_n <= large_n``).
     large_repeats : int
-        Timed runs of each size above ``large_n``.
+        Timed runs of each heap above ``large_n`` (the box rain always gets ``repeats``).
     large_n : int
         Particle count above which ``large_repeats`` applies.
     box_n : int
@@ -179,7 +179,9 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
 
     box = None
     if box_n:
-        box = _timed(lambda: _box_deposit(box_n, box_width, seed), box_n, runs_for(box_n),
+        # the rain is cheap (seconds), so it always gets ``repeats`` runs: a
+        # median, not one sample of a noisy machine
+        box = _timed(lambda: _box_deposit(box_n, box_width, seed), box_n, repeats,
                      f"box N={box_n} width={box_width:g}", say)
         box["width"] = box_width
     result["box"] = box

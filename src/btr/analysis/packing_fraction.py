@@ -60,9 +60,14 @@ class PackingFraction:
             x0 = float((packing.positions[:, 0] - packing.radii).min())
             x1 = float((packing.positions[:, 0] + packing.radii).max())
         profile = np.empty(edges.size - 1)
+        # particles sorted by height: each slab reads only the disks that can reach it
+        order = np.argsort(positions[:, 1], kind="stable")
+        heights = positions[order, 1]
+        largest = float(radii.max())
         for k in range(edges.size - 1):
             lo, hi = edges[k], edges[k + 1]
-            near = np.abs(positions[:, 1] - 0.5 * (lo + hi)) <= 0.5 * slab + radii
+            first, last = np.searchsorted(heights, [lo - largest, hi + largest])
+            near = order[first:last]
             area = disk_rectangle_area(positions[near], radii[near], x0, x1, lo, hi).sum()
             profile[k] = area / ((x1 - x0) * (hi - lo))
         self._profile = (0.5 * (edges[:-1] + edges[1:]), profile)
