@@ -7,6 +7,7 @@ import os
 import sys
 
 from . import __version__
+from ._atomic import atomic_open
 from .errors import BTRError, ConfigurationError
 
 EXIT_INVALID = 1  # btr check: the packing is not valid
@@ -361,14 +362,8 @@ def cmd_paper(args):
         if name == "table":
             table = markdown(validation_rows())
             target = os.path.join(args.outdir, "validation_table.md")
-            tmp = os.path.join(args.outdir, ".validation_table.md.part")
-            try:
-                with open(tmp, "w") as stream:
-                    stream.write(table + "\n")
-                os.replace(tmp, target)
-            finally:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
+            with atomic_open(target, "w") as stream:
+                stream.write(table + "\n")
             print(table)
             print(f"wrote {target}")
             continue

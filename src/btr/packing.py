@@ -16,10 +16,10 @@ array          shape / dtype   meaning
 import io
 import json
 import os
-import secrets
 
 import numpy as np
 
+from ._atomic import atomic_open
 from .containers import container_from_dict
 from .errors import PackingFileError
 
@@ -113,26 +113,12 @@ class Packing:
     def save(self, path):
         """Write the packing to ``path`` (``.npz``) atomically: a partial file
         never appears under the final name."""
-        path = os.fspath(path)
-        directory = os.path.dirname(os.path.abspath(path))
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
-        tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}.part")
-        # os.open honours the umask (mkstemp would give 0600)
-        try:
-            handle = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except OSError as error:  # name the target, not the temporary file
-            raise OSError(error.errno, error.strerror, path) from None
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                np.savez_compressed(
-                    stream, positions=self._positions, radii=self._radii,
-                    supports=self._supports, surface=self._surface,
-                    meta=np.array(json.dumps(meta)))
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_open(path) as stream:
+            np.savez_compressed(
+                stream, positions=self._positions, radii=self._radii,
+                supports=self._supports, surface=self._surface,
+                meta=np.array(json.dumps(meta)))
 
 
 def load(path):

@@ -15,10 +15,10 @@ eight distinct radii, else 1. Files are written to a temporary name and
 renamed, so an interrupted export leaves no partial file.
 """
 import os
-import secrets
 
 import numpy as np
 
+from .._atomic import atomic_open
 from ..errors import ConfigurationError
 
 MAX_TYPES = 8
@@ -51,25 +51,8 @@ def _box(packing):
 
 
 def _write_text(path, text):
-    _atomic(path, lambda tmp: open(tmp, "w").write(text))
-
-
-def _atomic(path, write):
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    extension = os.path.splitext(path)[1]
-    tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}{extension}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except OSError as error:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise OSError(error.errno, error.strerror, path) from None  # name the target
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "w") as stream:
+        stream.write(text)
 
 
 def _lines(rows, formats):
@@ -159,15 +142,12 @@ def write_vtk(packing, path):
         f'<Cells>\n{xml(sections["Cells"])}\n</Cells>\n'
         '</Piece>\n</UnstructuredGrid>\n<AppendedData encoding="raw">\n_')
 
-    def write(tmp):
-        with open(tmp, "wb") as stream:
-            stream.write(header.encode())
-            for _, raw in blocks:
-                stream.write(np.uint64(len(raw)).tobytes())
-                stream.write(raw)
-            stream.write(b"\n</AppendedData>\n</VTKFile>\n")
-
-    _atomic(path, write)
+    with atomic_open(path) as stream:
+        stream.write(header.encode())
+        for _, raw in blocks:
+            stream.write(np.uint64(len(raw)).tobytes())
+            stream.write(raw)
+        stream.write(b"\n</AppendedData>\n</VTKFile>\n")
 
 
 #: format name -> (writer, usual extension)

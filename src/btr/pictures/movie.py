@@ -1,6 +1,5 @@
 """Growth movies: the packing built particle by particle in deposition order."""
 import os
-import secrets
 
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter, writers
@@ -9,6 +8,7 @@ from matplotlib.collections import EllipseCollection
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
+from .._atomic import atomic_path
 from .._checks import count
 from ..errors import ConfigurationError
 
@@ -86,13 +86,6 @@ def movie(packing, path, *, frames=60, fps=12, color_by="radius", width_px=800):
         return ()
 
     animation = FuncAnimation(figure, draw, frames=len(stops) - 1, blit=False, repeat=False)
-    directory = os.path.dirname(os.path.abspath(path))
-    tmp = os.path.join(directory, f".{os.path.basename(path)}.{secrets.token_hex(6)}{extension}")
-    try:
+    with atomic_path(path) as tmp:
         animation.save(tmp, writer=writer, dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return len(stops) - 1
