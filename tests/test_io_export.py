@@ -77,3 +77,78 @@ def test_export_command_and_errors(tmp_path, capsys):
                  str(tmp_path / "box.vtp")]) == 2
     assert "vtu" in capsys.readouterr().err
     assert not (tmp_path / "box.vtp").exists()
+
+
+# 3D: hand-made packings, the box is [0, width] x [0, depth] laterally ---------------------
+def packing_3d(kind):
+    from btr.packing import Packing
+
+    # the particles' extents (0.5 to 9.5 in x, 0.5 to 7.25 in y) are not the box
+    positions = np.array([[1.5, 1.5, 1.0], [5.0, 7.0, 0.5], [9.0, 4.0, 0.5],
+                          [3.0, 0.75, 2.5], [6.0, 4.0, 2.0], [8.5, 6.0, 1.0]])
+    radii = np.array([1.0, 0.25, 0.5, 0.25, 1.0, 1.0])
+    container = btr.PeriodicBox(10.0, 8.0) if kind == "periodic" else btr.Box(10.0, 8.0)
+    n = len(radii)
+    return Packing(positions, radii, np.full((n, 3), -1), {"container": container.to_dict()})
+
+
+@pytest.mark.parametrize("kind", ["periodic", "box"])
+@pytest.mark.parametrize("file_format, name", [("xyz", "p.xyz"), ("lammps", "p.dump")])
+def test_ovito_reads_3d_packings_and_their_cell(tmp_path, kind, file_format, name):
+    packing = packing_3d(kind)
+    export(packing, tmp_path / name, file_format)
+    data = ovito_io.import_file(str(tmp_path / name)).compute()
+    assert data.particles.count == packing.n
+    order = np.argsort(np.asarray(data.particles["Particle Identifier"][...]))
+    assert np.allclose(np.asarray(data.particles["Radius"][...])[order], packing.radii,
+                       rtol=1e-6, atol=0)
+    positions = np.asarray(data.particles.positions[...])[order]
+    assert np.allclose(positions, packing.positions, rtol=0, atol=1e-12)
+    periodic = kind == "periodic"
+    assert tuple(data.cell.pbc) == (periodic, periodic, False)
+    cell = np.asarray(data.cell[...])
+    top = float((packing.positions[:, 2] + packing.radii).max())
+    assert np.allclose(np.diag(cell[:, :3]), [10.0, 8.0, top])
+    assert np.allclose(cell[:, 3], 0.0)  # origin: the corner (0, 0) on the floor
+    assert np.count_nonzero(cell[:, :3] - np.diag(np.diag(cell[:, :3]))) == 0
+
+
+@pytest.mark.parametrize("kind", ["periodic", "box"])
+def test_vtk_reads_3d_packings_and_their_box(tmp_path, kind):
+    packing = packing_3d(kind)
+    export(packing, tmp_path / "p.vtu", "vtk")
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(tmp_path / "p.vtu"))
+    reader.Update()
+    grid = reader.GetOutput()
+    assert grid.GetNumberOfPoints() == packing.n and grid.GetNumberOfCells() == packing.n
+    assert np.array_equal(vtk_to_numpy(grid.GetPointData().GetArray("radius")), packing.radii)
+    assert np.array_equal(vtk_to_numpy(grid.GetPoints().GetData()), packing.positions)
+    assert np.array_equal(vtk_to_numpy(grid.GetPointData().GetArray("type")),
+                          [3, 1, 2, 1, 3, 3])
+    field = grid.GetFieldData()
+    lower = vtk_to_numpy(field.GetArray("box_lower"))[0]
+    upper = vtk_to_numpy(field.GetArray("box_upper"))[0]
+    top = float((packing.positions[:, 2] + packing.radii).max())
+    assert np.array_equal(lower, [0.0, 0.0, 0.0])
+    assert np.array_equal(upper, [10.0, 8.0, top])
+    periodic = kind == "periodic"
+    assert vtk_to_numpy(field.GetArray("periodic"))[0].tolist() == [periodic, periodic, 0]
+
+
+def test_3d_box_without_depth_is_square_and_heap_box_is_the_extent(tmp_path):
+    from btr.packing import Packing
+
+    positions = np.array([[1.0, 2.0, 1.0], [-3.0, 0.5, 0.5]])
+    radii = np.array([1.0, 0.5])
+    for container, lo, hi, pbc in (
+            (btr.PeriodicBox(12.0), [0, 0, 0], [12, 12, 2], (True, True, False)),
+            (btr.OpenFloor(), [-3.5, 0, 0], [2, 3, 2], (False, False, False))):
+        packing = Packing(positions, radii, np.full((2, 3), -1),
+                          {"container": container.to_dict()})
+        export(packing, tmp_path / "p.dump", "lammps")
+        data = ovito_io.import_file(str(tmp_path / "p.dump")).compute()
+        cell = np.asarray(data.cell[...])
+        assert np.allclose(cell[:, 3], lo) and np.allclose(np.diag(cell[:, :3]),
+                                                            np.subtract(hi, lo))
+        assert tuple(data.cell.pbc) == pbc

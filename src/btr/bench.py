@@ -1,11 +1,14 @@
-"""Speed benchmark of the 2D engine (the paper's Fig. 15, on this machine).
+"""Speed benchmark of the engines (the paper's Fig. 15, on this machine).
 
 The CPU time to build a 2D heap of N particles from a point source grows as
-N^{3/2} in the paper. :func:`run_benchmark` times such heaps on a 1-3-10
-(half-decade) grid of N, fits the exponent, times a uniform rain into a
-walled box, measures the peak memory of one run of each kind with
-:mod:`tracemalloc`, and (optionally) the Numba compile time of a cold start.
-:func:`format_table` and :func:`write_plot` present the result.
+N^{3/2} in the paper (in 3D the surface, hence the work per particle, grows
+as N^{2/3}: N^{5/3} in all). :func:`run_benchmark` times such heaps on a
+1-3-10 (half-decade) grid of N, fits the exponent, times a uniform rain into
+a walled box (2D) or a periodic box (3D; plus the reference case of 10^5
+equal spheres in a periodic box 50 diameters wide), measures the peak memory
+of one run of each kind with :mod:`tracemalloc`, and (optionally) the Numba
+compile time of a cold start. :func:`format_table` and :func:`write_plot`
+present the result.
 
 All times are wall-clock seconds measured with :func:`time.perf_counter`
 around :meth:`btr.Simulation.deposit` alone (building the Simulation is not
@@ -27,7 +30,7 @@ import numpy as np
 
 from . import __version__
 from ._checks import count, positive_finite
-from .containers import Box, OpenFloor
+from .containers import Box, OpenFloor, PeriodicBox
 from .engine.simulation import Simulation
 from .errors import ConfigurationError
 from .pictures.files import save_figure
@@ -43,7 +46,25 @@ GRID_MANTISSAS = (1, 3)
 #: the heap exponent is fitted over N >= this
 EXPONENT_MIN_N = 10_000
 
-#: the issue's targets: key -> (description, limit, unit)
+#: 3D: radius of the rained spheres (diameter 1: widths are in diameters)
+BOX_RADIUS_3D = 0.5
+#: 3D: default width of the periodic box of the rain (diameters)
+BOX_WIDTH_3D = 100.0
+#: 3D: the reference case (N, periodic box width) timed by SALTED at 188 us/sphere
+REFERENCE_3D = (100_000, 50.0)
+#: heap time grows as N^this in the paper's argument (2D: n^{1/2} per particle)
+REFERENCE_EXPONENT = {2: 1.5, 3: 5.0 / 3.0}
+
+#: the 3D issue's targets: key -> (description, limit, unit)
+TARGETS_3D = {
+    "reference_us_per_sphere": ("1e5 spheres, periodic box 50 wide", 6.0, "us/sphere"),
+    "box_1e6_seconds": ("1e6 spheres, periodic box 100 x 100", 30.0, "s"),
+    "heap_1e6_seconds": ("3D heap of 1e6 spheres", 120.0, "s"),
+    "heap_memory_1e6": ("heap memory at 1e6 spheres", 150.0, "bytes/sphere"),
+    "box_memory_1e6": ("box memory at 1e6 spheres", 150.0, "bytes/sphere"),
+}
+
+#: the 2D issue's targets: key -> (description, limit, unit)
 TARGETS = {
     "heap_1e5_seconds": ("heap of 1e5 particles", 4.0, "s"),
     "heap_1e6_seconds": ("heap of 1e6 particles", 100.0, "s"),
@@ -53,12 +74,17 @@ TARGETS = {
 }
 
 # the cold-start command: a tiny deposit of each kind (compiles every kernel)
-_COMPILE_CODE = (
-    "import btr\n"
-    "btr.Simulation(btr.OpenFloor(), seed=1).deposit("
-    f"100, btr.EqualMassPerRadius{HEAP_RADII!r}, btr.PointSource(0.0))\n"
-    f"btr.Simulation(btr.Box(20.0), seed=1).deposit(100, btr.Monodisperse({BOX_RADIUS!r}))\n"
-)
+_COMPILE_CODE = {
+    2: ("import btr\n"
+        "btr.Simulation(btr.OpenFloor(), seed=1).deposit("
+        f"100, btr.EqualMassPerRadius{HEAP_RADII!r}, btr.PointSource(0.0))\n"
+        f"btr.Simulation(btr.Box(20.0), seed=1).deposit(100, btr.Monodisperse({BOX_RADIUS!r}))\n"),
+    3: ("import btr\n"
+        "btr.Simulation(btr.OpenFloor(), seed=1, dim=3).deposit("
+        f"100, btr.EqualMassPerRadius{HEAP_RADII!r}, btr.PointSource(0.0))\n"
+        "btr.Simulation(btr.PeriodicBox(10.0), seed=1, dim=3).deposit("
+        f"100, btr.Monodisperse({BOX_RADIUS_3D!r}))\n"),
+}
 
 
 # ----------------------------------------------------------------------------
@@ -66,7 +92,8 @@ _COMPILE_CODE = (
 
 
 def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, large_n=200_000,
-                  box_n=1_000_000, box_width=1e4, seed=1, measure_compile=True, log=None):
+                  box_n=1_000_000, box_width=None, seed=1, measure_compile=True, log=None,
+                  dim=2, reference=True):
     """Time heaps from a point source and a rain into a box.
 
     Parameters
@@ -85,8 +112,10 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
         Particle count above which ``large_repeats`` applies.
     box_n : int
         Particles rained into the box; 0 skips the box benchmark.
-    box_width : float
-        Distance between the box walls (length units; the particles have radius 1).
+    box_width : float or None
+        2D: distance between the box walls (length units; the particles
+        have radius 1; default 1e4). 3D: period of the square periodic box
+        (the spheres have radius 0.5; default 100).
     seed : int
         Seed of every simulation (the runs of one size are identical, so
         their spread is timing noise only).
@@ -95,6 +124,10 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
         subprocess; takes some seconds.
     log : callable or None
         Called with a short progress line (str) after each measurement.
+    dim : int
+        2 (disks) or 3 (spheres).
+    reference : bool
+        3D only: also time :data:`REFERENCE_3D` (``repeats`` runs).
 
     Returns
     -------
@@ -117,6 +150,9 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
             N >= 1e4 (all heaps if fewer than two), None if only one N.
         ``box``
             the same record for the box (plus ``width``), or None.
+        ``reference``
+            3D: the same record for :data:`REFERENCE_3D` (plus ``width``),
+            or None.
         ``memory``
             ``heap_bytes_per_particle`` (at N = ``max_n``) and
             ``box_bytes_per_particle`` (None without box): peak traced
@@ -138,6 +174,10 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
     large_repeats = count(large_repeats, "large_repeats", minimum=1)
     large_n = count(large_n, "large_n")
     box_n = count(box_n, "box_n")
+    if dim not in (2, 3):
+        raise ConfigurationError(f"dim must be 2 or 3, got {dim!r}")
+    if box_width is None:
+        box_width = 1e4 if dim == 2 else BOX_WIDTH_3D
     box_width = positive_finite(box_width, "box_width")
     seed = count(seed, "seed")
     if log is not None and not callable(log):
@@ -153,19 +193,21 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
             "max_n": max_n, "min_n": min_n, "repeats": repeats,
             "large_repeats": large_repeats, "large_n": large_n, "box_n": box_n,
             "box_width": box_width, "seed": seed, "measure_compile": bool(measure_compile),
+            "dim": dim,
         },
     }
 
     # warm-up: compile (or load from the cache) every kernel before timing
     start = time.perf_counter()
-    _heap_deposit(50, seed)
-    if box_n:
-        _box_deposit(50, box_width, seed)
+    _heap_deposit(50, seed, dim)
+    if box_n or (dim == 3 and reference):
+        _box_deposit(50, 10.0 if dim == 3 else box_width, seed, dim)
     say(f"warm-up (compilation / cache loading): {time.perf_counter() - start:.2f} s")
 
     heap = []
     for n in heap_sizes(min_n, max_n):
-        record = _timed(lambda n=n: _heap_deposit(n, seed), n, runs_for(n), f"heap N={n}", say)
+        record = _timed(lambda n=n: _heap_deposit(n, seed, dim), n, runs_for(n), f"heap N={n}",
+                        say)
         heap.append(record)
     result["heap"] = heap
     try:
@@ -181,13 +223,20 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
     if box_n:
         # the rain is cheap (seconds), so it always gets ``repeats`` runs: a
         # median, not one sample of a noisy machine
-        box = _timed(lambda: _box_deposit(box_n, box_width, seed), box_n, repeats,
+        box = _timed(lambda: _box_deposit(box_n, box_width, seed, dim), box_n, repeats,
                      f"box N={box_n} width={box_width:g}", say)
         box["width"] = box_width
     result["box"] = box
+    result["reference"] = None
+    if dim == 3 and reference:
+        n_ref, width_ref = REFERENCE_3D
+        record = _timed(lambda: _box_deposit(n_ref, width_ref, seed, dim), n_ref, repeats,
+                        f"reference N={n_ref} periodic width={width_ref:g}", say)
+        record["width"] = width_ref
+        result["reference"] = record
 
     memory = {"heap_n": max_n}
-    peak = _peak_memory(lambda: _heap_deposit(max_n, seed))
+    peak = _peak_memory(lambda: _heap_deposit(max_n, seed, dim))
     memory["heap_peak_bytes"] = peak
     memory["heap_bytes_per_particle"] = peak / max_n
     say(f"memory heap N={max_n}: {peak / max_n:.1f} bytes/particle")
@@ -195,7 +244,7 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
     memory["box_peak_bytes"] = None
     memory["box_bytes_per_particle"] = None
     if box_n:
-        peak = _peak_memory(lambda: _box_deposit(box_n, box_width, seed))
+        peak = _peak_memory(lambda: _box_deposit(box_n, box_width, seed, dim))
         memory["box_peak_bytes"] = peak
         memory["box_bytes_per_particle"] = peak / box_n
         say(f"memory box N={box_n}: {peak / box_n:.1f} bytes/particle")
@@ -203,7 +252,7 @@ def run_benchmark(max_n=1_000_000, min_n=1_000, repeats=3, large_repeats=1, larg
 
     result["compile"] = None
     if measure_compile:
-        result["compile"] = _measure_compile()
+        result["compile"] = _measure_compile(_COMPILE_CODE[dim])
         c = result["compile"]
         say(f"cold start {c['cold_seconds']:.2f} s, warm start {c['warm_seconds']:.2f} s, "
             f"compile {c['compile_seconds']:.2f} s")
@@ -244,9 +293,9 @@ def heap_sizes(min_n, max_n):
     return sorted(sizes)
 
 
-def _heap_deposit(n, seed):
+def _heap_deposit(n, seed, dim=2):
     """A heap of ``n`` particles from a point source; returns (Simulation, seconds)."""
-    sim = Simulation(OpenFloor(), seed=seed)
+    sim = Simulation(OpenFloor(), seed=seed, dim=dim)
     sizes = EqualMassPerRadius(*HEAP_RADII)
     source = PointSource(0.0)
     start = time.perf_counter()
@@ -254,10 +303,15 @@ def _heap_deposit(n, seed):
     return sim, time.perf_counter() - start
 
 
-def _box_deposit(n, width, seed):
-    """A uniform rain of ``n`` particles into a box; returns (Simulation, seconds)."""
-    sim = Simulation(Box(width), seed=seed)
-    sizes = Monodisperse(BOX_RADIUS)
+def _box_deposit(n, width, seed, dim=2):
+    """A uniform rain of ``n`` particles into a box (3D: a periodic box);
+    returns (Simulation, seconds)."""
+    if dim == 3:
+        sim = Simulation(PeriodicBox(width), seed=seed, dim=3)
+        sizes = Monodisperse(BOX_RADIUS_3D)
+    else:
+        sim = Simulation(Box(width), seed=seed)
+        sizes = Monodisperse(BOX_RADIUS)
     start = time.perf_counter()
     sim.deposit(n, sizes)
     return sim, time.perf_counter() - start
@@ -272,7 +326,8 @@ def _timed(deposit, n, runs, label, say):
         sim, elapsed = deposit()
         seconds.append(elapsed)
         events = sim.last_engine.events
-        surface = sim.last_engine.surface_count()
+        # the 3D engine keeps no surface set
+        surface = getattr(sim.last_engine, "surface_count", lambda: None)()
         del sim
         say(f"{label} run {run + 1}/{runs}: {elapsed:.3f} s, {events} events")
     median = float(np.median(seconds))
@@ -286,7 +341,7 @@ def _timed(deposit, n, runs, label, say):
         "events_per_particle": events / n,
         "ns_per_event": median / events * 1e9 if events else None,
         "us_per_particle": median / n * 1e6,
-        "surface": int(surface),
+        "surface": None if surface is None else int(surface),
     }
 
 
@@ -340,7 +395,7 @@ def _time_subprocess(code, env):
     return elapsed
 
 
-def _measure_compile(code=_COMPILE_CODE):
+def _measure_compile(code=_COMPILE_CODE[2]):
     """Cold and warm start of ``code`` with a fresh Numba cache directory.
 
     Returns
@@ -366,7 +421,10 @@ def _measure_compile(code=_COMPILE_CODE):
 
 
 def _evaluate_targets(result):
-    """The entries of :data:`TARGETS` whose size was run."""
+    """The entries of :data:`TARGETS` (or :data:`TARGETS_3D`) whose size was run."""
+    dim = result.get("parameters", {}).get("dim", 2)
+    if dim == 3:
+        return _evaluate_targets_3d(result)
     measured = {}
     heap = {record["n"]: record for record in result["heap"]}
     if 100_000 in heap:
@@ -381,8 +439,31 @@ def _evaluate_targets(result):
         measured["heap_memory_1e6"] = memory["heap_bytes_per_particle"]
     if memory.get("box_n") == 1_000_000:
         measured["box_memory_1e6"] = memory["box_bytes_per_particle"]
+    return _compare(measured, TARGETS)
+
+
+def _evaluate_targets_3d(result):
+    measured = {}
+    heap = {record["n"]: record for record in result["heap"]}
+    if 1_000_000 in heap:
+        measured["heap_1e6_seconds"] = heap[1_000_000]["seconds"]
+    reference = result.get("reference")
+    if reference is not None:
+        measured["reference_us_per_sphere"] = reference["us_per_particle"]
+    box = result.get("box")
+    if box is not None and box["n"] == 1_000_000 and box["width"] == BOX_WIDTH_3D:
+        measured["box_1e6_seconds"] = box["seconds"]
+    memory = result.get("memory") or {}
+    if memory.get("heap_n") == 1_000_000:
+        measured["heap_memory_1e6"] = memory["heap_bytes_per_particle"]
+    if memory.get("box_n") == 1_000_000:
+        measured["box_memory_1e6"] = memory["box_bytes_per_particle"]
+    return _compare(measured, TARGETS_3D)
+
+
+def _compare(measured, targets_table):
     targets = {}
-    for key, (_, limit, _) in TARGETS.items():
+    for key, (_, limit, _) in targets_table.items():
         if key in measured:
             targets[key] = {"limit": limit, "measured": float(measured[key]),
                             "met": bool(measured[key] <= limit)}
@@ -505,22 +586,37 @@ def format_table(result):
                 f"{record['seconds_min']:>10.4f} {record['seconds_max']:>10.4f} "
                 f"{record['events']:>12d} {record['events_per_particle']:>9.2f} "
                 f"{_fmt(record['ns_per_event'], '9.1f'):>9} "
-                f"{record['us_per_particle']:>10.2f} {record['surface']:>8d}")
+                f"{record['us_per_particle']:>10.2f} {_fmt(record['surface'], '8d'):>8}")
 
-    lines.append("heap from a point source (open floor, radii 0.5-1, equal mass per radius)")
+    dim = (result.get("parameters") or {}).get("dim", 2)
+    noun = "disks" if dim == 2 else "spheres"
+    lines.append(f"{dim}D heap of {noun} from a point source (open floor, radii 0.5-1, "
+                 f"equal mass per radius)")
     lines.append(header)
     for record in result.get("heap", []):
         lines.append(row(str(record["n"]), record))
     exponent = result.get("heap_exponent")
     lines.append(f"fitted exponent t ~ N^p (N >= {EXPONENT_MIN_N} if available): "
-                 f"p = {_fmt(exponent, '.3f')}  (paper: 1.5)")
+                 f"p = {_fmt(exponent, '.3f')}  (paper's argument: "
+                 f"{REFERENCE_EXPONENT[dim]:.3g})")
     box = result.get("box")
     if box is not None:
         lines.append("")
-        lines.append(f"uniform rain into a box of width {box.get('width', float('nan')):g} "
-                     f"(radius {BOX_RADIUS:g})")
+        if dim == 2:
+            lines.append(f"uniform rain into a box of width {box.get('width', float('nan')):g} "
+                         f"(radius {BOX_RADIUS:g})")
+        else:
+            lines.append(f"uniform rain into a periodic box {box.get('width', float('nan')):g} "
+                         f"x {box.get('width', float('nan')):g} (radius {BOX_RADIUS_3D:g})")
         lines.append(header)
         lines.append(row(str(box["n"]), box))
+    reference = result.get("reference")
+    if reference is not None:
+        lines.append("")
+        lines.append(f"reference: {reference['n']} equal spheres into a periodic box "
+                     f"{reference['width']:g} diameters wide (SALTED, C++: 188 us/sphere)")
+        lines.append(header)
+        lines.append(row(str(reference["n"]), reference))
     memory = result.get("memory")
     if memory:
         lines.append("")
@@ -540,7 +636,8 @@ def format_table(result):
         lines.append("")
         lines.append("targets:")
         for key, target in targets.items():
-            description, _, unit = TARGETS.get(key, (key, None, ""))
+            table = TARGETS_3D if dim == 3 else TARGETS
+            description, _, unit = table.get(key, (key, None, ""))
             verdict = "met" if target["met"] else "NOT met"
             lines.append(f"  {description:<38} {target['measured']:>10.3f} {unit} "
                          f"(limit {target['limit']:g} {unit}): {verdict}")
@@ -594,19 +691,22 @@ def write_plot(result, path, dpi=120):
         ax.plot(span, prefactor * span ** exponent, "-", color="C1",
                 label=f"fit over N = {int(used.min())}-{int(used.max())}: "
                       f"$t \\propto N^{{{exponent:.3f}}}$")
+    dim = (result.get("parameters") or {}).get("dim", 2)
     largest = int(np.argmax(ns))
-    ax.plot(span, med[largest] * (span / ns[largest]) ** 1.5, "--", color="0.4",
-            label="reference $N^{3/2}$ through the largest heap")
+    reference_exponent = REFERENCE_EXPONENT[dim]
+    ax.plot(span, med[largest] * (span / ns[largest]) ** reference_exponent, "--", color="0.4",
+            label=f"reference $N^{{{reference_exponent:.3g}}}$ through the largest heap")
     box = result.get("box")
     if box is not None:
         ax.errorbar([box["n"]], [box["seconds"]],
                     yerr=[[max(box["seconds"] - box["seconds_min"], 0)],
                           [max(box["seconds_max"] - box["seconds"], 0)]],
                     fmt="s", mfc="none", color="C2", capsize=3,
-                    label=f"box rain, width {box.get('width', float('nan')):g}")
+                    label=f"{'periodic ' if dim == 3 else ''}box rain, "
+                          f"width {box.get('width', float('nan')):g}")
     ax.set_xlabel("N (particles)")
     ax.set_ylabel("wall time (s)")
-    ax.set_title("2D heap from a point source: time to build (cf. Fig. 15)")
+    ax.set_title(f"{dim}D heap from a point source: time to build (cf. Fig. 15)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper left", fontsize="small")
     figure.tight_layout()

@@ -5,6 +5,7 @@ import json
 import math
 import os
 import sys
+import warnings
 
 from . import __version__
 from ._atomic import atomic_open
@@ -145,11 +146,13 @@ def _add_run_options(parser, default_output):
                         help="deposit onto the packing in FILE (same container)")
     parser.add_argument("--max-events", type=_count, default=None,
                         help="bound on the falls and rolls of one particle")
+    parser.add_argument("--dim", type=int, choices=(2, 3), default=None,
+                        help="2 (disks, default) or 3 (spheres); with --onto: the file's")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
 
 
 def _run_deposition(args, container, sizes, source):
-    from .engine.simulation import DEFAULT_MAX_EVENTS, Simulation
+    from .engine.simulation import DEFAULT_MAX_EVENTS, ApollonianWarning, Simulation
     from .packing import load
 
     n = 100_000 if args.count is None else args.count
@@ -158,19 +161,38 @@ def _run_deposition(args, container, sizes, source):
     if png:
         _check_writable(png, picture=True, avoid=(args.output, args.onto))
     base = load(args.onto) if args.onto else None
-    if base is not None and base.container != container:
+    dim = args.dim
+    if base is not None:
+        if dim is not None and dim != base.dim:
+            raise ConfigurationError(f"{args.onto} is a {base.dim}D packing, not {dim}D")
+        dim = base.dim
+    dim = dim or 2
+    if dim == 2 and getattr(args, "depth", None) is not None:
+        raise ConfigurationError("--depth is for 3D boxes (--dim 3)")
+    if dim == 2 and args.source_y is not None:
+        raise ConfigurationError("--source-y is for 3D deposits (--dim 3)")
+    container = container.for_dim(dim)
+    if base is not None and base.container.for_dim(dim) != container:
         raise ConfigurationError(
             f"{args.onto} was made in {base.container!r}, not {container!r}")
-    sim = Simulation(container, seed=args.seed, packing=base)
-    sim.deposit(n, sizes, source, progress=not args.quiet and sys.stderr.isatty(),
-                max_events=DEFAULT_MAX_EVENTS if args.max_events is None else args.max_events)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ApollonianWarning)
+        sim = Simulation(container, seed=args.seed, packing=base, dim=dim)
+        sim.deposit(n, sizes, source, progress=not args.quiet and sys.stderr.isatty(),
+                    max_events=DEFAULT_MAX_EVENTS if args.max_events is None
+                    else args.max_events)
+    for warning in caught:  # one line each, not a Python warning dump
+        print(f"btr: note: {warning.message}", file=sys.stderr)
     packing = sim.packing
     packing.save(args.output)
     if png:
-        from .pictures import render
+        from .pictures import render, render3d
 
         try:
-            render(packing, png, color_by="radius")
+            if dim == 3:
+                render3d(packing, png, color_by="height")
+            else:
+                render(packing, png, color_by="radius")
         except BaseException:
             os.unlink(args.output)  # all or nothing
             raise
@@ -186,7 +208,8 @@ def cmd_heap(args):
     from .sources import PointSource
 
     sizes = _sizes(args, EqualMassPerRadius(0.5, 1.0))
-    return _run_deposition(args, OpenFloor(), sizes, PointSource(args.source_x))
+    return _run_deposition(args, OpenFloor(), sizes,
+                           PointSource(args.source_x, args.source_y or 0.0))
 
 
 def cmd_box(args):
@@ -195,15 +218,26 @@ def cmd_box(args):
     from .sources import PointSource, UniformRain
 
     width = args.width
-    if width is None and args.onto:
+    depth = args.depth
+    dim = args.dim
+    if args.onto:
         from .packing import load
 
-        width = load(args.onto).container.width
+        existing = load(args.onto)
+        dim = existing.dim
+        if width is None:
+            width = existing.container.width
+            depth = existing.container.depth if depth is None else depth
     if width is None:
         raise ConfigurationError("--width is required")
-    container = PeriodicBox(width) if args.periodic else Box(width)
+    container = PeriodicBox(width, depth) if args.periodic else Box(width, depth)
     sizes = _sizes(args, Monodisperse(1.0))
-    source = PointSource(args.source_x) if args.source_x is not None else UniformRain()
+    if args.source_x is not None or args.source_y is not None:
+        middle = 0.5 * (depth if depth is not None else width) if dim == 3 else 0.0
+        source = PointSource(0.5 * width if args.source_x is None else args.source_x,
+                             middle if args.source_y is None else args.source_y)
+    else:
+        source = UniformRain()
     return _run_deposition(args, container, sizes, source)
 
 
@@ -307,25 +341,47 @@ def cmd_analyze(args):
 
 def cmd_render(args):
     from .packing import load
-    from .pictures import render
+    from .pictures import render, render3d
 
     packing = load(args.file)
     if args.output is None and not args.movie:
         raise ConfigurationError("give -o OUT (a picture) and/or --movie OUT.gif")
+    if packing.dim == 3:
+        for given, option in ((args.movie, "--movie"), (args.surface, "--surface"),
+                              (args.window, "--window"), (args.closeup, "--closeup")):
+            if given:
+                raise ConfigurationError(f"{option} is for 2D packings")
+    else:
+        if args.color_by == "height":
+            raise ConfigurationError("--color-by height is for 3D packings")
+        for given, option in ((args.view, "--view"), (args.slice_y, "--slice-y"),
+                              (args.elevation, "--elevation"), (args.azimuth, "--azimuth")):
+            if given is not None:
+                raise ConfigurationError(f"{option} is for 3D packings")
     if args.output is not None:
         _check_writable(args.output, picture=True, avoid=(args.file, args.movie))
+    if packing.dim == 3:
+        render3d(packing, args.output, view=args.view or "perspective",
+                 color_by=args.color_by or "height",
+                 elevation_deg=25.0 if args.elevation is None else args.elevation,
+                 azimuth_deg=-60.0 if args.azimuth is None else args.azimuth,
+                 slice_y=args.slice_y, width_px=args.width_px)
+        if not args.quiet:
+            print(f"wrote {args.output}")
+        return 0
+    color_by = args.color_by or "radius"
     if args.movie:
         from .pictures import movie
 
         _check_writable(args.movie, avoid=(args.file,))
         frames = movie(packing, args.movie, frames=args.frames, fps=args.fps,
-                       color_by="order" if args.color_by == "order" else "radius")
+                       color_by="order" if color_by == "order" else "radius")
         if not args.quiet:
             print(f"wrote {args.movie} ({frames} frames)")
         if args.output is None:
             return 0
     try:
-        render(packing, args.output, color_by=args.color_by, highlight_surface=args.surface,
+        render(packing, args.output, color_by=color_by, highlight_surface=args.surface,
                window=args.window, closeups=args.closeup or None, width_px=args.width_px)
     except BaseException:
         if args.movie and os.path.exists(args.movie):
@@ -401,7 +457,7 @@ def cmd_bench(args):
         _check_writable(args.png, picture=True)
     result = bench.run_benchmark(max_n=args.max_n, min_n=args.min_n, repeats=args.repeats,
                                  box_n=args.box_n, box_width=args.box_width, seed=args.seed,
-                                 measure_compile=not args.no_compile, log=log)
+                                 measure_compile=not args.no_compile, log=log, dim=args.dim)
     if args.png:
         bench.write_plot(result, args.png)
     if args.json:
@@ -421,6 +477,7 @@ def build_parser():
                           description="A 2D heap poured from a point source on an open floor.")
     _add_run_options(heap, "heap.npz")
     heap.add_argument("--source-x", type=_real, default=0.0, help="abscissa of the source")
+    heap.add_argument("--source-y", type=_real, default=None, help="y of the source (3D)")
     _add_size_options(heap, "default: the paper's eq. (1) in [0.5, 1]")
     heap.set_defaults(func=cmd_heap)
 
@@ -429,9 +486,14 @@ def build_parser():
                                      "or periodic with --periodic.")
     _add_run_options(box, "box.npz")
     box.add_argument("--width", type=_positive, help="box width (required unless --onto)")
-    box.add_argument("--periodic", action="store_true", help="periodic in x instead of walls")
+    box.add_argument("--depth", type=_positive, default=None,
+                     help="3D: distance between the y walls (default: the width)")
+    box.add_argument("--periodic", action="store_true",
+                     help="periodic in x (and y in 3D) instead of walls")
     box.add_argument("--source-x", type=_real, default=None,
                      help="pour from a point source at this x instead of uniform rain")
+    box.add_argument("--source-y", type=_real, default=None,
+                     help="3D: y of the point source (default: the middle)")
     _add_size_options(box, "default: radius 1")
     box.set_defaults(func=cmd_box)
 
@@ -460,15 +522,25 @@ def build_parser():
                                         "with ffmpeg)")
     render.add_argument("--frames", type=_count, default=60, help="movie frames (default 60)")
     render.add_argument("--fps", type=_count, default=12, help="movie frames per second")
-    render.add_argument("--color-by", choices=("radius", "order", "none"), default="radius")
+    render.add_argument("--color-by", choices=("radius", "order", "height", "none"),
+                        default=None,
+                        help="colours (default: radius for 2D, height for 3D; height is 3D only)")
     render.add_argument("--surface", action="store_true",
-                        help="fill the surface particles, outline the rest (paper Fig. 6)")
+                        help="fill the surface particles, outline the rest (paper Fig. 6; 2D)")
     render.add_argument("--window", type=_window,
                         help="draw only x0,x1,y0,y1 (write --window=-5,5,0,10 when x0 < 0)")
     render.add_argument("--closeup", type=_window, action="append",
                         help="add a close-up panel x0,x1,y0,y1 (repeatable, paper Fig. 8; "
                              "write --closeup=-5,5,0,10 when x0 < 0)")
     render.add_argument("--width-px", type=_count, default=1600, help="picture width in pixels")
+    render.add_argument("--view", choices=("perspective", "orthographic"), default=None,
+                        help="3D camera (default perspective)")
+    render.add_argument("--slice-y", type=_real, default=None, metavar="Y",
+                        help="3D: add a panel with the vertical slice at y = Y")
+    render.add_argument("--elevation", type=_real, default=None, metavar="DEG",
+                        help="3D: camera elevation above the horizontal, 0 to 90 (default 25)")
+    render.add_argument("--azimuth", type=_real, default=None, metavar="DEG",
+                        help="3D: camera azimuth from +x towards +y (default -60)")
     render.add_argument("-q", "--quiet", action="store_true")
     render.set_defaults(func=cmd_render)
 
@@ -501,7 +573,12 @@ def build_parser():
     bench.add_argument("--repeats", type=_count, default=3, help="runs per size (median)")
     bench.add_argument("--box-n", type=_count, default=1_000_000,
                        help="particles rained into the box (0: skip)")
-    bench.add_argument("--box-width", type=_positive, default=1e4)
+    bench.add_argument("--box-width", type=_positive, default=None,
+                       help="2D: box width (default 1e4); 3D: periodic box width in "
+                            "diameters (default 100)")
+    bench.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                       help="2D heaps and box (default), or 3D heaps, periodic box and the "
+                            "reference case of 1e5 spheres in a box 50 wide")
     bench.add_argument("--seed", type=_seed, default=1)
     bench.add_argument("--png", default="bench.png", help="log-log plot (default bench.png)")
     bench.add_argument("--no-compile", action="store_true",

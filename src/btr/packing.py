@@ -20,6 +20,7 @@ import os
 import numpy as np
 
 from ._atomic import atomic_open
+from .backend import codes
 from .containers import container_from_dict
 from .errors import PackingFileError
 
@@ -55,8 +56,10 @@ class Packing:
         if not (np.all(np.isfinite(self._radii)) and np.all(self._radii > 0)
                 and np.all(np.isfinite(self._positions))):
             raise PackingFileError("radii must be finite and positive, positions finite")
-        if self._supports.size and (self._supports.max() >= n or self._supports.min() < -4):
-            raise PackingFileError("supports must be particle indices < N or markers -1..-4")
+        if self._supports.size and (self._supports.max() >= n
+                                    or self._supports.min() < codes.LOWEST_MARKER):
+            raise PackingFileError(
+                f"supports must be particle indices < N or markers -1..{codes.LOWEST_MARKER}")
         if surface is None:
             surface = np.zeros(n, dtype=bool)
         self._surface = np.ascontiguousarray(surface, dtype=bool)

@@ -1,7 +1,8 @@
 """Sources: where each new particle enters, above everything, before it falls.
 
-A source turns the radii of the new particles into insertion abscissae
-(shape ``(n,)``) in the user's frame.
+A source turns the radii of the new particles into insertion points in the
+user's frame: abscissae of shape ``(n,)`` in 2D, horizontal positions
+``(x, y)`` of shape ``(n, 2)`` in 3D.
 """
 import abc
 
@@ -18,8 +19,9 @@ class Source(abc.ABC):
     kind = ""
 
     @abc.abstractmethod
-    def sample(self, radii, container, rng):
-        """Insertion x of particles with the given ``radii`` (shape ``(n,)``)."""
+    def sample(self, radii, container, rng, dim=2):
+        """Insertion points of particles with the given ``radii`` (shape
+        ``(n,)``): ``(n,)`` abscissae for ``dim == 2``, ``(n, 2)`` for 3."""
 
     @abc.abstractmethod
     def to_dict(self):
@@ -34,97 +36,156 @@ class Source(abc.ABC):
         return f"{type(self).__name__}({args})"
 
 
+def _fit(points, radii, container, dim):
+    """Points clipped into a box (a particle of radius R stays R from the
+    walls) or folded into a periodic cell; ``points`` is (n,) or (n, 2)."""
+    if not isinstance(container, (Box, PeriodicBox)):
+        return points
+    container = container.for_dim(dim)
+    extents = [container.width] if dim == 2 else [container.width, container.depth]
+    points = np.array(points, dtype=float)
+    columns = points.reshape(points.shape[0], -1)
+    for axis, extent in enumerate(extents):
+        if isinstance(container, Box):
+            columns[:, axis] = np.clip(columns[:, axis], radii, extent - radii)
+        else:
+            columns[:, axis] = np.mod(columns[:, axis], extent)
+            columns[columns[:, axis] >= extent, axis] = 0.0  # mod's round-off
+    return points
+
+
 class PointSource(Source):
-    """Every particle enters at the same abscissa ``x`` (the paper's heap).
+    """Every particle enters at the same point (the paper's heap): abscissa
+    ``x`` in 2D, ``(x, y)`` in 3D.
 
     In a :class:`~btr.containers.Box` the point is clipped to [R, width - R]
-    for a particle of radius R, so a source at a wall pours along it.
+    (and [R, depth - R]) for a particle of radius R, so a source at a wall
+    pours along it.
     """
 
     kind = "point"
 
-    def __init__(self, x=0.0):
+    def __init__(self, x=0.0, y=0.0):
         self.x = finite(x, "source x")
+        self.y = finite(y, "source y")
 
-    def sample(self, radii, container, rng):
-        x = np.full(radii.shape, self.x)
-        if isinstance(container, Box):
-            x = np.clip(x, radii, container.width - radii)
-        elif isinstance(container, PeriodicBox):
-            x = np.mod(x, container.width)
-        return x
+    def sample(self, radii, container, rng, dim=2):
+        if dim == 2:
+            points = np.full(radii.shape, self.x)
+        else:
+            points = np.empty((radii.shape[0], 2))
+            points[:, 0] = self.x
+            points[:, 1] = self.y
+        return _fit(points, radii, container, dim)
 
     def reference_x(self):
         return self.x
 
     def to_dict(self):
-        return {"kind": self.kind, "x": self.x}
+        out = {"kind": self.kind, "x": self.x}
+        if self.y != 0.0:
+            out["y"] = self.y
+        return out
+
+
+def _interval(span, name):
+    if span is None:
+        return None
+    try:
+        lo, hi = (finite(v, name) for v in span)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{name} must be a pair (min, max), got {span!r}") from None
+    if not lo < hi:
+        raise ConfigurationError(f"{name} must satisfy min < max, got {span!r}")
+    return (lo, hi)
 
 
 class UniformRain(Source):
     """Insertion points uniform over the container.
 
-    In a box a particle of radius R enters uniformly in [R, width - R]; in a
-    periodic box uniformly in [0, width). On an open floor the interval
-    ``span = (x_min, x_max)`` must be given.
+    In a box a particle of radius R enters uniformly in [R, width - R] (and
+    [R, depth - R] in 3D); in a periodic box uniformly over the cell. On an
+    open floor the interval ``span = (x_min, x_max)`` must be given; in 3D
+    ``span_y`` (default: the same as ``span``) bounds y.
     """
 
     kind = "rain"
 
-    def __init__(self, span=None):
-        if span is not None:
-            lo, hi = (finite(v, "rain span") for v in span)
-            if not lo < hi:
-                raise ConfigurationError(f"rain span must satisfy x_min < x_max, got {span!r}")
-            span = (lo, hi)
-        self.span = span
+    def __init__(self, span=None, span_y=None):
+        self.span = _interval(span, "rain span")
+        self.span_y = _interval(span_y, "rain span_y")
+        if self.span_y is not None and self.span is None:
+            raise ConfigurationError("rain span_y needs a span for x as well")
 
-    def sample(self, radii, container, rng):
-        u = rng.random(radii.shape)
-        if isinstance(container, Box):
-            return radii + u * (container.width - 2.0 * radii)
-        if isinstance(container, PeriodicBox):
-            return u * container.width
+    def sample(self, radii, container, rng, dim=2):
+        u = rng.random(radii.shape if dim == 2 else (radii.shape[0], 2))
+        if isinstance(container, (Box, PeriodicBox)):
+            container = container.for_dim(dim)
+            extents = np.array([container.width] if dim == 2
+                               else [container.width, container.depth])
+            if isinstance(container, PeriodicBox):
+                return _fit(u * extents, radii, container, dim)
+            inset = radii if dim == 2 else radii[:, None]
+            return inset + u * (extents - 2.0 * inset)
         if self.span is None:
             raise ConfigurationError("uniform rain on an open floor needs a span (x_min, x_max)")
-        return self.span[0] + u * (self.span[1] - self.span[0])
+        if dim == 2:
+            return self.span[0] + u * (self.span[1] - self.span[0])
+        span_y = self.span_y or self.span
+        lo = np.array([self.span[0], span_y[0]])
+        hi = np.array([self.span[1], span_y[1]])
+        return lo + u * (hi - lo)
 
     def reference_x(self):
         return 0.0 if self.span is None else 0.5 * (self.span[0] + self.span[1])
 
     def to_dict(self):
-        return {"kind": self.kind, "span": None if self.span is None else list(self.span)}
+        out = {"kind": self.kind, "span": None if self.span is None else list(self.span)}
+        if self.span_y is not None:
+            out["span_y"] = list(self.span_y)
+        return out
 
 
 class InsertionPoints(Source):
-    """Explicit insertion abscissae, one per particle, in deposition order."""
+    """Explicit insertion points, one per particle, in deposition order:
+    abscissae ``(n,)`` in 2D, ``(n, 2)`` horizontal positions in 3D."""
 
     kind = "points"
 
     def __init__(self, x):
-        x = np.asarray(x, dtype=float).ravel()
-        if x.size == 0 or not np.all(np.isfinite(x)):
-            raise ConfigurationError("insertion points must be a non-empty array of finite numbers")
+        try:
+            x = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigurationError("insertion points must be numbers") from None
+        if x.ndim == 2 and x.shape[1] == 1:
+            x = x.ravel()
+        if x.size == 0 or not np.all(np.isfinite(x)) or x.ndim not in (1, 2) \
+                or (x.ndim == 2 and x.shape[1] != 2):
+            raise ConfigurationError(
+                "insertion points must be a non-empty array of finite numbers, "
+                "shape (n,) in 2D or (n, 2) in 3D")
         self.x = x
 
-    def sample(self, radii, container, rng):
-        if radii.size != self.x.size:
+    def sample(self, radii, container, rng, dim=2):
+        if self.x.ndim != dim - 1:
             raise ConfigurationError(
-                f"{self.x.size} insertion points given for {radii.size} particles")
-        x = self.x.copy()
+                f"{dim}D deposition needs insertion points of shape "
+                f"{'(n,)' if dim == 2 else '(n, 2)'}, got {self.x.shape}")
+        if radii.size != self.x.shape[0]:
+            raise ConfigurationError(
+                f"{self.x.shape[0]} insertion points given for {radii.size} particles")
         if isinstance(container, Box):
-            bad = (x < radii) | (x > container.width - radii)
-            if np.any(bad):
-                i = int(np.flatnonzero(bad)[0])
+            fitted = _fit(self.x, radii, container, dim)
+            bad = np.flatnonzero(np.any((fitted != self.x).reshape(radii.size, -1), axis=1))
+            if bad.size:
+                i = int(bad[0])
                 raise ConfigurationError(
-                    f"insertion point {i} (x={x[i]:g}) puts a particle of radius "
-                    f"{radii[i]:g} through a wall of the box [0, {container.width:g}]")
-        elif isinstance(container, PeriodicBox):
-            x = np.mod(x, container.width)
-        return x
+                    f"insertion point {i} ({self.x[i]}) puts a particle of radius "
+                    f"{radii[i]:g} through a wall of the box")
+        return _fit(self.x, radii, container, dim)
 
     def reference_x(self):
-        return float(np.median(self.x))
+        return float(np.median(self.x.reshape(self.x.shape[0], -1)[:, 0]))
 
     def to_dict(self):
         return {"kind": self.kind, "x": self.x.tolist()}
@@ -137,9 +198,9 @@ def source_from_dict(data):
     kind = data.get("kind")
     try:
         if kind == "point":
-            return PointSource(data.get("x", 0.0))
+            return PointSource(data.get("x", 0.0), data.get("y", 0.0))
         if kind == "rain":
-            return UniformRain(data.get("span"))
+            return UniformRain(data.get("span"), data.get("span_y"))
         if kind == "points":
             return InsertionPoints(data["x"])
     except KeyError as missing:

@@ -7,11 +7,16 @@ from .windows import bulk_window
 
 
 class Contacts:
-    """Contacts per particle.
+    """Contacts per particle (disks in 2D, spheres in 3D).
+
+    Boundary contacts are the floor and the walls of a box (x walls; in 3D
+    also the y walls).
 
     Args:
         tol: relative gap tolerance for a geometric contact.
-        window: ``(x0, x1, y0, y1)`` of the bulk; default :func:`bulk_window`.
+        window: ``(x0, x1, y0, y1)`` of the bulk (3D: ``(x0, x1, y0, y1, z0,
+            z1)``); default :func:`bulk_window`. Bulk particles are those
+            whose centre lies in the window.
     """
 
     def __init__(self, tol=1e-7, window=None):
@@ -28,10 +33,16 @@ class Contacts:
         self._pairs = np.stack([i, j], axis=1)
         counts = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
         boundary = np.abs(positions[:, -1] - radii) <= self.tol * radii
-        if isinstance(packing.container, Box):
-            x = positions[:, 0]
-            boundary = boundary.astype(int) + (np.abs(x - radii) <= self.tol * radii) + (
-                np.abs(packing.container.width - x - radii) <= self.tol * radii)
+        container = packing.container.for_dim(packing.dim)
+        if isinstance(container, Box):
+            boundary = boundary.astype(int)
+            walls = [(0, container.width)]
+            if packing.dim == 3:
+                walls.append((1, container.depth))
+            for axis, extent in walls:
+                x = positions[:, axis]
+                boundary = boundary + (np.abs(x - radii) <= self.tol * radii) + (
+                    np.abs(extent - x - radii) <= self.tol * radii)
         self._counts = counts
         self._with_boundaries = counts + boundary
         supports = packing.supports
@@ -43,9 +54,11 @@ class Contacts:
         if window is None:
             self._bulk = np.zeros(n, dtype=bool)
         else:
-            x0, x1, y0, y1 = window
-            self._bulk = ((positions[:, 0] >= x0) & (positions[:, 0] <= x1)
-                          & (positions[:, -1] >= y0) & (positions[:, -1] <= y1))
+            # window: (lo, hi) per axis, vertical last; centres inside count
+            self._bulk = np.ones(n, dtype=bool)
+            for axis in range(packing.dim):
+                lo, hi = window[2 * axis], window[2 * axis + 1]
+                self._bulk &= (positions[:, axis] >= lo) & (positions[:, axis] <= hi)
         return self
 
     @property

@@ -1,8 +1,8 @@
-"""Area fraction of disks in a window and along the height."""
+"""Area fraction of disks (2D) or volume fraction of spheres (3D) in a
+window and along the height."""
 import numpy as np
 
-from ..errors import ConfigurationError
-from .geometry import disk_rectangle_area
+from .geometry import disk_rectangle_area, sphere_box_volume, sphere_slab_volume
 from .windows import bulk_window
 
 
@@ -11,6 +11,8 @@ def _with_periodic_images(packing):
     radii = np.asarray(packing.radii, dtype=float)
     if packing.container.kind != "periodic":
         return positions, radii
+    if packing.dim == 3:
+        return _with_periodic_images_3d(packing, positions, radii)
     width = float(packing.container.width)
     near_low = positions[:, 0] < radii
     near_high = positions[:, 0] > width - radii
@@ -20,12 +22,53 @@ def _with_periodic_images(packing):
             np.concatenate([radii, radii[near_low], radii[near_high]]))
 
 
+def _with_periodic_images_3d(packing, positions, radii):
+    """The spheres and their images in x and y (edges and corners) that
+    reach into the cell [0, width) x [0, depth)."""
+    container = packing.container.for_dim(3)
+    periods = (float(container.width), float(container.depth))
+    shifts = []  # per axis: which of -1, 0, +1 periods each sphere needs
+    for axis, period in enumerate(periods):
+        coordinate = positions[:, axis]
+        shifts.append({0: np.ones(radii.size, dtype=bool),
+                       1: coordinate < radii,              # copy at + period
+                       -1: coordinate > period - radii})   # copy at - period
+    out_positions, out_radii = [], []
+    for sx, mask_x in shifts[0].items():
+        for sy, mask_y in shifts[1].items():
+            mask = mask_x & mask_y
+            image = positions[mask].copy()
+            image[:, 0] += sx * periods[0]
+            image[:, 1] += sy * periods[1]
+            out_positions.append(image)
+            out_radii.append(radii[mask])
+    return np.concatenate(out_positions), np.concatenate(out_radii)
+
+
+def _full_periodic_section(packing, lateral):
+    """True when ``lateral`` = (x0, x1, y0, y1) is the whole periodic cell."""
+    if packing.container.kind != "periodic":
+        return False
+    container = packing.container.for_dim(3)
+    cell = (0.0, float(container.width), 0.0, float(container.depth))
+    return all(abs(a - b) <= 1e-12 * max(1.0, abs(b)) for a, b in zip(lateral, cell))
+
+
 class PackingFraction:
-    """Fraction of a window's area covered by disks (exact disk-rectangle
-    areas; periodic images included).
+    """Fraction of a window covered by the particles: the area fraction of
+    disks in 2D (exact disk-rectangle areas), the volume fraction of spheres
+    in 3D; periodic images included.
+
+    3D: when the window spans the whole cross-section of a periodic box the
+    exact slab volumes of the spheres are summed (spherical caps); otherwise
+    each sphere's volume inside the window is the z integral of exact disk-
+    rectangle areas (:func:`~btr.analysis.geometry.sphere_box_volume`,
+    accurate to far better than 1e-6 of a packing fraction; exact for
+    spheres not cut by the window's vertical sides).
 
     Args:
-        window: ``(x0, x1, y0, y1)``; default :func:`bulk_window`.
+        window: ``(x0, x1, y0, y1)`` in 2D, ``(x0, x1, y0, y1, z0, z1)`` in
+            3D; default :func:`bulk_window`.
         slab: thickness of the horizontal slabs of the height profile
             (default: one largest diameter).
     """
@@ -37,9 +80,11 @@ class PackingFraction:
         self._profile = None
 
     def compute(self, packing):
-        """Fraction in the window and the profile over the window's width; returns self."""
-        if packing.dim != 2:
-            raise ConfigurationError("PackingFraction handles 2D packings")
+        """Fraction in the window and the profile over the window's width
+        (3D: its cross-section); returns self."""
+        self._used_dim = packing.dim
+        if packing.dim == 3:
+            return self._compute_3d(packing)
         window = self.window if self.window is not None else bulk_window(packing)
         self._used_window = window
         positions, radii = _with_periodic_images(packing)
@@ -73,19 +118,67 @@ class PackingFraction:
         self._profile = (0.5 * (edges[:-1] + edges[1:]), profile)
         return self
 
+    def _compute_3d(self, packing):
+        window = self.window if self.window is not None else bulk_window(packing)
+        self._used_window = window
+        container = packing.container.for_dim(3)
+        if window is not None:
+            lateral = tuple(float(v) for v in window[:4])
+        elif container.width is not None:
+            lateral = (0.0, float(container.width), 0.0, float(container.depth))
+        else:
+            lo = packing.positions[:, :2] - packing.radii[:, None]
+            hi = packing.positions[:, :2] + packing.radii[:, None]
+            lateral = (float(lo[:, 0].min()), float(hi[:, 0].max()),
+                       float(lo[:, 1].min()), float(hi[:, 1].max()))
+        if _full_periodic_section(packing, lateral):
+            positions = np.asarray(packing.positions, dtype=float)
+            radii = np.asarray(packing.radii, dtype=float)
+
+            def volume(near, z0, z1):
+                return sphere_slab_volume(positions[near, 2], radii[near], z0, z1).sum()
+        else:
+            positions, radii = _with_periodic_images(packing)
+
+            def volume(near, z0, z1):
+                return sphere_box_volume(positions[near], radii[near], *lateral, z0, z1).sum()
+        x0, x1, y0, y1 = lateral
+        section = (x1 - x0) * (y1 - y0)
+        order = np.argsort(positions[:, 2], kind="stable")
+        heights = positions[order, 2]
+        largest = float(radii.max())
+
+        def fraction(z0, z1):
+            # spheres sorted by height: read only those that can reach the slab
+            first, last = np.searchsorted(heights, [z0 - largest, z1 + largest])
+            return volume(order[first:last], z0, z1) / (section * (z1 - z0))
+
+        if window is None:
+            self._fraction = float("nan")
+        else:
+            self._fraction = float(fraction(float(window[4]), float(window[5])))
+        slab = self.slab or 2.0 * float(packing.radii.max())
+        top = float((packing.positions[:, -1] + packing.radii).max())
+        edges = np.arange(0.0, top + slab, slab)
+        profile = np.array([fraction(edges[k], edges[k + 1]) for k in range(edges.size - 1)])
+        self._profile = (0.5 * (edges[:-1] + edges[1:]), profile)
+        return self
+
     @property
     def fraction(self):
-        """Area fraction in the window (NaN when there is no bulk window)."""
+        """Area (2D) or volume (3D) fraction in the window (NaN when there is
+        no bulk window)."""
         return self._fraction
 
     @property
     def used_window(self):
-        """The window actually used ``(x0, x1, y0, y1)`` or None."""
+        """The window actually used (``(x0, x1, y0, y1)``, 3D ``(x0, x1, y0,
+        y1, z0, z1)``) or None."""
         return self._used_window
 
     @property
     def profile(self):
-        """(slab centre heights, area fraction per slab)."""
+        """(slab centre heights, fraction per slab)."""
         return self._profile
 
     def plot(self, ax=None):
@@ -96,6 +189,6 @@ class PackingFraction:
             ax = Figure().subplots()
         heights, values = self._profile
         ax.plot(values, heights)
-        ax.set_xlabel("area fraction")
+        ax.set_xlabel("area fraction" if self._used_dim == 2 else "volume fraction")
         ax.set_ylabel("height")
         return ax

@@ -8,6 +8,7 @@ from .heap_shape import HeapShape
 from .packing_fraction import PackingFraction
 from .segregation import Segregation
 from .surface import SurfaceHeight
+from .windows import bulk_window
 
 #: spectral anisotropy this many times that of the shuffled sizes counts as
 #: stratification. A heuristic: in our runs 50:50 bidisperse heaps of 4e4 to
@@ -39,13 +40,54 @@ def flank_regions(shape, rmax):
     return regions
 
 
+def _bulk(packing):
+    """(PackingFraction, Contacts) computed in the same bulk window."""
+    window = bulk_window(packing)
+    return (PackingFraction(window=window).compute(packing),
+            Contacts(window=window).compute(packing))
+
+
+def bulk_summary(packing):
+    """The bulk figures of ``btr info``, for 2D and 3D packings.
+
+    Returns:
+        dict with ``bulk_window`` (:func:`~btr.analysis.bulk_window`: a
+        rectangle in 2D, a box ``(x0, x1, y0, y1, z0, z1)`` in 3D, or None),
+        ``packing_fraction_bulk`` (area / volume fraction in it),
+        ``mean_contacts`` (particle-particle contacts over all particles),
+        ``mean_contacts_bulk`` (contacts including floor and walls of the
+        particles centred in the window) and ``mean_support_links_bulk``
+        (degree in the recorded support network, same particles). Values
+        that are not finite (no bulk window) are None; for an empty packing
+        every value is None.
+    """
+    keys = ("bulk_window", "packing_fraction_bulk", "mean_contacts", "mean_contacts_bulk",
+            "mean_support_links_bulk")
+    if packing.n == 0:
+        return dict.fromkeys(keys)
+    fraction, contacts = _bulk(packing)
+    return {"bulk_window": fraction.used_window,
+            "packing_fraction_bulk": _finite(fraction.fraction),
+            "mean_contacts": _finite(contacts.mean),
+            "mean_contacts_bulk": _finite(contacts.mean_bulk),
+            "mean_support_links_bulk": _finite(contacts.mean_support_links_bulk)}
+
+
 def analyze(packing):
-    """A JSON-ready dict of the analyses that apply to ``packing``."""
+    """A JSON-ready dict of the analyses that apply to ``packing``.
+
+    Always ``n``, ``dim``, ``container``; for a non-empty packing
+    ``bulk_window``, ``packing_fraction_bulk``, ``mean_contacts_bulk``,
+    ``mean_contacts``, ``mean_height``; on an open floor ``height``,
+    ``base_radius``, ``angle_of_repose_deg``. 2D only: the flank angles
+    ``angle_of_repose_left_deg`` / ``_right_deg`` and, for mixtures,
+    ``small_fraction`` and ``stratification`` (the segregation analyses are
+    two-dimensional); these keys are absent for 3D packings.
+    """
     out = {"n": packing.n, "dim": packing.dim, "container": packing.container.kind}
     if packing.n == 0:
         return out
-    fraction = PackingFraction().compute(packing)
-    contacts = Contacts().compute(packing)
+    fraction, contacts = _bulk(packing)
     out["bulk_window"] = fraction.used_window
     out["packing_fraction_bulk"] = _finite(fraction.fraction)
     out["mean_contacts_bulk"] = _finite(contacts.mean_bulk)
@@ -58,9 +100,10 @@ def analyze(packing):
         out["height"] = shape.height
         out["base_radius"] = shape.base_radius
         out["angle_of_repose_deg"] = _finite(shape.angle_deg)
-        out["angle_of_repose_left_deg"] = _finite(shape.angle_left_deg)
-        out["angle_of_repose_right_deg"] = _finite(shape.angle_right_deg)
-    if packing.radii.min() < packing.radii.max():
+        if packing.dim == 2:
+            out["angle_of_repose_left_deg"] = _finite(shape.angle_left_deg)
+            out["angle_of_repose_right_deg"] = _finite(shape.angle_right_deg)
+    if packing.dim == 2 and packing.radii.min() < packing.radii.max():
         if shape is not None:
             regions = flank_regions(shape, rmax)
         else:
@@ -83,7 +126,9 @@ def analyze(packing):
 
 def plot_report(packing, path):
     """A figure of the analyses (profile and flanks, packing fraction against
-    height, contact distribution, small-fraction map) written to ``path``."""
+    height, contact distribution, small-fraction map) written to ``path``.
+    3D: the surface is a height map (boxes) or h(r) (heaps), and there is no
+    small-fraction map."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -101,7 +146,7 @@ def plot_report(packing, path):
         SurfaceHeight().compute(packing).plot(axes[0, 0])
     PackingFraction().compute(packing).plot(axes[0, 1])
     Contacts().compute(packing).plot(axes[1, 0])
-    if packing.radii.min() < packing.radii.max():
+    if packing.dim == 2 and packing.radii.min() < packing.radii.max():
         Segregation().compute(packing).plot(axes[1, 1])
     else:
         axes[1, 1].set_axis_off()

@@ -1,61 +1,104 @@
-"""Surface height by the paper's strip method (Sec. 5)."""
+"""Surface height by the paper's strip method (Sec. 5), and its 3D
+generalisation on a grid of square cells."""
 import numpy as np
 
 from .._checks import positive_finite
 
 
+def _range(values, extent):
+    """(lo, hi) of a horizontal axis: [0, extent] for a box, else the centres'."""
+    if extent is not None:
+        return 0.0, float(extent)
+    lo, hi = float(values.min()), float(values.max())
+    return lo, hi + 1e-12 * max(1.0, abs(hi))
+
+
+def _cells(values, lo, hi, width):
+    count = max(1, int(np.ceil((hi - lo) / width)))
+    index = np.clip(((values - lo) / width).astype(np.int64), 0, count - 1)
+    return count, index, lo + (np.arange(count) + 0.5) * width
+
+
 class SurfaceHeight:
-    """Cut the packing into vertical strips; the height of a strip is the top
-    ``y + R`` of the highest particle whose centre lies in it.
+    """Cut the packing into vertical strips (2D) or square columns (3D); the
+    height of a strip is the top ``z + R`` of the highest particle whose
+    centre lies in it.
+
+    The strips (columns) cover [0, width] (x [0, depth] in 3D) for a box or
+    periodic box, else the range of the centres.
 
     Args:
-        strip_width: strip width (length units); default: the largest diameter.
+        strip_width: strip width (3D: side of the columns; length units);
+            default: the largest diameter.
     """
 
     def __init__(self, strip_width=None):
         self.strip_width = None if strip_width is None else positive_finite(
             strip_width, "strip width")
-        self._x = self._heights = None
+        self._x = self._y = self._heights = None
 
     def compute(self, packing):
-        """Heights of the strips covering the packing; returns self."""
+        """Heights of the strips (columns) covering the packing; returns self."""
         x = packing.positions[:, 0]
         top = packing.positions[:, -1] + packing.radii
         width = self.strip_width or 2.0 * float(packing.radii.max())
-        if packing.container.width is not None:
-            lo, hi = 0.0, float(packing.container.width)
+        container = packing.container.for_dim(packing.dim)
+        count, index, self._x = _cells(x, *_range(x, container.width), width)
+        if packing.dim == 3:
+            y = packing.positions[:, 1]
+            count_y, index_y, self._y = _cells(y, *_range(y, container.depth), width)
+            heights = np.full((count, count_y), np.nan)
+            np.fmax.at(heights, (index, index_y), top)
         else:
-            lo, hi = float(x.min()), float(x.max()) + 1e-12 * max(1.0, abs(float(x.max())))
-        count = max(1, int(np.ceil((hi - lo) / width)))
-        index = np.clip(((x - lo) / width).astype(np.int64), 0, count - 1)
-        heights = np.full(count, np.nan)
-        np.fmax.at(heights, index, top)
-        self._x = lo + (np.arange(count) + 0.5) * width
+            self._y = None
+            heights = np.full(count, np.nan)
+            np.fmax.at(heights, index, top)
         self._heights = heights
         self._used_width = width
         return self
 
     @property
     def x(self):
-        """Strip centres, ``(S,)``."""
+        """Strip (column) centres along x, ``(S,)``."""
         return self._x
 
     @property
+    def y(self):
+        """3D: column centres along y, ``(Sy,)``; None in 2D."""
+        return self._y
+
+    @property
     def heights(self):
-        """Height of each strip (NaN for an empty strip), ``(S,)``."""
+        """Height of each strip (NaN for an empty strip), ``(S,)``; in 3D of
+        each column, ``(S, Sy)``."""
         return self._heights
 
     @property
+    def cell(self):
+        """The strip width (column side) used."""
+        return self._used_width
+
+    @property
     def mean_height(self):
-        """Mean over the non-empty strips, the paper's <h>."""
+        """Mean over the non-empty strips (columns), the paper's <h>."""
         return float(np.nanmean(self._heights))
 
     def plot(self, ax=None):
-        """Draw h(x); returns the Axes."""
+        """Draw h(x) (3D: a map of h(x, y)); returns the Axes."""
         if ax is None:
             from matplotlib.figure import Figure
 
             ax = Figure().subplots()
+        if self._y is not None:
+            half = 0.5 * self._used_width
+            image = ax.pcolormesh(np.append(self._x - half, self._x[-1] + half),
+                                  np.append(self._y - half, self._y[-1] + half),
+                                  self._heights.T, cmap="viridis")
+            ax.figure.colorbar(image, ax=ax, label="surface height h(x, y)")
+            ax.set_aspect("equal")
+            ax.set_xlabel("x")
+            ax.set_ylabel("y")
+            return ax
         ax.plot(self._x, self._heights, lw=1)
         ax.set_xlabel("x")
         ax.set_ylabel("surface height h(x)")

@@ -1,21 +1,43 @@
 """Where the bulk of a packing is: away from the floor, walls and the top."""
+import math
+
 import numpy as np
 
 from .surface import SurfaceHeight
 
 
 def bulk_window(packing, margin_diameters=5.0):
-    """A rectangle ``(x0, x1, y0, y1)`` inside the bulk, or None if the
-    packing is too small to have one.
+    """A window inside the bulk, or None if the packing is too small to have
+    one: a rectangle ``(x0, x1, y0, y1)`` in 2D (y vertical), a box
+    ``(x0, x1, y0, y1, z0, z1)`` in 3D (z vertical). ``margin`` is
+    ``margin_diameters`` largest diameters.
+
+    2D:
 
     * box / periodic box: the full width (minus ``margin`` at walls), from
       ``margin`` above the floor to ``margin`` below the lowest 10 % of the
       strip heights;
     * open floor (heap): the central 60 % of the base width (centred on the
       median abscissa), up to half the lowest surface height over it.
+
+    3D (surface heights of square columns one largest diameter wide, see
+    :class:`SurfaceHeight`):
+
+    * box / periodic box: the full cross-section (minus ``margin`` at the
+      walls of a box), from ``margin`` above the floor to ``margin`` below the
+      lowest 10 % of the column heights in it;
+    * open floor (heap): the square inscribed in the disk of 60 % of the
+      base radius (the largest horizontal distance of a floor particle's
+      centre from the median centre) around the median centre, up to half
+      the lowest column height over it.
+
+    The lateral extent must exceed two margins (each side in 3D) and the
+    height one margin.
     """
     if packing.n == 0:
         return None
+    if packing.dim == 3:
+        return _bulk_window_3d(packing, margin_diameters)
     margin = margin_diameters * 2.0 * float(packing.radii.max())
     heights = SurfaceHeight().compute(packing)
     strips = heights.x
@@ -43,3 +65,37 @@ def bulk_window(packing, margin_diameters=5.0):
     if x1 - x0 <= 2.0 * margin or y1 - y0 <= margin:
         return None
     return (float(x0), float(x1), float(y0), float(y1))
+
+
+def _bulk_window_3d(packing, margin_diameters):
+    margin = margin_diameters * 2.0 * float(packing.radii.max())
+    surface = SurfaceHeight().compute(packing)
+    cx, cy = np.meshgrid(surface.x, surface.y, indexing="ij")
+    h = surface.heights
+    container = packing.container.for_dim(3)
+    kind = container.kind
+    if kind in ("box", "periodic"):
+        width, depth = float(container.width), float(container.depth)
+        pad = margin if kind == "box" else 0.0
+        x0, x1, y0, y1 = pad, width - pad, pad, depth - pad
+    else:
+        x, y = packing.positions[:, 0], packing.positions[:, 1]
+        centre = (float(np.median(x)), float(np.median(y)))
+        on_floor = packing.positions[:, -1] <= packing.radii * (1 + 1e-9)
+        if not on_floor.any():
+            on_floor = np.ones(packing.n, dtype=bool)
+        base = float(np.hypot(x[on_floor] - centre[0], y[on_floor] - centre[1]).max())
+        half = 0.6 * base / math.sqrt(2.0)
+        x0, x1 = centre[0] - half, centre[0] + half
+        y0, y1 = centre[1] - half, centre[1] + half
+    inside = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1) & np.isfinite(h)
+    if not inside.any():
+        return None
+    if kind in ("box", "periodic"):
+        z1 = float(np.percentile(h[inside], 10)) - margin
+    else:
+        z1 = 0.5 * float(h[inside].min())
+    z0 = margin
+    if x1 - x0 <= 2.0 * margin or y1 - y0 <= 2.0 * margin or z1 - z0 <= margin:
+        return None
+    return (float(x0), float(x1), float(y0), float(y1), float(z0), float(z1))

@@ -9,6 +9,10 @@ NONE = -1
 FLOOR = -2
 WALL_X_LOW = -3
 WALL_X_HIGH = -4
+WALL_Y_LOW = -5  # 3D only
+WALL_Y_HIGH = -6
+#: the most negative marker
+LOWEST_MARKER = WALL_Y_HIGH
 
 # container kinds as the kernels see them
 OPEN = 0
@@ -23,3 +27,4 @@ MAX_EVENTS = 3  # a particle did not come to rest within the event bound
 OVERLAP = 4  # internal consistency guard: an overlap beyond round-off appeared
 TOO_MANY_CONTACTS = 5
 STUCK = 6  # a particle made no progress for many events (a defect of the engine)
+BUFFER_FULL = 7  # the candidate buffer of the 3D kernel is too small

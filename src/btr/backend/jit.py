@@ -3,14 +3,15 @@
 ``fastmath`` stays off: the engine relies on IEEE semantics for its
 tolerance tests (exact ties are the normal case, see the deposition kernel).
 Set ``BTR_BOUNDSCHECK=1`` in the environment to compile every kernel with
-bounds checking (slow; for debugging).
+bounds checking (slow; for debugging), and ``BTR_NO_CACHE=1`` to bypass the
+on-disk cache (needed to inspect the generated code).
 """
 import os
 
 import numba
 
 JIT_OPTIONS = {
-    "cache": True,
+    "cache": os.environ.get("BTR_NO_CACHE", "0") != "1",
     "fastmath": False,
     "error_model": "numpy",
     "boundscheck": os.environ.get("BTR_BOUNDSCHECK", "0") == "1",

@@ -1,5 +1,8 @@
 """The :class:`Simulation`: a container, a seed and the particles deposited
 so far; each :meth:`Simulation.deposit` call adds a batch (a heap, a layer)."""
+import math
+import warnings
+
 import numpy as np
 
 from .. import __version__
@@ -12,6 +15,16 @@ from ..packing import Packing
 from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
 from ..sources import PointSource, Source, UniformRain, source_from_dict
 from .engine2d import Engine2D
+from .engine3d import Engine3D
+
+#: Rmax / Rmin above which a small sphere passes through the gap between
+#: three touching large ones
+APOLLONIAN_RATIO = 3.0 + 2.0 * math.sqrt(3.0)
+
+
+class ApollonianWarning(UserWarning):
+    """The radius ratio exceeds the Apollonian ratio (3D): the run may be slower."""
+
 
 #: default bound on the events (falls and rolls) of one particle
 DEFAULT_MAX_EVENTS = 1_000_000
@@ -21,14 +34,16 @@ MAX_RADIUS = 1e100
 
 
 class Simulation:
-    """Sequential deposition of disks into a container.
+    """Sequential deposition of disks (2D) or spheres (3D) into a container.
 
     Args:
         container: where to deposit (default: :class:`~btr.containers.OpenFloor`).
+            In 3D a box without a depth is square.
         seed: integer seed; the same seed and the same calls give a bitwise
             identical packing.
         packing: an existing :class:`~btr.packing.Packing` to deposit onto
-            (its particles stay where they are).
+            (its particles stay where they are; its dimension is used).
+        dim: 2 (disks, the default) or 3 (spheres).
 
     Example:
         >>> import btr
@@ -39,17 +54,23 @@ class Simulation:
         True
     """
 
-    def __init__(self, container=None, seed=0, packing=None):
+    def __init__(self, container=None, seed=0, packing=None, dim=None):
         container = OpenFloor() if container is None else container
         if not isinstance(container, Container):
             raise ConfigurationError(f"not a container: {container!r}")
+        if dim is None:
+            dim = packing.dim if packing is not None else 2
+        if dim not in (2, 3):
+            raise ConfigurationError(f"dim must be 2 or 3, got {dim!r}")
+        if packing is not None and packing.dim != dim:
+            raise ConfigurationError(f"the packing is {packing.dim}D, not {dim}D")
+        self.dim = dim
+        container = container.for_dim(dim)
         self.container = container
         self.seed = count(seed, "seed")
         self.last_engine = None
         if packing is not None:
-            if packing.dim != 2:
-                raise ConfigurationError("only 2D packings can be continued by the 2D engine")
-            if packing.container != container:
+            if packing.container.for_dim(dim) != container:
                 raise ConfigurationError(
                     f"the packing was made in {packing.container!r}, not {container!r}")
             self._positions = np.array(packing.positions)
@@ -57,9 +78,9 @@ class Simulation:
             self._supports = np.array(packing.supports)
             self._surface = np.array(packing.surface)
         else:
-            self._positions = np.zeros((0, 2))
+            self._positions = np.zeros((0, dim))
             self._radii = np.zeros(0)
-            self._supports = np.zeros((0, 2), dtype=np.int64)
+            self._supports = np.zeros((0, dim), dtype=np.int64)
             self._surface = np.zeros(0, dtype=bool)
         self.initial_count = self._radii.shape[0]
         self._steps = []
@@ -77,7 +98,7 @@ class Simulation:
         """The current :class:`~btr.packing.Packing` (a snapshot)."""
         meta = {
             "btr_version": __version__,
-            "dim": 2,
+            "dim": self.dim,
             "container": self.container.to_dict(),
             "seed": self.seed,
             "initial_count": self.initial_count,
@@ -98,7 +119,7 @@ class Simulation:
         Working relative to the source keeps round-off independent of where
         the user put the heap.
         """
-        if not isinstance(self.container, OpenFloor):
+        if not isinstance(self.container, OpenFloor) or self.dim == 3:
             return 0.0
         return float(source.reference_x())
 
@@ -140,8 +161,8 @@ class Simulation:
             raise ConfigurationError(
                 f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
                 f"neither underflow nor overflow)")
-        insert_x = np.ascontiguousarray(source.sample(new_radii, self.container, rng),
-                                        dtype=np.float64)
+        insert_x = np.ascontiguousarray(
+            source.sample(new_radii, self.container, rng, self.dim), dtype=np.float64)
         step = {"n": n, "sizes": sizes.to_dict(), "source": source.to_dict(),
                 "max_events": max_events}
         if n == 0:
@@ -149,10 +170,15 @@ class Simulation:
             return self
         radii = np.concatenate([self._radii, new_radii])
         rmax = float(radii.max())
-        self.container.check_radius(rmax)
-        origin = self._frame_origin(source)
+        self.container.check_radius(rmax, self.dim)
         first = self.n
         total = first + n
+        if self.dim == 3:
+            self._deposit3d(radii, insert_x, first, total, rmax, engine_seed, max_events,
+                            progress)
+            self._steps.append(step)
+            return self
+        origin = self._frame_origin(source)
         positions = np.zeros((total, 2))
         positions[:first] = self._positions
         positions[:first, 0] -= origin
@@ -178,6 +204,29 @@ class Simulation:
         self._steps.append(step)
         self.last_engine = engine
         return self
+
+    def _deposit3d(self, radii, insert_xy, first, total, rmax, engine_seed, max_events,
+                   progress):
+        ratio = rmax / float(radii.min())
+        if ratio > APOLLONIAN_RATIO:
+            warnings.warn(
+                f"radius ratio {ratio:.3g} exceeds the Apollonian ratio 3 + 2*sqrt(3) = "
+                f"{APOLLONIAN_RATIO:.3f}: small spheres can pass between three touching "
+                f"large ones and reach deep into the packing; the run may be slower",
+                ApollonianWarning, stacklevel=3)
+        positions = np.zeros((total, 3))
+        positions[:first] = self._positions
+        supports = np.full((total, 3), codes.NONE, dtype=np.int64)
+        supports[:first] = self._supports
+        engine = Engine3D(self.container, positions, radii, supports, first, rmax,
+                          engine_seed)
+        self._run(engine, insert_xy, first, total, max_events, progress)
+        self._positions = positions
+        self._radii = radii
+        self._supports = supports
+        # the 3D engine keeps no surface set: no particle is flagged
+        self._surface = np.zeros(total, dtype=bool)
+        self.last_engine = engine
 
     @staticmethod
     def _run(engine, insert_x, first, total, max_events, progress):
@@ -206,7 +255,8 @@ class Simulation:
         from ..containers import container_from_dict
 
         try:
-            sim = cls(container_from_dict(meta["container"]), seed=meta["seed"], packing=base)
+            sim = cls(container_from_dict(meta["container"]), seed=meta["seed"], packing=base,
+                      dim=int(meta.get("dim", 2)))
             for step in meta["steps"]:
                 sim.deposit(step["n"], sizes_from_dict(step["sizes"]),
                             source_from_dict(step["source"]),

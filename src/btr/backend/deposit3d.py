@@ -1,0 +1,940 @@
+"""The 3D Bottom-To-Top Reconstruction kernel (spheres on a floor).
+
+One sphere at a time falls, rolls over fixed spheres and is fixed where it is
+stable. Every motion is a circle or a vertical line, solved in closed form:
+
+* fall: the first contact of a vertical line with the contact spheres
+  (radius ``R + r_i``) of the candidates, or the floor;
+* roll on one sphere ``a``: the centre moves on the great circle of radius
+  ``R + r_a`` in the vertical plane through both centres, downhill, until a
+  new contact, a wall, the floor, or the equator of ``a``;
+* roll on two supports ``a, b`` (spheres, or a sphere and a wall): the centre
+  moves downhill on the circle where the two contact spheres (or the contact
+  sphere and the wall's plane) intersect, until a new contact, the lowest
+  point of the circle, or the point where one support stops carrying the
+  sphere (its Lagrange multiplier reaches zero; the sphere then rolls on the
+  other alone).
+
+A circular motion is parametrised as ``C + rc (cos t u1 + sin t u2)`` with
+``t`` from 0 (the start) upwards; each event is the first root of
+``A cos t + B sin t = K``, and a candidate's contact sphere cuts the plane of
+the circle in a circle, so its hit is a planar circle-circle intersection
+(computed from factored differences, as in 2D).
+
+After every motion the *complete* contact set at the new position is
+collected (all candidates within a relative gap tolerance, the floor and the
+walls, sorted by id so that every choice below is canonical), and the next
+motion is the steepest descent under one-sided constraints: among the active
+sets of size 0 (fall), 1 and 2 the one whose motion descends fastest while
+no other contact is pressed and every active contact pushes (non-negative
+multipliers). By Farkas' lemma, when none exists the upward vertical lies in
+the cone of the contact normals: the sphere is stable, and three of them (or
+the floor) are recorded as its supports. Balanced positions (exactly on the
+top of a sphere, or on the crest of a groove) have no first-order descent but
+are unstable: the sphere leaves them in a random feasible direction (a
+uniform azimuth on a top, either way along a crest), drawn counter-based from
+(seed, particle, draw number).
+
+Coordinates: floor at z = 0; a box spans [0, width] x [0, depth]; a
+periodic box stores x, y in [0, width) x [0, depth).
+"""
+import math
+
+import numpy as np
+
+from . import codes
+from .jit import jit, jit_inline
+from .rng import uniform
+from .spatial2d import wrap_x
+from .spatial3d import column_key, fold, grid_insert
+
+# relative gap below which two surfaces are in contact
+TOL_CONTACT = 1e-9
+# tolerance on products of unit vectors (direction tests)
+TOL_DIRECTION = 1e-9
+# a sphere this close (horizontal part of its normal) to the exact top of
+# its support is balanced
+TOL_TOP = 1e-9
+# a contact this close to tangent to a motion (|v . n|, rounding of contact
+# points within TOL_CONTACT) is decided by the curvature of the motion
+TOL_TANGENT = 1e-6
+# two contact normals this close to parallel do not define a groove
+TOL_PARALLEL = 1e-12
+# relative overlap treated as an internal error rather than round-off
+OVERLAP_GUARD = 1e-6
+# an intersection this close (angle along the circle) to the start point is
+# the contact the sphere is leaving, not a new one
+TOL_START = 1e-9
+MAX_CONTACTS = 64
+# this many consecutive events without displacement stop the run with an error
+MAX_STILL_EVENTS = 64
+TWO_PI = 2.0 * math.pi
+
+FALL = 0
+ROLL1 = 1
+ROLL2 = 2
+STABLE = 3
+
+# what ends a circular motion
+END_ARC = 0      # the end of the arc (equator, lowest point, release)
+END_HIT = 1      # a candidate sphere
+END_FLOOR = 2
+END_WALL = 3
+
+
+@jit_inline
+def wrap_dx(dx, period):
+    """Minimum-image difference for ``period > 0`` (``dx`` within a few
+    periods: additions instead of a division and a floor per candidate)."""
+    if period > 0.0:
+        half = 0.5 * period
+        while dx > half:
+            dx -= period
+        while dx < -half:
+            dx += period
+    return dx
+
+
+@jit_inline
+def _first_root(a, b, k, lo, hi):
+    """Smallest ``t`` in [lo, hi] with ``a cos t + b sin t = k``, else inf."""
+    amplitude = math.hypot(a, b)
+    best = np.inf
+    if amplitude > 0.0:
+        ratio = k / amplitude
+        if -1.0 <= ratio <= 1.0:
+            psi = math.atan2(b, a)
+            delta = math.acos(ratio)
+            for root in (psi - delta, psi + delta):
+                r = root - lo
+                r -= TWO_PI * math.floor(r / TWO_PI)
+                r += lo
+                if r <= hi and r < best:
+                    best = r
+    return best
+
+
+@jit_inline
+def _arc_range(centre, a1, a2, rc, t_end):
+    """(min, max) of ``centre + rc (a1 cos t + a2 sin t)`` over t in [0, t_end]."""
+    v0 = centre + rc * a1
+    v1 = centre + rc * (a1 * math.cos(t_end) + a2 * math.sin(t_end))
+    lo = min(v0, v1)
+    hi = max(v0, v1)
+    amplitude = math.hypot(a1, a2)
+    t_max = math.atan2(a2, a1)
+    t_max -= TWO_PI * math.floor(t_max / TWO_PI)
+    if t_max <= t_end:
+        hi = centre + rc * amplitude
+    t_min = t_max + math.pi
+    t_min -= TWO_PI * math.floor(t_min / TWO_PI)
+    if t_min <= t_end:
+        lo = centre - rc * amplitude
+    return lo, hi
+
+
+@jit_inline
+def _arc_hit(qa, qb, sp, rc, leaving, best, best_a, best_b):
+    """First point, ahead of the start (angle 0) and before angle ``best``, where
+    the circle of radius ``rc`` around the origin meets the circle of radius
+    ``sp`` around ``(qa, qb)`` (planar coordinates of the motion's circle).
+    Returns the updated ``(best, point_a, point_b)``."""
+    d2 = qa * qa + qb * qb
+    if (rc - sp) * (rc - sp) < d2 < (rc + sp) * (rc + sp):
+        # factored differences: a tiny candidate near the circle would
+        # otherwise lose its contact distance to cancellation
+        d = math.sqrt(d2)
+        inv_d = 1.0 / d
+        along = 0.5 * ((d - rc) * (d + rc) + sp * sp) * inv_d
+        h2 = (rc + sp + d) * ((rc - d) + sp) * ((d - sp) + rc) * ((d - rc) + sp)
+        h = 0.5 * math.sqrt(h2) * inv_d if h2 > 0.0 else 0.0
+        ua = qa * inv_d
+        ub = qb * inv_d
+        for sign in (-1.0, 1.0):
+            pa = qa - along * ua - sign * h * ub
+            pb = qb - along * ub + sign * h * ua
+            angle = math.atan2(pb, pa)
+            if leaving:
+                if angle <= TOL_START:
+                    continue
+            elif angle < -TOL_DIRECTION:
+                continue
+            if angle < best:
+                best = angle
+                best_a = pa
+                best_b = pb
+    return best, best_a, best_b
+
+
+@jit_inline
+def _feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, skip1, skip2):
+    """Whether the motion with start direction ``v`` on a circle of radius
+    vector ``w`` (from its centre to the sphere's; 0 for a fall) presses into
+    no contact except ``skip1, skip2``.
+
+    A contact tangent to the motion (``v . n`` zero within tolerance) is
+    decided at second order: the circle must curve away from its contact
+    sphere (radius ``c_s``; 0 for a wall's plane).
+    """
+    ok = True
+    ww = wx * wx + wy * wy + wz * wz
+    for j in range(nc):
+        if j != skip1 and j != skip2:
+            slope = vx * c_n[j, 0] + vy * c_n[j, 1] + vz * c_n[j, 2]
+            if slope < -TOL_DIRECTION:
+                ok = False
+                break
+            if slope <= TOL_TANGENT and ww > 0.0:
+                bend = wx * c_n[j, 0] + wy * c_n[j, 1] + wz * c_n[j, 2]
+                if c_s[j] > 0.0:
+                    curving_in = ww - c_s[j] * bend < -TOL_DIRECTION * ww
+                else:
+                    curving_in = bend > TOL_DIRECTION * math.sqrt(ww)
+                if curving_in:
+                    ok = False
+                    break
+    return ok
+
+
+@jit_inline
+def _groove_radius(c_n, c_s, k, j):
+    """Radius vector ``w`` (centre of the groove circle of supports k, j to
+    the sphere's centre): the part of ``s_k n_k`` across the groove axis."""
+    if c_s[j] > 0.0 and c_s[k] > 0.0:
+        ex = c_s[k] * c_n[k, 0] - c_s[j] * c_n[j, 0]
+        ey = c_s[k] * c_n[k, 1] - c_s[j] * c_n[j, 1]
+        ez = c_s[k] * c_n[k, 2] - c_s[j] * c_n[j, 2]
+        sphere = k
+    elif c_s[k] > 0.0:
+        ex = c_n[j, 0]
+        ey = c_n[j, 1]
+        ez = c_n[j, 2]
+        sphere = k
+    else:
+        ex = c_n[k, 0]
+        ey = c_n[k, 1]
+        ez = c_n[k, 2]
+        sphere = j
+    norm = math.sqrt(ex * ex + ey * ey + ez * ez)
+    ex /= norm
+    ey /= norm
+    ez /= norm
+    along = c_n[sphere, 0] * ex + c_n[sphere, 1] * ey + c_n[sphere, 2] * ez
+    rho = c_s[sphere]
+    return (rho * (c_n[sphere, 0] - along * ex), rho * (c_n[sphere, 1] - along * ey),
+            rho * (c_n[sphere, 2] - along * ez))
+
+
+@jit_inline
+def _azimuth_arc(c_n, c_s, nc, skip):
+    """The arc ``(start, length)`` of horizontal directions off the top of
+    contact ``skip`` that press into no other contact (length 0: none;
+    2 pi: all)."""
+    start = 0.0
+    length = TWO_PI
+    rho = c_s[skip]
+    for j in range(nc):
+        if j == skip:
+            continue
+        hj = math.hypot(c_n[j, 0], c_n[j, 1])
+        if hj <= TOL_DIRECTION:
+            # tangent to every horizontal move: second order (the roll's
+            # radius vector is rho * up)
+            if c_s[j] > 0.0 and rho * rho - c_s[j] * rho * c_n[j, 2] < -TOL_DIRECTION * rho * rho:
+                length = 0.0
+                break
+            continue
+        half = math.acos(max(-1.0, -TOL_DIRECTION / hj))
+        new_start = math.atan2(c_n[j, 1], c_n[j, 0]) - half
+        new_length = 2.0 * half
+        if length >= TWO_PI:
+            start = new_start
+            length = new_length
+            continue
+        offset = new_start - start
+        offset -= TWO_PI * math.floor(offset / TWO_PI)
+        # two arcs of at most ~pi meet in at most two pieces: keep the longer
+        s1 = max(0.0, offset)
+        e1 = min(length, offset + new_length)
+        s2 = 0.0
+        e2 = min(length, offset - TWO_PI + new_length)
+        if e2 - s2 > e1 - s1:
+            s1 = s2
+            e1 = e2
+        if e1 - s1 <= TOL_DIRECTION:
+            length = 0.0
+            break
+        start += s1
+        length = e1 - s1
+    return start, length
+
+
+@jit_inline
+def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
+    """Next motion from the (id-sorted) contact set.
+
+    Returns ``(mode, slot a, slot b, tx, ty, tz, draws used)``: the contact
+    slots of the supports of a roll and the unit direction of its start.
+    """
+    # one return statement: with several, Numba's reference-count pruning
+    # leaves an incref/decref pair per array argument on every event
+    mode = FALL
+    slot_a = -1
+    slot_b = -1
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    used = 0
+    on_floor = False
+    pushes = False
+    for k in range(nc):
+        if c_ids[k] == codes.FLOOR:
+            on_floor = True
+        if c_n[k, 2] > TOL_DIRECTION:
+            pushes = True
+    if on_floor:
+        mode = STABLE
+    elif pushes:
+        mode = STABLE
+        best = TOL_DIRECTION  # a first-order motion must descend faster than this
+        # on one sphere: the steepest descent in its tangent plane
+        for k in range(nc):
+            nz = c_n[k, 2]
+            if c_ids[k] < 0 or nz <= TOL_DIRECTION:
+                continue
+            h = math.hypot(c_n[k, 0], c_n[k, 1])
+            if h <= TOL_TOP or h <= best:
+                continue
+            vx = nz * c_n[k, 0] / h
+            vy = nz * c_n[k, 1] / h
+            rho = c_s[k]
+            if _feasible(vx, vy, -h, rho * c_n[k, 0], rho * c_n[k, 1], rho * c_n[k, 2],
+                         c_n, c_s, nc, k, -1):
+                best = h
+                mode = ROLL1
+                slot_a = k
+                tx = vx
+                ty = vy
+                tz = -h
+        # on two supports: along their groove, both pushing
+        for k in range(nc):
+            for j in range(k + 1, nc):
+                if c_ids[k] < 0 and c_ids[j] < 0:
+                    continue  # two walls: a vertical line, i.e. a fall
+                vx = c_n[k, 1] * c_n[j, 2] - c_n[k, 2] * c_n[j, 1]
+                vy = c_n[k, 2] * c_n[j, 0] - c_n[k, 0] * c_n[j, 2]
+                vz = c_n[k, 0] * c_n[j, 1] - c_n[k, 1] * c_n[j, 0]
+                length = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if length <= TOL_PARALLEL:
+                    continue
+                if vz > 0.0:
+                    length = -length
+                vx /= length
+                vy /= length
+                vz /= length
+                if -vz <= best:
+                    continue
+                cosine = c_n[k, 0] * c_n[j, 0] + c_n[k, 1] * c_n[j, 1] + c_n[k, 2] * c_n[j, 2]
+                if c_n[k, 2] - cosine * c_n[j, 2] < -TOL_DIRECTION \
+                        or c_n[j, 2] - cosine * c_n[k, 2] < -TOL_DIRECTION:
+                    continue  # one of them would not push: not this active set
+                wx, wy, wz = _groove_radius(c_n, c_s, k, j)
+                if _feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, k, j):
+                    best = -vz
+                    mode = ROLL2
+                    slot_a = k
+                    slot_b = j
+                    tx = vx
+                    ty = vy
+                    tz = vz
+        if mode == STABLE:
+            # balanced on a top or a crest: count the feasible ways off it, in
+            # canonical order, then take one at random (second pass)
+            options = 0
+            pick = -1
+            for counting in (True, False):
+                if not counting:
+                    if options == 0:
+                        break
+                    pick = min(int(uniform(seed, particle, draw) * options), options - 1)
+                    used = 1
+                index = 0
+                for k in range(nc):
+                    nz = c_n[k, 2]
+                    if c_ids[k] < 0 or nz <= TOL_DIRECTION:
+                        continue
+                    if math.hypot(c_n[k, 0], c_n[k, 1]) > TOL_TOP:
+                        continue
+                    start, length = _azimuth_arc(c_n, c_s, nc, k)
+                    if length <= TOL_DIRECTION:
+                        continue
+                    if not counting and index == pick:
+                        angle = start + length * uniform(seed, particle, draw + 1)
+                        used = 2
+                        mode = ROLL1
+                        slot_a = k
+                        tx = math.cos(angle)
+                        ty = math.sin(angle)
+                        tz = 0.0
+                    index += 1
+                for k in range(nc):
+                    for j in range(k + 1, nc):
+                        if c_ids[k] < 0 and c_ids[j] < 0:
+                            continue
+                        if c_n[k, 2] <= TOL_DIRECTION and c_n[j, 2] <= TOL_DIRECTION:
+                            continue
+                        vx = c_n[k, 1] * c_n[j, 2] - c_n[k, 2] * c_n[j, 1]
+                        vy = c_n[k, 2] * c_n[j, 0] - c_n[k, 0] * c_n[j, 2]
+                        vz = c_n[k, 0] * c_n[j, 1] - c_n[k, 1] * c_n[j, 0]
+                        length = math.sqrt(vx * vx + vy * vy + vz * vz)
+                        if length <= TOL_PARALLEL or abs(vz) > TOL_DIRECTION * length:
+                            continue
+                        cosine = (c_n[k, 0] * c_n[j, 0] + c_n[k, 1] * c_n[j, 1]
+                                  + c_n[k, 2] * c_n[j, 2])
+                        if c_n[k, 2] - cosine * c_n[j, 2] < -TOL_DIRECTION \
+                                or c_n[j, 2] - cosine * c_n[k, 2] < -TOL_DIRECTION:
+                            continue
+                        h = math.hypot(vx, vy)
+                        wx, wy, wz = _groove_radius(c_n, c_s, k, j)
+                        for sign in (1.0, -1.0):
+                            ux = sign * vx / h
+                            uy = sign * vy / h
+                            if not _feasible(ux, uy, 0.0, wx, wy, wz, c_n, c_s, nc, k, j):
+                                continue
+                            if not counting and index == pick:
+                                mode = ROLL2
+                                slot_a = k
+                                slot_b = j
+                                tx = ux
+                                ty = uy
+                                tz = 0.0
+                            index += 1
+                if counting:
+                    options = index
+    return mode, slot_a, slot_b, tx, ty, tz, used
+
+
+@jit
+def _choose_supports(c_ids, c_n, nc, out):
+    """Write into ``out`` (3,) the three contacts whose cone holds the upward
+    vertical with the largest margin (or the floor)."""
+    out[0] = codes.NONE
+    out[1] = codes.NONE
+    out[2] = codes.NONE
+    for k in range(nc):
+        if c_ids[k] == codes.FLOOR:
+            out[0] = codes.FLOOR
+            return
+    best = -np.inf
+    for a in range(nc):
+        for b in range(a + 1, nc):
+            for c in range(b + 1, nc):
+                # N lambda = e_z by Cramer's rule (z components of cross products)
+                nbc_z = c_n[b, 0] * c_n[c, 1] - c_n[b, 1] * c_n[c, 0]
+                nca_z = c_n[c, 0] * c_n[a, 1] - c_n[c, 1] * c_n[a, 0]
+                nab_z = c_n[a, 0] * c_n[b, 1] - c_n[a, 1] * c_n[b, 0]
+                det = (c_n[a, 0] * (c_n[b, 1] * c_n[c, 2] - c_n[b, 2] * c_n[c, 1])
+                       + c_n[a, 1] * (c_n[b, 2] * c_n[c, 0] - c_n[b, 0] * c_n[c, 2])
+                       + c_n[a, 2] * nbc_z)
+                if abs(det) <= 1e-12:
+                    continue
+                la = nbc_z / det
+                lb = nca_z / det
+                lc = nab_z / det
+                total = la + lb + lc
+                if total <= 0.0:
+                    continue
+                margin = min(la, lb, lc) / total
+                if margin > best:
+                    best = margin
+                    out[0] = c_ids[a]
+                    out[1] = c_ids[b]
+                    out[2] = c_ids[c]
+    if best == -np.inf:
+        # fewer than three independent normals (a stack exactly vertical, a
+        # crest blocked on both sides): the contacts that push most
+        filled = 0
+        for k in range(nc):
+            if filled < 3 and c_n[k, 2] > TOL_DIRECTION:
+                out[filled] = c_ids[k]
+                filled += 1
+
+
+def scratch_arrays(capacity):
+    """Scratch arrays of :func:`deposit`: a candidate buffer of ``capacity``
+    entries and the contact set."""
+    return (np.empty((capacity, 4)), np.empty(capacity, dtype=np.int64),
+            np.empty(MAX_CONTACTS, dtype=np.int64), np.empty((MAX_CONTACTS, 3)),
+            np.empty(MAX_CONTACTS), np.empty(MAX_CONTACTS, dtype=np.int64),
+            np.empty(3, dtype=np.int64))
+
+
+@jit
+def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
+            head, nxt, top, cell, ncx, ncy, kind, width, depth, rmax, seed,
+            max_events, counters, buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen):
+    """Deposit spheres ``start .. stop-1`` (radii already set).
+
+    ``insert_xy[n - first_new]`` is where sphere ``n`` enters (x, y).
+    ``counters`` accumulates (events, largest event count of one sphere,
+    candidates buffered). ``head, nxt, top`` are the grid of
+    :mod:`btr.backend.spatial3d` with cell sides ``cell`` (3,) and ``ncx,
+    ncy`` cells per period (0: not periodic). The last six arrays are scratch
+    space from :func:`scratch_arrays`.
+
+    ``xyzr`` (N, 4) holds the centre and radius of every fixed sphere side by
+    side (one cache line per candidate instead of two); the kernel fills it
+    for the spheres it fixes.
+
+    Returns ``(status, particle, extra)``: :data:`codes.OK` with ``particle ==
+    stop``, or a code for the sphere that could not be finished.
+    """
+    walls = kind == codes.BOX
+    period_x = width if kind == codes.PERIODIC else 0.0
+    period_y = depth if kind == codes.PERIODIC else 0.0
+    mask = head.shape[0] - 1
+    top_mask = top.shape[0] - 1
+    capacity = buf_ids.shape[0]
+    cx = cell[0]
+    cy = cell[1]
+    cz = cell[2]
+    for n in range(start, stop):
+        radius = radii[n]
+        reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
+        x = insert_xy[n - first_new, 0]
+        y = insert_xy[n - first_new, 1]
+        z = np.inf
+        nc = 0
+        mode = FALL
+        events = 0
+        draw = 0
+        still = 0
+        stable = False
+        # the current circular motion
+        ox = oy = oz = rc = 0.0
+        u1x = u1y = u1z = u2x = u2y = u2z = 0.0
+        t_end = 0.0
+        id_a = id_b = codes.NONE
+        while events < max_events:
+            events += 1
+            x = wrap_x(x, period_x)
+            y = wrap_x(y, period_y)
+            x_before = x
+            y_before = y
+            z_before = z
+            hit = -1  # buffer slot of the candidate the motion ends on
+            m = 0
+            if mode == FALL:
+                best = radius  # the floor
+                ix_lo = int(math.floor((x - reach_max) / cx))
+                ix_hi = int(math.floor((x + reach_max) / cx))
+                iy_lo = int(math.floor((y - reach_max) / cy))
+                iy_hi = int(math.floor((y + reach_max) / cy))
+                if ncx > 0:
+                    ix_hi = min(ix_hi, ix_lo + ncx - 1)
+                if ncy > 0:
+                    iy_hi = min(iy_hi, iy_lo + ncy - 1)
+                iz_hi = -1
+                for ix in range(ix_lo, ix_hi + 1):
+                    for iy in range(iy_lo, iy_hi + 1):
+                        level = top[column_key(fold(ix, ncx), fold(iy, ncy)) & top_mask]
+                        iz_hi = max(iz_hi, level)
+                if z < np.inf:
+                    iz_hi = min(iz_hi, int(math.floor((z + reach_max) / cz)))
+                for iz in range(iz_hi, -1, -1):
+                    if (iz + 1) * cz + reach_max < best:
+                        break  # nothing lower can be hit or touched
+                    for ix in range(ix_lo, ix_hi + 1):
+                        gap_x = max(0.0, ix * cx - x, x - (ix + 1) * cx)
+                        for iy in range(iy_lo, iy_hi + 1):
+                            gap_y = max(0.0, iy * cy - y, y - (iy + 1) * cy)
+                            if gap_x * gap_x + gap_y * gap_y > reach_max * reach_max:
+                                continue  # a corner column out of reach of the line
+                            key = (column_key(fold(ix, ncx), fold(iy, ncy)) + iz) & mask
+                            k = head[key]
+                            while k >= 0:
+                                pz = xyzr[k, 2]
+                                s = radius + xyzr[k, 3]
+                                reach = s * (1.0 + TOL_CONTACT)
+                                if pz <= z + reach and pz + reach >= best:
+                                    dx = wrap_dx(xyzr[k, 0] - x, period_x)
+                                    dy = wrap_dx(xyzr[k, 1] - y, period_y)
+                                    d2 = dx * dx + dy * dy
+                                    if d2 <= reach * reach:
+                                        if m == capacity:
+                                            return codes.BUFFER_FULL, n, m
+                                        buf[m, 0] = x + dx
+                                        buf[m, 1] = y + dy
+                                        buf[m, 2] = pz
+                                        buf[m, 3] = xyzr[k, 3]
+                                        buf_ids[m] = k
+                                        m += 1
+                                        # grazing lines pass beside (see the rolls)
+                                        if d2 < (s * (1.0 - TOL_CONTACT)) ** 2:
+                                            leaving = False
+                                            for j in range(nc):
+                                                if c_ids[j] == k:
+                                                    leaving = True
+                                            if not leaving:
+                                                top_z = pz + math.sqrt(s * s - d2)
+                                                if top_z <= z and top_z > best:
+                                                    best = top_z
+                                                    hit = m - 1
+                                k = nxt[k]
+                z = best
+            else:
+                # the circle C + rc (cos t u1 + sin t u2), t in [0, t_end]
+                e3x = u1y * u2z - u1z * u2y
+                e3y = u1z * u2x - u1x * u2z
+                e3z = u1x * u2y - u1y * u2x
+                x_lo, x_hi = _arc_range(ox, u1x, u2x, rc, t_end)
+                y_lo, y_hi = _arc_range(oy, u1y, u2y, rc, t_end)
+                z_lo, z_hi = _arc_range(oz, u1z, u2z, rc, t_end)
+                ix_lo = int(math.floor((x_lo - reach_max) / cx))
+                ix_hi = int(math.floor((x_hi + reach_max) / cx))
+                iy_lo = int(math.floor((y_lo - reach_max) / cy))
+                iy_hi = int(math.floor((y_hi + reach_max) / cy))
+                iz_lo = max(int(math.floor((z_lo - reach_max) / cz)), 0)
+                iz_hi = int(math.floor((z_hi + reach_max) / cz))
+                if ncx > 0:
+                    ix_hi = min(ix_hi, ix_lo + ncx - 1)
+                if ncy > 0:
+                    iy_hi = min(iy_hi, iy_lo + ncy - 1)
+                best_t = t_end
+                end = END_ARC
+                hit_a = hit_b = 0.0
+                reach2 = reach_max * reach_max
+                for ix in range(ix_lo, ix_hi + 1):
+                    # cells farther than a reach from the arc's box hold no candidate
+                    gap_x = max(0.0, ix * cx - x_hi, x_lo - (ix + 1) * cx)
+                    for iy in range(iy_lo, iy_hi + 1):
+                        gap_y = max(0.0, iy * cy - y_hi, y_lo - (iy + 1) * cy)
+                        gap_xy = gap_x * gap_x + gap_y * gap_y
+                        if gap_xy > reach2:
+                            continue
+                        base = column_key(fold(ix, ncx), fold(iy, ncy))
+                        for iz in range(iz_lo, iz_hi + 1):
+                            gap_z = max(0.0, iz * cz - z_hi, z_lo - (iz + 1) * cz)
+                            if gap_xy + gap_z * gap_z > reach2:
+                                continue
+                            k = head[(base + iz) & mask]
+                            while k >= 0:
+                                s = radius + xyzr[k, 3]
+                                reach = s * (1.0 + TOL_CONTACT)
+                                qz = xyzr[k, 2] - oz
+                                if qz < z_lo - oz - reach or qz > z_hi - oz + reach:
+                                    k = nxt[k]
+                                    continue
+                                qx = wrap_dx(xyzr[k, 0] - ox, period_x)
+                                qy = wrap_dx(xyzr[k, 1] - oy, period_y)
+                                if qx < x_lo - ox - reach or qx > x_hi - ox + reach \
+                                        or qy < y_lo - oy - reach or qy > y_hi - oy + reach:
+                                    k = nxt[k]
+                                    continue
+                                qa = qx * u1x + qy * u1y + qz * u1z
+                                qb = qx * u2x + qy * u2y + qz * u2z
+                                qe = qx * e3x + qy * e3y + qz * e3z
+                                ring = math.sqrt(qa * qa + qb * qb) - rc
+                                if ring * ring + qe * qe > reach * reach:
+                                    k = nxt[k]
+                                    continue  # cannot touch any point of the circle
+                                if m == capacity:
+                                    return codes.BUFFER_FULL, n, m
+                                buf[m, 0] = ox + qx
+                                buf[m, 1] = oy + qy
+                                buf[m, 2] = oz + qz
+                                buf[m, 3] = xyzr[k, 3]
+                                buf_ids[m] = k
+                                m += 1
+                                # a contact sphere the whole circle only grazes (within
+                                # the tolerance) does not stop the motion: the hit of a
+                                # tangent circle is ill-conditioned (sqrt of round-off)
+                                grazing = ring * ring + qe * qe >= (s * (1.0 - TOL_CONTACT)) ** 2
+                                sp2 = s * s - qe * qe
+                                if k != id_a and k != id_b and not grazing:
+                                    leaving = False
+                                    for j in range(nc):
+                                        if c_ids[j] == k:
+                                            leaving = True
+                                    previous = best_t
+                                    best_t, hit_a, hit_b = _arc_hit(
+                                        qa, qb, math.sqrt(sp2), rc, leaving, best_t,
+                                        hit_a, hit_b)
+                                    if best_t < previous:
+                                        hit = m - 1
+                                        end = END_HIT
+                                k = nxt[k]
+                # the floor z = radius
+                t_floor = _first_root(rc * u1z, rc * u2z, radius - oz, 0.0, best_t)
+                if t_floor < best_t:
+                    best_t = t_floor
+                    end = END_FLOOR
+                    hit = -1
+                wall_hit = codes.NONE
+                if walls:
+                    for wall in (codes.WALL_X_LOW, codes.WALL_X_HIGH,
+                                 codes.WALL_Y_LOW, codes.WALL_Y_HIGH):
+                        if wall == id_b:
+                            continue  # rolling along it
+                        lo = 0.0
+                        for j in range(nc):
+                            if c_ids[j] == wall:
+                                lo = TOL_START  # leaving it: not its start point
+                        if wall == codes.WALL_X_LOW:
+                            t_wall = _first_root(rc * u1x, rc * u2x, radius - ox, lo, best_t)
+                        elif wall == codes.WALL_X_HIGH:
+                            t_wall = _first_root(rc * u1x, rc * u2x, width - radius - ox,
+                                                 lo, best_t)
+                        elif wall == codes.WALL_Y_LOW:
+                            t_wall = _first_root(rc * u1y, rc * u2y, radius - oy, lo, best_t)
+                        else:
+                            t_wall = _first_root(rc * u1y, rc * u2y, depth - radius - oy,
+                                                 lo, best_t)
+                        if t_wall < best_t:
+                            best_t = t_wall
+                            end = END_WALL
+                            wall_hit = wall
+                            hit = -1
+                if end == END_HIT:
+                    x = ox + hit_a * u1x + hit_b * u2x
+                    y = oy + hit_a * u1y + hit_b * u2y
+                    z = oz + hit_a * u1z + hit_b * u2z
+                else:
+                    ca = rc * math.cos(best_t)
+                    sb = rc * math.sin(best_t)
+                    x = ox + ca * u1x + sb * u2x
+                    y = oy + ca * u1y + sb * u2y
+                    z = oz + ca * u1z + sb * u2z
+                    if end == END_FLOOR:
+                        z = radius
+                    elif wall_hit == codes.WALL_X_LOW:
+                        x = radius
+                    elif wall_hit == codes.WALL_X_HIGH:
+                        x = width - radius
+                    elif wall_hit == codes.WALL_Y_LOW:
+                        y = radius
+                    elif wall_hit == codes.WALL_Y_HIGH:
+                        y = depth - radius
+            counters[2] += m
+            # the complete contact set at the new position (written here, not
+            # in a helper: array writes in a callee cost reference counting)
+            nc = 0
+            for i in range(m):
+                dx = x - buf[i, 0]
+                dy = y - buf[i, 1]
+                dz = z - buf[i, 2]
+                s = radius + buf[i, 3]
+                d2 = dx * dx + dy * dy + dz * dz
+                # the candidate the motion ended on is in contact by construction,
+                # even if rounding of the end point put it beyond the tolerance
+                if d2 > (s * (1.0 + TOL_CONTACT)) ** 2 and i != hit:
+                    continue
+                other = buf_ids[i]
+                duplicate = False  # two cells sharing a hash key
+                for j in range(nc):
+                    if c_ids[j] == other:
+                        duplicate = True
+                if duplicate:
+                    continue
+                dist = math.sqrt(d2)
+                if dist - s < -OVERLAP_GUARD * s:
+                    return codes.OVERLAP, n, other
+                if nc == MAX_CONTACTS:
+                    return codes.TOO_MANY_CONTACTS, n, nc
+                inv = 1.0 / dist
+                c_slot[nc] = i
+                c_ids[nc] = other
+                c_s[nc] = s
+                c_n[nc, 0] = dx * inv
+                c_n[nc, 1] = dy * inv
+                c_n[nc, 2] = dz * inv
+                nc += 1
+            tol = TOL_CONTACT * radius
+            for boundary in (codes.FLOOR, codes.WALL_X_LOW, codes.WALL_X_HIGH,
+                             codes.WALL_Y_LOW, codes.WALL_Y_HIGH):
+                touching = False
+                nx = 0.0
+                ny = 0.0
+                nz = 0.0
+                if boundary == codes.FLOOR:
+                    touching = z - radius <= tol
+                    nz = 1.0
+                elif walls:
+                    if boundary == codes.WALL_X_LOW:
+                        touching = x - radius <= tol
+                        nx = 1.0
+                    elif boundary == codes.WALL_X_HIGH:
+                        touching = (width - radius) - x <= tol
+                        nx = -1.0
+                    elif boundary == codes.WALL_Y_LOW:
+                        touching = y - radius <= tol
+                        ny = 1.0
+                    else:
+                        touching = (depth - radius) - y <= tol
+                        ny = -1.0
+                if not touching:
+                    continue
+                if nc == MAX_CONTACTS:
+                    return codes.TOO_MANY_CONTACTS, n, nc
+                c_ids[nc] = boundary
+                c_s[nc] = 0.0
+                c_n[nc, 0] = nx
+                c_n[nc, 1] = ny
+                c_n[nc, 2] = nz
+                c_slot[nc] = -1
+                nc += 1
+            # sorted by id (insertion sort, a handful of entries): every
+            # choice of the decision is then independent of the scan order
+            for i in range(1, nc):
+                j = i
+                while j > 0 and c_ids[j - 1] > c_ids[j]:
+                    c_ids[j - 1], c_ids[j] = c_ids[j], c_ids[j - 1]
+                    c_slot[j - 1], c_slot[j] = c_slot[j], c_slot[j - 1]
+                    c_s[j - 1], c_s[j] = c_s[j], c_s[j - 1]
+                    for axis in range(3):
+                        c_n[j - 1, axis], c_n[j, axis] = c_n[j, axis], c_n[j - 1, axis]
+                    j -= 1
+            mode, slot_a, slot_b, tx, ty, tz, used = _decide(c_ids, c_n, c_s, nc, seed, n,
+                                                             draw)
+            draw += used
+            # a motion of length zero is legitimate now and then (a tie, a
+            # contact reached at the start); many in a row mean no progress
+            if x == x_before and y == y_before and z == z_before:
+                still += 1
+                if still > MAX_STILL_EVENTS and mode != STABLE:
+                    return codes.STUCK, n, events
+            else:
+                still = 0
+            if mode == STABLE:
+                stable = True
+                break
+            if mode == FALL:
+                continue
+            # set up the circle of the roll from the supports in the buffer
+            if c_ids[slot_a] < 0:  # a wall first: the sphere is support a
+                slot_a, slot_b = slot_b, slot_a
+            i = c_slot[slot_a]
+            ax = buf[i, 0]
+            ay = buf[i, 1]
+            az = buf[i, 2]
+            rho_a = radius + buf[i, 3]
+            id_a = c_ids[slot_a]
+            if mode == ROLL1:
+                id_b = codes.NONE
+                ox = ax
+                oy = ay
+                oz = az
+                rc = rho_a
+                u1x = x - ax
+                u1y = y - ay
+                u1z = z - az
+                ex = ey = ez = 0.0
+            else:
+                id_b = c_ids[slot_b]
+                if id_b >= 0:
+                    j = c_slot[slot_b]
+                    ex = buf[j, 0] - ax
+                    ey = buf[j, 1] - ay
+                    ez = buf[j, 2] - az
+                    d = math.sqrt(ex * ex + ey * ey + ez * ez)
+                    ex /= d
+                    ey /= d
+                    ez /= d
+                    rho_b = radius + buf[j, 3]
+                    along = 0.5 * ((rho_a - rho_b) * (rho_a + rho_b) + d * d) / d
+                    cosine = 0.5 * ((rho_a * rho_a + rho_b * rho_b) - d * d) / (rho_a * rho_b)
+                else:
+                    # the plane of the centres touching wall b
+                    ex = c_n[slot_b, 0]
+                    ey = c_n[slot_b, 1]
+                    ez = 0.0
+                    if id_b == codes.WALL_X_LOW:
+                        plane = radius
+                    elif id_b == codes.WALL_X_HIGH:
+                        plane = radius - width
+                    elif id_b == codes.WALL_Y_LOW:
+                        plane = radius
+                    else:
+                        plane = radius - depth
+                    along = plane - (ax * ex + ay * ey)
+                    rho_b = 0.0
+                    cosine = along / rho_a
+                ox = ax + along * ex
+                oy = ay + along * ey
+                oz = az + along * ez
+                rc = math.sqrt(max((rho_a - along) * (rho_a + along), 0.0))
+                u1x = x - ox
+                u1y = y - oy
+                u1z = z - oz
+                radial = u1x * ex + u1y * ey + u1z * ez
+                u1x -= radial * ex
+                u1y -= radial * ey
+                u1z -= radial * ez
+            norm = math.sqrt(u1x * u1x + u1y * u1y + u1z * u1z)
+            u1x /= norm
+            u1y /= norm
+            u1z /= norm
+            if mode == ROLL1:
+                # the decided direction, made exactly perpendicular to u1
+                dot = tx * u1x + ty * u1y + tz * u1z
+                u2x = tx - dot * u1x
+                u2y = ty - dot * u1y
+                u2z = tz - dot * u1z
+                norm = math.sqrt(u2x * u2x + u2y * u2y + u2z * u2z)
+                u2x /= norm
+                u2y /= norm
+                u2z /= norm
+                t_end = _first_root(u1z, u2z, 0.0, 0.0, math.pi)  # the equator
+                if t_end == np.inf:
+                    t_end = 0.0
+            else:
+                u2x = ey * u1z - ez * u1y
+                u2y = ez * u1x - ex * u1z
+                u2z = ex * u1y - ey * u1x
+                if u2x * tx + u2y * ty + u2z * tz < 0.0:
+                    u2x = -u2x
+                    u2y = -u2y
+                    u2z = -u2z
+                # the lowest point of the circle
+                t_end = math.atan2(u2z, u1z) + math.pi
+                t_end = min(t_end, math.pi)
+                # where a support stops pushing: n_k.z - cos(angle) n_j.z = 0, with
+                # n.z linear in the circle's height (constant for a wall)
+                alpha_a = (oz - az) / rho_a
+                beta_a = rc / rho_a
+                alpha_b = 0.0
+                beta_b = 0.0
+                if id_b >= 0:
+                    alpha_b = (oz - buf[c_slot[slot_b], 2]) / rho_b
+                    beta_b = rc / rho_b
+                for release in range(2):
+                    if release == 0:
+                        den = beta_a - cosine * beta_b
+                        num = cosine * alpha_b - alpha_a
+                    else:
+                        den = beta_b - cosine * beta_a
+                        num = cosine * alpha_a - alpha_b
+                    if abs(den) > 1e-15 and rc > 0.0:
+                        t_release = _first_root(u1z, u2z, num / den, TOL_START, t_end)
+                        if t_release < t_end:
+                            t_end = t_release
+        if not stable:
+            return codes.MAX_EVENTS, n, events
+        x = wrap_x(x, period_x)
+        y = wrap_x(y, period_y)
+        _choose_supports(c_ids, c_n, nc, chosen)
+        positions[n, 0] = x
+        positions[n, 1] = y
+        positions[n, 2] = z
+        supports[n, 0] = chosen[0]
+        supports[n, 1] = chosen[1]
+        supports[n, 2] = chosen[2]
+        xyzr[n, 0] = x
+        xyzr[n, 1] = y
+        xyzr[n, 2] = z
+        xyzr[n, 3] = radius
+        grid_insert(n, positions, head, nxt, top, cell, ncx, ncy)
+        counters[0] += events
+        if events > counters[1]:
+            counters[1] = events
+    return codes.OK, stop, 0

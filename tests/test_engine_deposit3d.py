@@ -1,0 +1,242 @@
+"""The 3D engine: exact motions, degenerate geometry, containers, reproducibility."""
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import btr
+from btr.backend import codes
+from btr.engine.simulation import ApollonianWarning
+from btr.neighbors import contact_pairs
+
+
+def _deposit(container, n, sizes, source=None, seed=1, packing=None):
+    sim = btr.Simulation(container, seed=seed, packing=packing, dim=3)
+    return sim.deposit(n, sizes, source).packing
+
+
+def _assert_valid(packing):
+    report = btr.validate(packing)
+    assert report.ok, report.lines()
+
+
+def _assert_supports_hold(packing, tol=1e-7):
+    """The recorded supports touch each sphere and hold it: the upward
+    vertical lies in the cone of their normals (independently of validate)."""
+    positions, radii = packing.positions, packing.radii
+    container = packing.container
+    for n in range(packing.n):
+        row = packing.supports[n]
+        if row[0] == codes.FLOOR:
+            assert abs(positions[n, 2] - radii[n]) <= tol * radii[n]
+            continue
+        normals = []
+        for support in row:
+            assert support != codes.NONE, (n, row)
+            if support >= 0:
+                assert support < n
+                delta = positions[n] - positions[support]
+                if container.kind == "periodic":
+                    delta[:2] -= np.array([container.width, container.depth]) * np.round(
+                        delta[:2] / np.array([container.width, container.depth]))
+                dist = np.linalg.norm(delta)
+                assert abs(dist - radii[n] - radii[support]) <= tol * (radii[n] + radii[support])
+                normals.append(delta / dist)
+            else:
+                normal = {codes.WALL_X_LOW: (1, 0, 0), codes.WALL_X_HIGH: (-1, 0, 0),
+                          codes.WALL_Y_LOW: (0, 1, 0), codes.WALL_Y_HIGH: (0, -1, 0)}[support]
+                normals.append(np.array(normal, dtype=float))
+        weights = np.linalg.lstsq(np.array(normals).T, [0.0, 0.0, 1.0], rcond=None)[0]
+        assert np.all(weights >= -1e-7), (n, weights)
+        assert np.allclose(np.array(normals).T @ weights, [0, 0, 1], atol=1e-7)
+
+
+# --- exact motions ---------------------------------------------------------
+def test_engine3d_roll_on_one_sphere_follows_the_great_circle():
+    base = btr.Packing([[0.0, 0.0, 1.0]], [1.0], [[codes.FLOOR, -1, -1]],
+                       {"container": {"kind": "open"}})
+    packing = _deposit(btr.OpenFloor(), 1, btr.Monodisperse(1.0),
+                       btr.InsertionPoints([[0.5, 0.3]]), packing=base)
+    direction = np.array([0.5, 0.3]) / math.hypot(0.5, 0.3)
+    # down the vertical plane through both centres to the floor, touching the support
+    np.testing.assert_allclose(packing.positions[1], [*(2.0 * direction), 1.0], atol=1e-12)
+    assert packing.supports[1, 0] == codes.FLOOR
+
+
+def test_engine3d_roll_in_a_groove_reaches_the_floor_between_both_supports():
+    base = btr.Packing([[-1.0, 0.0, 1.0], [1.0, 0.0, 1.0]], [1.0, 1.0],
+                       [[codes.FLOOR, -1, -1]] * 2, {"container": {"kind": "open"}})
+    packing = _deposit(btr.OpenFloor(), 1, btr.Monodisperse(1.0),
+                       btr.InsertionPoints([[0.0, 0.3]]), packing=base)
+    # the groove is the circle of radius sqrt(3) around (0, 0, 1) in the plane x = 0
+    np.testing.assert_allclose(packing.positions[2], [0.0, math.sqrt(3.0), 1.0], atol=1e-12)
+
+
+def test_engine3d_sphere_dropped_on_the_centroid_of_three_rests_on_all_three():
+    side = 2.0
+    triangle = np.array([[0.0, 0.0], [side, 0.0], [0.5 * side, 0.5 * math.sqrt(3) * side]])
+    base = btr.Packing(np.column_stack([triangle, np.ones(3)]), np.ones(3),
+                       [[codes.FLOOR, -1, -1]] * 3, {"container": {"kind": "open"}})
+    centroid = triangle.mean(axis=0)
+    packing = _deposit(btr.OpenFloor(), 1, btr.Monodisperse(1.0),
+                       btr.InsertionPoints([centroid]), packing=base)
+    height = 1.0 + math.sqrt(4.0 - (side / math.sqrt(3.0)) ** 2)
+    np.testing.assert_allclose(packing.positions[3], [*centroid, height], atol=1e-12)
+    assert sorted(packing.supports[3]) == [0, 1, 2]
+
+
+def test_engine3d_sphere_landing_on_a_top_rolls_off_in_a_random_azimuth():
+    azimuths = set()
+    for seed in range(6):
+        base = btr.Packing([[0.0, 0.0, 1.0]], [1.0], [[codes.FLOOR, -1, -1]],
+                           {"container": {"kind": "open"}})
+        packing = _deposit(btr.OpenFloor(), 1, btr.Monodisperse(1.0),
+                           btr.InsertionPoints([[0.0, 0.0]]), seed=seed, packing=base)
+        x, y, z = packing.positions[1]
+        assert z == pytest.approx(1.0, abs=1e-12)
+        assert math.hypot(x, y) == pytest.approx(2.0, abs=1e-12)
+        azimuths.add(round(math.atan2(y, x), 6))
+    assert len(azimuths) == 6
+
+
+# --- degenerate geometry: the normal case ------------------------------------
+def test_engine3d_equal_spheres_from_a_point_source_make_a_valid_heap():
+    packing = _deposit(btr.OpenFloor(), 3000, btr.Monodisperse(0.5))
+    _assert_valid(packing)
+    _assert_supports_hold(packing)
+    assert packing.positions[:, 2].max() > 3.0  # a heap, not a monolayer
+
+
+def test_engine3d_lattice_insertion_points_with_exact_ties_stay_valid():
+    grid = np.arange(0.0, 12.0, 1.0)
+    xx, yy = np.meshgrid(grid, grid)
+    points = np.tile(np.column_stack([xx.ravel(), yy.ravel()]), (8, 1))
+    packing = _deposit(btr.PeriodicBox(12.0, 12.0), points.shape[0], btr.Monodisperse(0.5),
+                       btr.InsertionPoints(points))
+    _assert_valid(packing)
+    _assert_supports_hold(packing)
+
+
+def test_engine3d_column_in_a_box_exactly_one_diameter_wide():
+    packing = _deposit(btr.Box(2.0, 2.0), 20, btr.Monodisperse(1.0))
+    _assert_valid(packing)
+    np.testing.assert_allclose(packing.positions[:, 2], 1.0 + 2.0 * np.arange(20), atol=1e-9)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.sampled_from([0.25, 0.5, 0.5, 1.0]), min_size=5, max_size=60),
+       st.integers(0, 3), st.integers(0, 2 ** 16))
+def test_engine3d_any_sizes_and_gridded_insertion_points_give_valid_packings(
+        radii, container_index, seed):
+    container = [btr.Box(6.0, 5.0), btr.PeriodicBox(8.0, 8.0), btr.OpenFloor(),
+                 btr.Box(2.0, 4.0)][container_index]
+    rng = np.random.default_rng(seed)
+    # coarse grid: many exact ties (tops, crests, several contacts at once)
+    points = rng.integers(0, 5, size=(len(radii), 2)) * 0.5 + 1.0
+    if container_index == 3:
+        points[:, 0] = 1.0
+    packing = _deposit(container, len(radii), btr.Explicit(radii),
+                       btr.InsertionPoints(points), seed=seed)
+    _assert_valid(packing)
+    _assert_supports_hold(packing)
+
+
+# --- containers, sizes, existing packings --------------------------------------
+@pytest.mark.parametrize("container, sizes", [
+    (btr.Box(8.0, 6.0), btr.Uniform(0.3, 0.6)),
+    (btr.PeriodicBox(8.0, 10.0), btr.Discrete([0.3, 0.5], [0.5, 0.5])),
+    (btr.OpenFloor(), btr.EqualMassPerRadius(0.5, 1.0)),
+])
+def test_engine3d_containers_and_size_distributions(container, sizes):
+    packing = _deposit(container, 1500, sizes)
+    _assert_valid(packing)
+    _assert_supports_hold(packing)
+    if container.kind != "open":
+        extents = np.array([container.width, container.for_dim(3).depth])
+        assert np.all(packing.positions[:, :2] >= 0)
+        assert np.all(packing.positions[:, :2] <= extents)
+        if container.kind == "box":
+            assert np.all(packing.positions[:, :2] - packing.radii[:, None] >= -1e-9)
+
+
+def test_engine3d_is_bitwise_reproducible_and_rerunnable():
+    first = _deposit(btr.PeriodicBox(8.0), 800, btr.Uniform(0.3, 0.5), seed=5)
+    second = _deposit(btr.PeriodicBox(8.0), 800, btr.Uniform(0.3, 0.5), seed=5)
+    other = _deposit(btr.PeriodicBox(8.0), 800, btr.Uniform(0.3, 0.5), seed=6)
+    assert np.array_equal(first.positions, second.positions)
+    assert np.array_equal(first.supports, second.supports)
+    assert not np.array_equal(first.positions, other.positions)
+    again = btr.rerun(first)
+    assert np.array_equal(again.positions, first.positions)
+    assert again.dim == 3
+
+
+def test_engine3d_deposit_onto_an_existing_packing_keeps_it():
+    base = _deposit(btr.Box(6.0, 6.0), 300, btr.Monodisperse(0.5), seed=2)
+    more = _deposit(btr.Box(6.0, 6.0), 300, btr.Monodisperse(0.3), seed=3, packing=base)
+    assert more.n == 600
+    assert np.array_equal(more.positions[:300], base.positions)
+    _assert_valid(more)
+
+
+def test_engine3d_beyond_the_apollonian_ratio_small_spheres_go_deep_and_stay_exact():
+    base = _deposit(btr.PeriodicBox(10.0), 250, btr.Monodisperse(1.0), seed=4)
+    with pytest.warns(ApollonianWarning, match="Apollonian"):
+        packing = _deposit(btr.PeriodicBox(10.0), 600, btr.Monodisperse(0.14), seed=4,
+                           packing=base)
+    _assert_valid(packing)
+    _assert_supports_hold(packing)
+    small = packing.positions[250:, 2]
+    large_top = base.positions[:, 2].max()
+    # small spheres pass through the gaps of the large ones, down into the bed
+    assert small.min() < large_top - 3.0
+
+
+def test_engine3d_no_warning_below_the_apollonian_ratio():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ApollonianWarning)
+        _deposit(btr.PeriodicBox(10.0), 100, btr.Uniform(0.2, 1.0))
+
+
+def test_engine3d_bulk_packing_fraction_and_contacts_of_equal_spheres_rained():
+    """Tory et al.'s value for this rule: 0.582, and 6 contacts per sphere."""
+    width = 16.0  # 16 diameters
+    packing = _deposit(btr.PeriodicBox(width), 25000, btr.Monodisperse(0.5), seed=11)
+    z = packing.positions[:, 2]
+    z0, z1 = 5.0, np.percentile(z, 99) - 8.0
+
+    def below(h, radius):  # volume of a sphere below height h from its centre
+        h = np.clip(h, -radius, radius)
+        return np.pi * (h + radius) ** 2 * (2.0 * radius - h) / 3.0
+
+    volume = (below(z1 - z, 0.5) - below(z0 - z, 0.5)).sum()
+    fraction = volume / (width * width * (z1 - z0))
+    assert fraction == pytest.approx(0.582, abs=0.004)
+    i, j, *_ = contact_pairs(packing.positions, packing.radii, packing.container, 1e-7)
+    degree = np.bincount(i, minlength=packing.n) + np.bincount(j, minlength=packing.n)
+    inside = (z > z0) & (z < z1)
+    assert degree[inside].mean() == pytest.approx(6.0, abs=0.05)
+
+
+# --- errors --------------------------------------------------------------------
+@pytest.mark.parametrize("make", [
+    lambda: btr.Simulation(btr.PeriodicBox(10.0, 3.0), dim=3).deposit(5, btr.Monodisperse(0.5)),
+    lambda: btr.Simulation(btr.Box(10.0, 0.5), dim=3).deposit(5, btr.Monodisperse(0.5)),
+    lambda: btr.Simulation(dim=3).deposit(3, btr.Monodisperse(0.5),
+                                          btr.InsertionPoints([0.0, 1.0, 2.0])),
+    lambda: btr.Simulation(dim=4),
+    lambda: btr.Simulation(btr.Box(4.0, 4.0), dim=3).deposit(
+        1, btr.Monodisperse(0.5), btr.InsertionPoints([[0.2, 2.0]])),
+])
+def test_engine3d_bad_configurations_raise_configuration_errors(make):
+    with pytest.raises(btr.ConfigurationError):
+        make()
+
+
+def test_engine3d_2d_packing_cannot_be_continued_in_3d():
+    flat = btr.Simulation(btr.Box(5.0), seed=1).deposit(10, btr.Monodisperse(0.5)).packing
+    with pytest.raises(btr.ConfigurationError, match="2D"):
+        btr.Simulation(btr.Box(5.0), packing=flat, dim=3)
