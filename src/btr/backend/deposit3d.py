@@ -16,10 +16,12 @@ stable. Every motion is a circle or a vertical line, solved in closed form:
   other alone).
 
 A circular motion is parametrised as ``C + rc (cos t u1 + sin t u2)`` with
-``t`` from 0 (the start) upwards; each event is the first root of
+``t`` from 0 (the start) to at most pi; each event is the first root of
 ``A cos t + B sin t = K``, and a candidate's contact sphere cuts the plane of
 the circle in a circle, so its hit is a planar circle-circle intersection
-(computed from factored differences, as in 2D).
+(computed from factored differences, as in 2D). Points are kept as
+``(cos t, sin t)`` and ordered by ``tan(t / 2)``: no trigonometric function
+is evaluated on the per-event path.
 
 After every motion the *complete* contact set at the new position is
 collected (all candidates within a relative gap tolerance, the floor and the
@@ -65,6 +67,7 @@ OVERLAP_GUARD = 1e-6
 # an intersection this close (angle along the circle) to the start point is
 # the contact the sphere is leaving, not a new one
 TOL_START = 1e-9
+START_PROGRESS = 0.5 * TOL_START  # the same, as progress tan(t / 2)
 MAX_CONTACTS = 64
 # this many consecutive events without displacement stop the run with an error
 MAX_STILL_EVENTS = 64
@@ -96,49 +99,68 @@ def wrap_dx(dx, period):
 
 
 @jit_inline
-def _first_root(a, b, k, lo, hi):
-    """Smallest ``t`` in [lo, hi] with ``a cos t + b sin t = k``, else inf."""
-    amplitude = math.hypot(a, b)
-    best = np.inf
-    if amplitude > 0.0:
-        ratio = k / amplitude
-        if -1.0 <= ratio <= 1.0:
-            psi = math.atan2(b, a)
-            delta = math.acos(ratio)
-            for root in (psi - delta, psi + delta):
-                r = root - lo
-                r -= TWO_PI * math.floor(r / TWO_PI)
-                r += lo
-                if r <= hi and r < best:
-                    best = r
-    return best
+def _progress(a, b, radius):
+    """Progress along a circle of ``radius`` of the point ``(a, b) = radius
+    (cos t, sin t)``: ``tan(t / 2)``, increasing on (-pi, pi), +inf at pi.
+    Events are ordered by it: no angle (no atan2) is ever computed. Each half
+    circle uses the form that is well-conditioned there."""
+    if a >= 0.0:
+        value = b / (radius + a)
+    elif b != 0.0:
+        value = (radius - a) / b
+    else:
+        value = np.inf  # exactly half a turn
+    return value
 
 
 @jit_inline
-def _arc_range(centre, a1, a2, rc, t_end):
-    """(min, max) of ``centre + rc (a1 cos t + a2 sin t)`` over t in [0, t_end]."""
+def _first_root(a, b, k, lo, hi):
+    """The first point with ``a cos t + b sin t = k`` whose progress lies in
+    [lo, hi]: ``(progress, cos t, sin t)``, progress inf if there is none."""
+    m2 = a * a + b * b
+    best = np.inf
+    best_c = 1.0
+    best_s = 0.0
+    if m2 > 0.0 and k * k <= m2:
+        inv = 1.0 / m2
+        c0 = k * a * inv
+        s0 = k * b * inv
+        h = math.sqrt(m2 - k * k) * inv
+        for sign in (-1.0, 1.0):
+            c = c0 - sign * h * b
+            s = s0 + sign * h * a
+            root_progress = _progress(c, s, 1.0)
+            if lo <= root_progress <= hi and root_progress < best:
+                best = root_progress
+                best_c = c
+                best_s = s
+    return best, best_c, best_s
+
+
+@jit_inline
+def _arc_range(centre, a1, a2, rc, c_end, s_end):
+    """(min, max) of ``centre + rc (a1 cos t + a2 sin t)`` over the arc from
+    t = 0 to the end point ``(c_end, s_end)`` (at most a half circle)."""
     v0 = centre + rc * a1
-    v1 = centre + rc * (a1 * math.cos(t_end) + a2 * math.sin(t_end))
+    v1 = centre + rc * (a1 * c_end + a2 * s_end)
     lo = min(v0, v1)
     hi = max(v0, v1)
-    amplitude = math.hypot(a1, a2)
-    t_max = math.atan2(a2, a1)
-    t_max -= TWO_PI * math.floor(t_max / TWO_PI)
-    if t_max <= t_end:
-        hi = centre + rc * amplitude
-    t_min = t_max + math.pi
-    t_min -= TWO_PI * math.floor(t_min / TWO_PI)
-    if t_min <= t_end:
-        lo = centre - rc * amplitude
+    # an interior extremum: the derivative changes sign along the arc
+    slope_start = a2
+    slope_end = a2 * c_end - a1 * s_end
+    if slope_start > 0.0 > slope_end:
+        hi = centre + rc * math.sqrt(a1 * a1 + a2 * a2)
+    elif slope_start < 0.0 < slope_end:
+        lo = centre - rc * math.sqrt(a1 * a1 + a2 * a2)
     return lo, hi
 
 
 @jit_inline
 def _arc_hit(qa, qb, sp, rc, leaving, best, best_a, best_b):
-    """First point, ahead of the start (angle 0) and before angle ``best``, where
-    the circle of radius ``rc`` around the origin meets the circle of radius
-    ``sp`` around ``(qa, qb)`` (planar coordinates of the motion's circle).
-    Returns the updated ``(best, point_a, point_b)``."""
+    """First point, ahead of the start (angle 0) and before progress ``best``,
+    where the circle of radius ``rc`` around the origin meets the circle of
+    radius ``sp`` around ``(qa, qb)`` (planar coordinates of the motion's
+    circle). Returns the updated ``(best, point_a, point_b)``."""
     d2 = qa * qa + qb * qb
     if (rc - sp) * (rc - sp) < d2 < (rc + sp) * (rc + sp):
         # factored differences: a tiny candidate near the circle would
@@ -153,14 +175,14 @@ def _arc_hit(qa, qb, sp, rc, leaving, best, best_a, best_b):
         for sign in (-1.0, 1.0):
             pa = qa - along * ua - sign * h * ub
             pb = qb - along * ub + sign * h * ua
-            angle = math.atan2(pb, pa)
+            hit_progress = _progress(pa, pb, rc)
             if leaving:
-                if angle <= TOL_START:
+                if hit_progress <= START_PROGRESS:
                     continue
-            elif angle < -TOL_DIRECTION:
-                continue
-            if angle < best:
-                best = angle
+            elif hit_progress < -0.5 * TOL_DIRECTION:
+                continue  # behind the start (or past a half circle)
+            if hit_progress < best:
+                best = hit_progress
                 best_a = pa
                 best_b = pb
     return best, best_a, best_b
@@ -302,7 +324,7 @@ def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
             nz = c_n[k, 2]
             if c_ids[k] < 0 or nz <= TOL_DIRECTION:
                 continue
-            h = math.hypot(c_n[k, 0], c_n[k, 1])
+            h = math.sqrt(c_n[k, 0] * c_n[k, 0] + c_n[k, 1] * c_n[k, 1])
             if h <= TOL_TOP or h <= best:
                 continue
             vx = nz * c_n[k, 0] / h
@@ -513,7 +535,9 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
         # the current circular motion
         ox = oy = oz = rc = 0.0
         u1x = u1y = u1z = u2x = u2y = u2z = 0.0
-        t_end = 0.0
+        c_end = 1.0  # end of the arc: cos, sin and progress
+        s_end = 0.0
+        key_end = 0.0
         id_a = id_b = codes.NONE
         while events < max_events:
             events += 1
@@ -550,8 +574,7 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                             gap_y = max(0.0, iy * cy - y, y - (iy + 1) * cy)
                             if gap_x * gap_x + gap_y * gap_y > reach_max * reach_max:
                                 continue  # a corner column out of reach of the line
-                            key = (column_key(fold(ix, ncx), fold(iy, ncy)) + iz) & mask
-                            k = head[key]
+                            k = head[(column_key(fold(ix, ncx), fold(iy, ncy)) + iz) & mask]
                             while k >= 0:
                                 pz = xyzr[k, 2]
                                 s = radius + xyzr[k, 3]
@@ -577,19 +600,21 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                                                     leaving = True
                                             if not leaving:
                                                 top_z = pz + math.sqrt(s * s - d2)
-                                                if top_z <= z and top_z > best:
+                                                if top_z <= z and (top_z > best or (
+                                                        top_z == best and hit >= 0
+                                                        and k < buf_ids[hit])):
                                                     best = top_z
                                                     hit = m - 1
                                 k = nxt[k]
                 z = best
             else:
-                # the circle C + rc (cos t u1 + sin t u2), t in [0, t_end]
+                # the circle C + rc (cos t u1 + sin t u2), t from 0 to the end point
                 e3x = u1y * u2z - u1z * u2y
                 e3y = u1z * u2x - u1x * u2z
                 e3z = u1x * u2y - u1y * u2x
-                x_lo, x_hi = _arc_range(ox, u1x, u2x, rc, t_end)
-                y_lo, y_hi = _arc_range(oy, u1y, u2y, rc, t_end)
-                z_lo, z_hi = _arc_range(oz, u1z, u2z, rc, t_end)
+                x_lo, x_hi = _arc_range(ox, u1x, u2x, rc, c_end, s_end)
+                y_lo, y_hi = _arc_range(oy, u1y, u2y, rc, c_end, s_end)
+                z_lo, z_hi = _arc_range(oz, u1z, u2z, rc, c_end, s_end)
                 ix_lo = int(math.floor((x_lo - reach_max) / cx))
                 ix_hi = int(math.floor((x_hi + reach_max) / cx))
                 iy_lo = int(math.floor((y_lo - reach_max) / cy))
@@ -600,7 +625,9 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     ix_hi = min(ix_hi, ix_lo + ncx - 1)
                 if ncy > 0:
                     iy_hi = min(iy_hi, iy_lo + ncy - 1)
-                best_t = t_end
+                best_t = key_end
+                best_c = c_end
+                best_s = s_end
                 end = END_ARC
                 hit_a = hit_b = 0.0
                 reach2 = reach_max * reach_max
@@ -656,18 +683,26 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                                     for j in range(nc):
                                         if c_ids[j] == k:
                                             leaving = True
-                                    previous = best_t
-                                    best_t, hit_a, hit_b = _arc_hit(
-                                        qa, qb, math.sqrt(sp2), rc, leaving, best_t,
-                                        hit_a, hit_b)
-                                    if best_t < previous:
+                                    reached, point_a, point_b = _arc_hit(
+                                        qa, qb, math.sqrt(sp2), rc, leaving, np.inf, 0.0, 0.0)
+                                    # exact ties go to the lowest id: the result must
+                                    # not depend on the order of the hash chains
+                                    if reached < best_t or (
+                                            reached == best_t and end == END_HIT
+                                            and k < buf_ids[hit]):
+                                        best_t = reached
+                                        hit_a = point_a
+                                        hit_b = point_b
                                         hit = m - 1
                                         end = END_HIT
                                 k = nxt[k]
                 # the floor z = radius
-                t_floor = _first_root(rc * u1z, rc * u2z, radius - oz, 0.0, best_t)
+                t_floor, c_floor, s_floor = _first_root(rc * u1z, rc * u2z, radius - oz, 0.0,
+                                                        best_t)
                 if t_floor < best_t:
                     best_t = t_floor
+                    best_c = c_floor
+                    best_s = s_floor
                     end = END_FLOOR
                     hit = -1
                 wall_hit = codes.NONE
@@ -679,19 +714,21 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                         lo = 0.0
                         for j in range(nc):
                             if c_ids[j] == wall:
-                                lo = TOL_START  # leaving it: not its start point
+                                lo = START_PROGRESS  # leaving it: not its start point
                         if wall == codes.WALL_X_LOW:
-                            t_wall = _first_root(rc * u1x, rc * u2x, radius - ox, lo, best_t)
+                            t_wall, c_wall, s_wall = _first_root(rc * u1x, rc * u2x, radius - ox, lo, best_t)
                         elif wall == codes.WALL_X_HIGH:
-                            t_wall = _first_root(rc * u1x, rc * u2x, width - radius - ox,
+                            t_wall, c_wall, s_wall = _first_root(rc * u1x, rc * u2x, width - radius - ox,
                                                  lo, best_t)
                         elif wall == codes.WALL_Y_LOW:
-                            t_wall = _first_root(rc * u1y, rc * u2y, radius - oy, lo, best_t)
+                            t_wall, c_wall, s_wall = _first_root(rc * u1y, rc * u2y, radius - oy, lo, best_t)
                         else:
-                            t_wall = _first_root(rc * u1y, rc * u2y, depth - radius - oy,
+                            t_wall, c_wall, s_wall = _first_root(rc * u1y, rc * u2y, depth - radius - oy,
                                                  lo, best_t)
                         if t_wall < best_t:
                             best_t = t_wall
+                            best_c = c_wall
+                            best_s = s_wall
                             end = END_WALL
                             wall_hit = wall
                             hit = -1
@@ -700,8 +737,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     y = oy + hit_a * u1y + hit_b * u2y
                     z = oz + hit_a * u1z + hit_b * u2z
                 else:
-                    ca = rc * math.cos(best_t)
-                    sb = rc * math.sin(best_t)
+                    ca = rc * best_c
+                    sb = rc * best_s
                     x = ox + ca * u1x + sb * u2x
                     y = oy + ca * u1y + sb * u2y
                     z = oz + ca * u1z + sb * u2z
@@ -884,9 +921,14 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                 u2x /= norm
                 u2y /= norm
                 u2z /= norm
-                t_end = _first_root(u1z, u2z, 0.0, 0.0, math.pi)  # the equator
-                if t_end == np.inf:
-                    t_end = 0.0
+                # the equator of the support: u1z cos t + u2z sin t = 0
+                height = math.sqrt(u1z * u1z + u2z * u2z)
+                c_end = 1.0
+                s_end = 0.0
+                if u1z > 0.0 and height > 0.0:
+                    c_end = -u2z / height
+                    s_end = u1z / height
+                key_end = _progress(c_end, s_end, 1.0)
             else:
                 u2x = ey * u1z - ez * u1y
                 u2y = ez * u1x - ex * u1z
@@ -895,9 +937,14 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     u2x = -u2x
                     u2y = -u2y
                     u2z = -u2z
-                # the lowest point of the circle
-                t_end = math.atan2(u2z, u1z) + math.pi
-                t_end = min(t_end, math.pi)
+                # the lowest point of the circle (at most half a turn ahead)
+                height = math.sqrt(u1z * u1z + u2z * u2z)
+                c_end = -1.0
+                s_end = 0.0
+                if height > 0.0 and u2z < 0.0:
+                    c_end = -u1z / height
+                    s_end = -u2z / height
+                key_end = _progress(c_end, s_end, 1.0)
                 # where a support stops pushing: n_k.z - cos(angle) n_j.z = 0, with
                 # n.z linear in the circle's height (constant for a wall)
                 alpha_a = (oz - az) / rho_a
@@ -915,9 +962,12 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                         den = beta_b - cosine * beta_a
                         num = cosine * alpha_a - alpha_b
                     if abs(den) > 1e-15 and rc > 0.0:
-                        t_release = _first_root(u1z, u2z, num / den, TOL_START, t_end)
-                        if t_release < t_end:
-                            t_end = t_release
+                        progress, c_release, s_release = _first_root(
+                            u1z, u2z, num / den, START_PROGRESS, key_end)
+                        if progress < key_end:
+                            key_end = progress
+                            c_end = c_release
+                            s_end = s_release
         if not stable:
             return codes.MAX_EVENTS, n, events
         x = wrap_x(x, period_x)
