@@ -202,22 +202,27 @@ def test_engine3d_no_warning_below_the_apollonian_ratio():
 
 
 def test_engine3d_bulk_packing_fraction_and_contacts_of_equal_spheres_rained():
-    """Tory et al.'s value for this rule: 0.582, and 6 contacts per sphere."""
-    width = 16.0  # 16 diameters
-    packing = _deposit(btr.PeriodicBox(width), 25000, btr.Monodisperse(0.5), seed=11)
+    """Tory et al.'s value for this rule: 0.582, and 6 contacts per sphere,
+    measured as ``btr info`` does (away from the floor and the top)."""
+    packing = _deposit(btr.PeriodicBox(16.0), 25000, btr.Monodisperse(0.5), seed=11)
+    summary = btr.analysis.bulk_summary(packing)
+    x0, x1, y0, y1, z0, z1 = summary["bulk_window"]
+    assert (x0, x1, y0, y1) == (0.0, 16.0, 0.0, 16.0) and z1 - z0 > 40.0
+    assert summary["packing_fraction_bulk"] == pytest.approx(0.582, abs=0.004)
+    assert summary["mean_contacts_bulk"] == pytest.approx(6.0, abs=0.05)
+    # an independent count: exact cap volumes in a slab and the k-d tree's contacts
     z = packing.positions[:, 2]
-    z0, z1 = 5.0, np.percentile(z, 99) - 8.0
 
     def below(h, radius):  # volume of a sphere below height h from its centre
         h = np.clip(h, -radius, radius)
         return np.pi * (h + radius) ** 2 * (2.0 * radius - h) / 3.0
 
     volume = (below(z1 - z, 0.5) - below(z0 - z, 0.5)).sum()
-    fraction = volume / (width * width * (z1 - z0))
-    assert fraction == pytest.approx(0.582, abs=0.004)
+    assert volume / (16.0 * 16.0 * (z1 - z0)) == pytest.approx(
+        summary["packing_fraction_bulk"], abs=1e-9)
     i, j, *_ = contact_pairs(packing.positions, packing.radii, packing.container, 1e-7)
     degree = np.bincount(i, minlength=packing.n) + np.bincount(j, minlength=packing.n)
-    inside = (z > z0) & (z < z1)
+    inside = (z >= z0) & (z <= z1)
     assert degree[inside].mean() == pytest.approx(6.0, abs=0.05)
 
 

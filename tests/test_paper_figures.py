@@ -7,7 +7,8 @@ import btr
 from btr.backend.deposit2d import PATH_FALL, PATH_REST, PATH_ROLL, PATH_START
 from btr.cli import main
 from btr.paper import figure1, figure6, figure8
-from btr.paper.table import markdown, validation_rows
+from btr.paper.table import (apollonian_fractions, close_packed_bed, markdown,
+                              validation_rows)
 
 
 def test_recorded_paths_follow_the_rule():
@@ -53,7 +54,20 @@ def test_validation_table_small_scale():
     table = markdown(rows)
     contacts = float(rows[0][2])
     assert contacts == pytest.approx(4.0, abs=0.05)
-    assert "needs the 3D engine" in table
+    measured = {quantity: value for quantity, _, value, _ in rows}
+    assert float(measured["bulk volume fraction, equal spheres, 3D"]) == pytest.approx(
+        0.582, abs=0.006)  # a small run: 10^4 spheres
+    assert float(measured["mean contacts per sphere in the bulk, 3D"]) == pytest.approx(
+        6.0, abs=0.06)
+    assert "not measured" not in table
+
+
+def test_apollonian_ratio_is_where_small_spheres_pass_a_close_packed_layer():
+    bed, _ = close_packed_bed()
+    assert btr.validate(bed).ok
+    below, above = apollonian_fractions((6.4, 6.5), n_small=150)
+    assert below == 0.0  # 6.4 < 3 + 2 sqrt 3: every small sphere stays on top
+    assert above > 0.5   # 6.5 > 3 + 2 sqrt 3: they fall through the triangles
 
 
 def test_paper_command_writes_figure_one(tmp_path, capsys):

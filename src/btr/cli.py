@@ -256,7 +256,7 @@ def cmd_check(args):
 def _info(packing):
     import numpy as np
 
-    from .analysis import Contacts, PackingFraction
+    from .analysis import bulk_summary
 
     radii = packing.radii
     distinct = np.unique(radii)
@@ -272,22 +272,14 @@ def _info(packing):
     if packing.n:
         lo = packing.positions - radii[:, None]
         hi = packing.positions + radii[:, None]
-        out["extent"] = {"x": [float(lo[:, 0].min()), float(hi[:, 0].max())],
-                         "height": float(hi[:, -1].max())}
-        out["surface_particles"] = int(packing.surface.sum())
-        if packing.dim == 2:
-            fraction = PackingFraction().compute(packing)
-            contacts = Contacts().compute(packing)
-            out["bulk_window"] = fraction.used_window
-            out["packing_fraction_bulk"] = _finite_or_none(fraction.fraction)
-            out["mean_contacts"] = contacts.mean
-            out["mean_contacts_bulk"] = _finite_or_none(contacts.mean_bulk)
-            out["mean_support_links_bulk"] = _finite_or_none(contacts.mean_support_links_bulk)
+        out["extent"] = {"x": [float(lo[:, 0].min()), float(hi[:, 0].max())]}
+        if packing.dim == 3:
+            out["extent"]["y"] = [float(lo[:, 1].min()), float(hi[:, 1].max())]
+        out["extent"]["height"] = float(hi[:, -1].max())
+        # the 3D engine keeps no surface set
+        out["surface_particles"] = int(packing.surface.sum()) if packing.dim == 2 else None
+        out.update(bulk_summary(packing))
     return out
-
-
-def _finite_or_none(value):
-    return value if value is not None and math.isfinite(value) else None
 
 
 def cmd_info(args):
@@ -314,8 +306,6 @@ def cmd_analyze(args):
     from .packing import load
 
     packing = load(args.file)
-    if packing.dim != 2:
-        raise ConfigurationError("btr analyze handles 2D packings")
     if args.png:
         _check_writable(args.png, picture=True, avoid=(args.file,))
     result = analyze(packing)
