@@ -209,3 +209,72 @@ def test_movie_frames_are_capped_by_the_particle_count(tmp_path, capsys):
     assert _code(["render", str(tmp_path / "p.npz"), "--movie", str(tmp_path / "m.gif"),
                   "--frames", "1000000000"]) == 0
     assert "12 frames" in capsys.readouterr().out
+
+
+# --- 3D ----------------------------------------------------------------------
+def test_cli_3d_heap_and_boxes_are_valid_and_reported(tmp_path, capsys):
+    runs = [
+        (["heap", "--dim", "3", "-n", "1500", "--radius", "0.5"], "open"),
+        (["heap", "--dim", "3", "-n", "1500", "--rmin", "0.5", "--rmax", "1"], "open"),
+        (["box", "--dim", "3", "--width", "8", "--depth", "6", "-n", "1500",
+          "--radii", "0.3,0.5", "--fractions", "0.5,0.5"], "box"),
+        (["box", "--dim", "3", "--width", "10", "--periodic", "-n", "1500",
+          "--rmin", "0.3", "--rmax", "0.6", "--uniform"], "periodic"),
+        (["box", "--dim", "3", "--width", "8", "-n", "300", "--source-x", "2"], "box"),
+    ]
+    for index, (argv, kind) in enumerate(runs):
+        path = tmp_path / f"p{index}.npz"
+        code, out, err = run(argv + ["-o", str(path), "--no-png"], capsys)
+        assert code == 0, err
+        packing = btr.load(path)
+        assert packing.dim == 3 and packing.container.kind == kind
+        code, out, _ = run(["check", str(path)], capsys)
+        assert code == 0 and out.startswith("valid")
+    info = json.loads(run(["info", str(tmp_path / "p3.npz"), "--json"], capsys)[1])
+    assert info["dim"] == 3 and info["container"] == {"kind": "periodic", "width": 10.0,
+                                                      "depth": 10.0}
+    assert set(info["extent"]) == {"x", "y", "height"}
+    assert info["surface_particles"] is None
+    depth = btr.load(tmp_path / "p2.npz").container.depth
+    assert depth == 6.0
+
+
+def test_cli_3d_picture_next_to_the_packing(tmp_path, capsys):
+    path = tmp_path / "bed.npz"
+    code, out, err = run(["box", "--dim", "3", "--width", "6", "-n", "200", "--radius", "0.5",
+                          "-o", str(path)], capsys)
+    assert code == 0, err
+    assert (tmp_path / "bed.png").stat().st_size > 1000
+
+
+def test_cli_3d_apollonian_ratio_is_a_note_not_an_error(tmp_path, capsys):
+    path = tmp_path / "mix.npz"
+    code, out, err = run(["box", "--dim", "3", "--width", "10", "--periodic", "-n", "400",
+                          "--radii", "0.14,1.0", "--no-png", "-o", str(path)], capsys)
+    assert code == 0
+    assert err.count("\n") == 1 and "Apollonian" in err and "Traceback" not in err
+    assert btr.validate(btr.load(path)).ok
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["box", "--width", "10", "--depth", "5", "-n", "10"], "--depth is for 3D"),
+    (["heap", "--source-y", "1", "-n", "10"], "--source-y is for 3D"),
+    (["box", "--dim", "3", "--width", "10", "--depth", "2", "--periodic", "-n", "10"],
+     "periodic box depth"),
+    (["box", "--dim", "4", "--width", "10", "-n", "10"], "invalid choice"),
+])
+def test_cli_3d_bad_input_is_one_line(tmp_path, capsys, argv, message):
+    try:
+        code, out, err = run(argv + ["-o", str(tmp_path / "x.npz"), "--no-png"], capsys)
+    except SystemExit as exit_:  # argparse's own errors exit directly
+        code, err = exit_.code, capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_cli_3d_onto_a_2d_file_is_refused(tmp_path, capsys):
+    flat = tmp_path / "flat.npz"
+    assert run(["box", "--width", "10", "-n", "50", "--no-png", "-o", str(flat)], capsys)[0] == 0
+    code, _, err = run(["box", "--dim", "3", "--onto", str(flat), "-n", "10", "--no-png",
+                        "-o", str(tmp_path / "y.npz")], capsys)
+    assert code == 2 and "2D packing" in err
