@@ -10,34 +10,10 @@ from btr.analysis import bulk_summary, bulk_window
 from btr.analysis.geometry import sphere_box_volume, sphere_slab_volume
 from btr.analysis.report import analyze, plot_report
 from btr.packing import Packing
+from lattices import bottom_to_top, fcc, packing, simple_cubic
 
 SIMPLE_CUBIC = math.pi / 6
 FCC = math.pi / (3 * math.sqrt(2))
-
-
-def packing(positions, radii, container):
-    positions = np.asarray(positions, dtype=float)
-    radii = np.broadcast_to(np.asarray(radii, dtype=float), positions.shape[:1])
-    n = positions.shape[0]
-    return Packing(positions, radii, np.full((n, 3), -1), {"container": container.to_dict()})
-
-
-def bottom_to_top(positions):
-    return positions[np.lexsort((positions[:, 0], positions[:, 1], positions[:, 2]))]
-
-
-def simple_cubic(nx, ny, nz, offset=(1.0, 1.0)):
-    grid = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"),
-                    -1).reshape(-1, 3)
-    return bottom_to_top(2.0 * grid + [offset[0], offset[1], 1.0])
-
-
-def fcc(cells):
-    a = 2.0 * math.sqrt(2.0)
-    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    grid = np.stack(np.meshgrid(*(np.arange(c) for c in cells), indexing="ij"), -1)
-    positions = ((grid.reshape(-1, 1, 3) + basis) * a).reshape(-1, 3) + [0.3, 0.7, 1.0]
-    return bottom_to_top(positions), a
 
 
 # sphere volumes --------------------------------------------------------------------------
@@ -136,7 +112,7 @@ def test_simple_cubic_in_a_box_has_pi_over_6():
 
 
 def test_fcc_in_a_periodic_box():
-    positions, a = fcc((8, 9, 12))
+    positions, a = fcc((8, 9, 12), shift=(0.3, 0.7))
     p = packing(positions, 1.0, btr.PeriodicBox(8 * a, 9 * a))
     layer = a / 2  # the density is periodic in z with the layer spacing
     z0 = 1.0 + 4 * layer + 0.37

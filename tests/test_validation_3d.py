@@ -9,36 +9,8 @@ from scipy.optimize import nnls
 
 import btr
 from btr.neighbors import contact_pairs
-from btr.packing import Packing
+from lattices import fcc, packing, simple_cubic
 from btr.validation import CONE_TOLERANCE, _supported_cone
-
-
-def packing(positions, radii, container):
-    positions = np.asarray(positions, dtype=float)
-    radii = np.broadcast_to(np.asarray(radii, dtype=float), positions.shape[:1])
-    n = positions.shape[0]
-    return Packing(positions, radii, np.full((n, 3), -1), {"container": container.to_dict()})
-
-
-def bottom_to_top(positions):
-    return positions[np.lexsort((positions[:, 0], positions[:, 1], positions[:, 2]))]
-
-
-def simple_cubic(nx, ny, nz, radius=1.0):
-    grid = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"),
-                    -1).reshape(-1, 3)
-    return bottom_to_top((2.0 * grid + 1.0) * radius)
-
-
-def fcc(cells, radius=1.0):
-    """Face-centred cubic, cube axes along x, y, z: every sphere above the
-    floor layer rests in the pocket of four spheres below it."""
-    a = 2.0 * math.sqrt(2.0) * radius
-    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    grid = np.stack(np.meshgrid(*(np.arange(c) for c in cells), indexing="ij"), -1)
-    positions = ((grid.reshape(-1, 1, 3) + basis) * a).reshape(-1, 3)
-    positions[:, 2] += radius
-    return bottom_to_top(positions), a
 
 
 def counts(report):

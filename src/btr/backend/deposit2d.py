@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from . import codes
+from .circles import circle_intersections
 from .coverage2d import FULL, boundary_mask, pair_masks
 from .jit import jit, jit_inline
 from .rng import uniform
@@ -177,21 +178,11 @@ def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
     if it comes before the current best ``(chord**2, bx, by)`` (relative to
     the partner). Returns the updated best. Scalars only: array arguments
     would cost reference counting on every candidate."""
-    if d2 <= (rho - s) * (rho - s) or d2 >= (rho + s) * (rho + s):
-        return best, bx, by
-    # intersection points relative to the candidate, from factored
-    # differences: a tiny candidate near the roll circle (d ~ rho, s << rho)
-    # would otherwise lose its contact distance to cancellation
-    d = math.sqrt(d2)
-    inv_d = 1.0 / d
-    b = 0.5 * ((d - rho) * (d + rho) + s * s) * inv_d
-    h2 = (rho + s + d) * ((rho - d) + s) * ((d - s) + rho) * ((d - rho) + s)
-    h = 0.5 * math.sqrt(h2) * inv_d if h2 > 0.0 else 0.0
-    ux = dx * inv_d
-    uy = dy * inv_d
-    for sign in (-1.0, 1.0):
-        qx = dx - b * ux - sign * h * uy
-        qy = dy - b * uy + sign * h * ux
+    found, a1, b1, a2, b2 = circle_intersections(dx, dy, d2, s, rho)
+    for side in range(2 if found else 0):
+        # intersection points relative to the partner
+        qx = a1 if side == 0 else a2
+        qy = b1 if side == 0 else b2
         if qy < -TOL_DIRECTION * rho:
             continue  # below the equator: not on the arc
         if dirx * (sx * qy - sy * qx) > TOL_DIRECTION * rho * rho:

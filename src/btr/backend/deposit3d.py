@@ -45,6 +45,7 @@ import math
 import numpy as np
 
 from . import codes
+from .circles import circle_intersections
 from .jit import jit, jit_inline
 from .rng import uniform
 from .spatial2d import wrap_x
@@ -161,20 +162,11 @@ def _arc_hit(qa, qb, sp, rc, leaving, best, best_a, best_b):
     where the circle of radius ``rc`` around the origin meets the circle of
     radius ``sp`` around ``(qa, qb)`` (planar coordinates of the motion's
     circle). Returns the updated ``(best, point_a, point_b)``."""
-    d2 = qa * qa + qb * qb
-    if (rc - sp) * (rc - sp) < d2 < (rc + sp) * (rc + sp):
-        # factored differences: a tiny candidate near the circle would
-        # otherwise lose its contact distance to cancellation
-        d = math.sqrt(d2)
-        inv_d = 1.0 / d
-        along = 0.5 * ((d - rc) * (d + rc) + sp * sp) * inv_d
-        h2 = (rc + sp + d) * ((rc - d) + sp) * ((d - sp) + rc) * ((d - rc) + sp)
-        h = 0.5 * math.sqrt(h2) * inv_d if h2 > 0.0 else 0.0
-        ua = qa * inv_d
-        ub = qb * inv_d
-        for sign in (-1.0, 1.0):
-            pa = qa - along * ua - sign * h * ub
-            pb = qb - along * ub + sign * h * ua
+    found, a1, b1, a2, b2 = circle_intersections(qa, qb, qa * qa + qb * qb, sp, rc)
+    if found:
+        for side in range(2):
+            pa = a1 if side == 0 else a2
+            pb = b1 if side == 0 else b2
             hit_progress = _progress(pa, pb, rc)
             if leaving:
                 if hit_progress <= START_PROGRESS:
@@ -186,6 +178,26 @@ def _arc_hit(qa, qb, sp, rc, leaving, best, best_a, best_b):
                 best_a = pa
                 best_b = pb
     return best, best_a, best_b
+
+
+@jit_inline
+def _wall_plane(wall, radius, width, depth):
+    """Where a sphere of ``radius`` touches ``wall``: ``(axis, coordinate,
+    normal)``, the centre's coordinate on ``axis`` (0: x, 1: y) and the sign
+    of the wall's normal (into the box)."""
+    axis = 0
+    coordinate = radius
+    normal = 1.0
+    if wall == codes.WALL_X_HIGH:
+        coordinate = width - radius
+        normal = -1.0
+    elif wall == codes.WALL_Y_LOW:
+        axis = 1
+    elif wall == codes.WALL_Y_HIGH:
+        axis = 1
+        coordinate = depth - radius
+        normal = -1.0
+    return axis, coordinate, normal
 
 
 @jit_inline
@@ -338,8 +350,10 @@ def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
                 tx = vx
                 ty = vy
                 tz = -h
-        # on two supports: along their groove, both pushing
-        for k in range(nc):
+        # on two supports: along their groove, both pushing. A feasible roll
+        # on one support is already the steepest descent (the projection is
+        # unique): grooves are tried only without one
+        for k in range(nc if mode == STABLE else 0):
             for j in range(k + 1, nc):
                 if c_ids[k] < 0 and c_ids[j] < 0:
                     continue  # two walls: a vertical line, i.e. a fall
@@ -357,8 +371,12 @@ def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
                 if -vz <= best:
                     continue
                 cosine = c_n[k, 0] * c_n[j, 0] + c_n[k, 1] * c_n[j, 1] + c_n[k, 2] * c_n[j, 2]
-                if c_n[k, 2] - cosine * c_n[j, 2] < -TOL_DIRECTION \
-                        or c_n[j, 2] - cosine * c_n[k, 2] < -TOL_DIRECTION:
+                # both must push; a multiplier negative within TOL_TANGENT is
+                # accepted too: rolling on the other support alone was refused
+                # above, so it curves back into this one (the sphere is held
+                # in the groove by curvature)
+                if c_n[k, 2] - cosine * c_n[j, 2] < -TOL_TANGENT \
+                        or c_n[j, 2] - cosine * c_n[k, 2] < -TOL_TANGENT:
                     continue  # one of them would not push: not this active set
                 wx, wy, wz = _groove_radius(c_n, c_s, k, j)
                 if _feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, k, j):
@@ -418,6 +436,8 @@ def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
                             continue
                         h = math.hypot(vx, vy)
                         wx, wy, wz = _groove_radius(c_n, c_s, k, j)
+                        if wz <= 0.0:
+                            continue  # the lowest point of the groove, not its crest
                         for sign in (1.0, -1.0):
                             ux = sign * vx / h
                             uy = sign * vy / h
@@ -715,16 +735,13 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                         for j in range(nc):
                             if c_ids[j] == wall:
                                 lo = START_PROGRESS  # leaving it: not its start point
-                        if wall == codes.WALL_X_LOW:
-                            t_wall, c_wall, s_wall = _first_root(rc * u1x, rc * u2x, radius - ox, lo, best_t)
-                        elif wall == codes.WALL_X_HIGH:
-                            t_wall, c_wall, s_wall = _first_root(rc * u1x, rc * u2x, width - radius - ox,
-                                                 lo, best_t)
-                        elif wall == codes.WALL_Y_LOW:
-                            t_wall, c_wall, s_wall = _first_root(rc * u1y, rc * u2y, radius - oy, lo, best_t)
+                        axis, coordinate, _ = _wall_plane(wall, radius, width, depth)
+                        if axis == 0:
+                            t_wall, c_wall, s_wall = _first_root(rc * u1x, rc * u2x,
+                                                                 coordinate - ox, lo, best_t)
                         else:
-                            t_wall, c_wall, s_wall = _first_root(rc * u1y, rc * u2y, depth - radius - oy,
-                                                 lo, best_t)
+                            t_wall, c_wall, s_wall = _first_root(rc * u1y, rc * u2y,
+                                                                 coordinate - oy, lo, best_t)
                         if t_wall < best_t:
                             best_t = t_wall
                             best_c = c_wall
@@ -744,14 +761,12 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     z = oz + ca * u1z + sb * u2z
                     if end == END_FLOOR:
                         z = radius
-                    elif wall_hit == codes.WALL_X_LOW:
-                        x = radius
-                    elif wall_hit == codes.WALL_X_HIGH:
-                        x = width - radius
-                    elif wall_hit == codes.WALL_Y_LOW:
-                        y = radius
-                    elif wall_hit == codes.WALL_Y_HIGH:
-                        y = depth - radius
+                    elif end == END_WALL:
+                        axis, coordinate, _ = _wall_plane(wall_hit, radius, width, depth)
+                        if axis == 0:
+                            x = coordinate
+                        else:
+                            y = coordinate
             counters[2] += m
             # the complete contact set at the new position (written here, not
             # in a helper: array writes in a callee cost reference counting)
@@ -789,26 +804,20 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
             tol = TOL_CONTACT * radius
             for boundary in (codes.FLOOR, codes.WALL_X_LOW, codes.WALL_X_HIGH,
                              codes.WALL_Y_LOW, codes.WALL_Y_HIGH):
-                touching = False
                 nx = 0.0
                 ny = 0.0
                 nz = 0.0
                 if boundary == codes.FLOOR:
                     touching = z - radius <= tol
                     nz = 1.0
-                elif walls:
-                    if boundary == codes.WALL_X_LOW:
-                        touching = x - radius <= tol
-                        nx = 1.0
-                    elif boundary == codes.WALL_X_HIGH:
-                        touching = (width - radius) - x <= tol
-                        nx = -1.0
-                    elif boundary == codes.WALL_Y_LOW:
-                        touching = y - radius <= tol
-                        ny = 1.0
+                else:
+                    axis, coordinate, normal = _wall_plane(boundary, radius, width, depth)
+                    position = x if axis == 0 else y
+                    touching = walls and (position - coordinate) * normal <= tol
+                    if axis == 0:
+                        nx = normal
                     else:
-                        touching = (depth - radius) - y <= tol
-                        ny = -1.0
+                        ny = normal
                 if not touching:
                     continue
                 if nc == MAX_CONTACTS:
@@ -885,15 +894,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     ex = c_n[slot_b, 0]
                     ey = c_n[slot_b, 1]
                     ez = 0.0
-                    if id_b == codes.WALL_X_LOW:
-                        plane = radius
-                    elif id_b == codes.WALL_X_HIGH:
-                        plane = radius - width
-                    elif id_b == codes.WALL_Y_LOW:
-                        plane = radius
-                    else:
-                        plane = radius - depth
-                    along = plane - (ax * ex + ay * ey)
+                    _, coordinate, normal = _wall_plane(id_b, radius, width, depth)
+                    along = coordinate * normal - (ax * ex + ay * ey)
                     rho_b = 0.0
                     cosine = along / rho_a
                 ox = ax + along * ex

@@ -14,6 +14,7 @@ from ..backend import codes
 from ..backend import deposit2d
 from ..backend.spatial2d import fill_columns
 from ..errors import ConfigurationError, DepositionError
+from .status import raise_for_status
 
 _INITIAL_CAPACITY = 16
 # surface column width in units of the largest radius (buffer sizes assume >= 1)
@@ -185,20 +186,8 @@ class Engine2D:
             elif status == codes.GROW_CAPACITY:
                 self._grow_capacity()
                 self._rebuild()
-            elif status == codes.MAX_EVENTS:
-                raise DepositionError(
-                    f"particle {particle} did not come to rest within {max_events} events")
-            elif status == codes.STUCK:
-                raise DepositionError(
-                    f"particle {particle} stopped making progress after {extra} events "
-                    f"(please report this configuration)")
-            elif status == codes.OVERLAP:
-                raise DepositionError(
-                    f"internal consistency check failed: particle {particle} would "
-                    f"overlap particle {extra}")
             else:
-                raise DepositionError(
-                    f"particle {particle}: more than {extra} simultaneous contacts")
+                raise_for_status(status, particle, extra, max_events)
 
     def record_paths(self, capacity):
         """Record up to ``capacity`` path entries from now on (0: none)."""

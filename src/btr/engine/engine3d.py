@@ -9,7 +9,7 @@ import numpy as np
 
 from ..backend import codes, deposit3d
 from ..backend.spatial3d import grid_build
-from ..errors import DepositionError
+from .status import raise_for_status
 
 _INITIAL_BUFFER = 512
 # cell side in units of the largest radius: contacts of a sphere lie in the
@@ -82,20 +82,8 @@ class Engine3D:
             if status == codes.BUFFER_FULL:
                 self.buffer_capacity *= 2
                 scratch = deposit3d.scratch_arrays(self.buffer_capacity)
-            elif status == codes.MAX_EVENTS:
-                raise DepositionError(
-                    f"particle {particle} did not come to rest within {max_events} events")
-            elif status == codes.STUCK:
-                raise DepositionError(
-                    f"particle {particle} stopped making progress after {extra} events "
-                    f"(please report this configuration)")
-            elif status == codes.OVERLAP:
-                raise DepositionError(
-                    f"internal consistency check failed: particle {particle} would "
-                    f"overlap particle {extra}")
             else:
-                raise DepositionError(
-                    f"particle {particle}: more than {extra} simultaneous contacts")
+                raise_for_status(status, particle, extra, max_events)
 
     @property
     def events(self):
