@@ -245,3 +245,42 @@ def test_engine3d_2d_packing_cannot_be_continued_in_3d():
     flat = btr.Simulation(btr.Box(5.0), seed=1).deposit(10, btr.Monodisperse(0.5)).packing
     with pytest.raises(btr.ConfigurationError, match="2D"):
         btr.Simulation(btr.Box(5.0), packing=flat, dim=3)
+
+
+# --- the decision at degenerate contact sets (regressions) ---------------------
+def _decide(ids, normals, sums, seed=1, particle=7):
+    from btr.backend.deposit3d import _decide as decide
+
+    ids = np.array(ids, dtype=np.int64)
+    normals = np.array(normals, dtype=float)
+    return decide(ids, normals, np.array(sums, dtype=float), ids.size, np.uint64(seed),
+                  particle, 0)
+
+
+def test_engine3d_a_groove_held_by_curvature_is_rolled_not_declared_stable():
+    # found by a random stress run: the roll on the second support alone
+    # leaves the first at a slope of 8e-7 but curves back into it, and the
+    # first support's multiplier is -5e-7: the sphere must follow the groove
+    from btr.backend.deposit3d import ROLL2
+
+    normals = [[-0.3129885420456149, -0.7206604433379398, 0.6186167617807689],
+               [-0.622955226724766, -0.2573923144127821, 0.7386988438988699]]
+    mode, slot_a, slot_b, *_ = _decide([11670, 11802], normals,
+                                       [1.561024405892108, 1.1211206358105739])
+    assert (mode, slot_a, slot_b) == (ROLL2, 0, 1)
+
+
+def test_engine3d_a_feasible_roll_on_one_support_wins_over_grooves():
+    from btr.backend.deposit3d import ROLL1, ROLL2
+
+    # a crest (both supports equally high on either side): either way along it
+    a = [0.0, -0.6, 0.8]
+    b = [0.0, 0.6, 0.8]
+    mode, _, _, tx, ty, tz, used = _decide([3, 5], [a, b], [2.0, 2.0])
+    assert mode == ROLL2 and abs(abs(tx) - 1.0) < 1e-12 and tz == 0.0 and used == 1
+    # both supports on the same side: rolling off the higher one leaves the
+    # other, so that roll is the steepest descent, not the groove
+    a = [0.0, -0.2, np.sqrt(1 - 0.04)]
+    b = [0.0, -0.6, 0.8]
+    mode, slot_a, _, tx, ty, tz, _ = _decide([3, 5], [a, b], [2.0, 2.0])
+    assert mode == ROLL1 and slot_a == 0 and ty < 0 and tz < 0
