@@ -49,7 +49,7 @@ from .circles import circle_intersections
 from .jit import jit, jit_inline
 from .rng import uniform
 from .spatial2d import wrap_x
-from .spatial3d import column_key, fold, grid_insert
+from .spatial3d import column_key, fold, grid_insert, min_image
 
 # relative gap below which two surfaces are in contact
 TOL_CONTACT = 1e-9
@@ -84,19 +84,6 @@ END_ARC = 0      # the end of the arc (equator, lowest point, release)
 END_HIT = 1      # a candidate sphere
 END_FLOOR = 2
 END_WALL = 3
-
-
-@jit_inline
-def wrap_dx(dx, period):
-    """Minimum-image difference for ``period > 0`` (``dx`` within a few
-    periods: additions instead of a division and a floor per candidate)."""
-    if period > 0.0:
-        half = 0.5 * period
-        while dx > half:
-            dx -= period
-        while dx < -half:
-            dx += period
-    return dx
 
 
 @jit_inline
@@ -600,8 +587,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                                 s = radius + xyzr[k, 3]
                                 reach = s * (1.0 + TOL_CONTACT)
                                 if pz <= z + reach and pz + reach >= best:
-                                    dx = wrap_dx(xyzr[k, 0] - x, period_x)
-                                    dy = wrap_dx(xyzr[k, 1] - y, period_y)
+                                    dx = min_image(xyzr[k, 0] - x, period_x)
+                                    dy = min_image(xyzr[k, 1] - y, period_y)
                                     d2 = dx * dx + dy * dy
                                     if d2 <= reach * reach:
                                         if m == capacity:
@@ -672,8 +659,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                                 if qz < z_lo - oz - reach or qz > z_hi - oz + reach:
                                     k = nxt[k]
                                     continue
-                                qx = wrap_dx(xyzr[k, 0] - ox, period_x)
-                                qy = wrap_dx(xyzr[k, 1] - oy, period_y)
+                                qx = min_image(xyzr[k, 0] - ox, period_x)
+                                qy = min_image(xyzr[k, 1] - oy, period_y)
                                 if qx < x_lo - ox - reach or qx > x_hi - ox + reach \
                                         or qy < y_lo - oy - reach or qy > y_hi - oy + reach:
                                     k = nxt[k]

@@ -45,6 +45,19 @@ def fold(i, n):
 
 
 @jit_inline
+def min_image(dx, period):
+    """Minimum-image difference for ``period > 0`` (``dx`` within a few
+    periods: additions instead of a division and a floor per candidate)."""
+    if period > 0.0:
+        half = 0.5 * period
+        while dx > half:
+            dx -= period
+        while dx < -half:
+            dx += period
+    return dx
+
+
+@jit_inline
 def column_key(ix, iy):
     """A well-spread integer for column ``(ix, iy)`` (int64 arithmetic wraps)."""
     return ((ix * _MIX_X) ^ (iy * _MIX_Y)) * _SPREAD
