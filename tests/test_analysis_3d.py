@@ -270,7 +270,9 @@ def test_analyze_a_3d_bed_with_two_sizes(tmp_path):
     radii = np.where(np.arange(len(positions)) % 2 == 0, 1.0, 0.9)
     bed = packing(positions, radii, btr.PeriodicBox(48.0, 48.0))
     result = analyze(bed)
-    assert "stratification" not in result and "height" not in result
+    assert "height" not in result  # not a heap
+    # the radii alternate along x: vertical stripes, two lattice spacings apart
+    assert result["stratification"]["detected"]
     assert result["mean_height"] == pytest.approx(48.0, abs=0.11)
     volume = (4 * math.pi / 3) * 0.5 * (1.0 + 0.9 ** 3) / 8.0
     assert result["packing_fraction_bulk"] == pytest.approx(volume, rel=0.01)

@@ -1,5 +1,6 @@
 """Everything that applies to one packing, as behind ``btr analyze``."""
 import math
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -80,9 +81,21 @@ def analyze(packing):
     ``bulk_window``, ``packing_fraction_bulk``, ``mean_contacts_bulk``,
     ``mean_contacts``, ``mean_height``; on an open floor ``height``,
     ``base_radius``, ``angle_of_repose_deg``. 2D only: the flank angles
-    ``angle_of_repose_left_deg`` / ``_right_deg`` and, for mixtures,
-    ``small_fraction`` and ``stratification`` (the segregation analyses are
-    two-dimensional); these keys are absent for 3D packings.
+    ``angle_of_repose_left_deg`` / ``_right_deg``.
+
+    For mixtures (2D and 3D), ``small_fraction`` (area fraction of the small
+    particles in 2D, volume fraction in 3D; :class:`Segregation`) and
+    ``stratification``: the stripe analysis of the small-fraction map with
+    its shuffled-size null model, per region (``left`` / ``right``: the
+    windows of :func:`flank_regions` on an open floor, ``bed``: the whole
+    map in a box), with the mean ``significance`` and ``detected``
+    (significance >= :data:`STRATIFICATION_SIGNIFICANCE`). In 3D the map is
+    the vertical x-z plane: on an open floor the section through the heap
+    axis (both flanks at the azimuthally averaged angle of repose, regions
+    as ``(x0, x1, z0, z1)``), in a box all particles averaged over y, the
+    ``bed`` region starting two largest diameters above the floor (the
+    floor's layering puts the sizes at different heights, a horizontal band
+    that would count as stripes).
     """
     out = {"n": packing.n, "dim": packing.dim, "container": packing.container.kind}
     if packing.n == 0:
@@ -103,16 +116,29 @@ def analyze(packing):
         if packing.dim == 2:
             out["angle_of_repose_left_deg"] = _finite(shape.angle_left_deg)
             out["angle_of_repose_right_deg"] = _finite(shape.angle_right_deg)
-    if packing.dim == 2 and packing.radii.min() < packing.radii.max():
-        if shape is not None:
+    if packing.radii.min() < packing.radii.max():
+        axis = None
+        if shape is not None and packing.dim == 3:
+            # the section through the axis: two flanks at the azimuthal mean angle
+            axis = shape.heap_axis
+            regions = flank_regions(SimpleNamespace(
+                height=shape.height, apex_x=shape.apex_x, angle_left_deg=shape.angle_deg,
+                angle_right_deg=shape.angle_deg), rmax)
+        elif shape is not None:
             regions = flank_regions(shape, rmax)
+        elif packing.dim == 3:
+            # above the layering at the floor, where the sizes sit at different
+            # heights (a horizontal band, not stratification)
+            x, z = packing.positions[:, 0], packing.positions[:, 2]
+            regions = {"bed": (float(x.min()), float(x.max()) + 1e-9, 4.0 * rmax,
+                               max(4.0 * rmax, float(z.max())) + 1e-9)}
         else:
             regions = {"bed": None}
         strat = {}
         for name, region in regions.items():
             if region is None and shape is not None:
                 continue
-            seg = Segregation(region=region, cell=rmax).compute(packing)
+            seg = Segregation(region=region, cell=rmax, axis=axis).compute(packing)
             strat[name] = {k: _finite(v) for k, v in seg.stratification.items()}
             strat[name]["region"] = region
             out.setdefault("small_fraction", seg.small_fraction)
@@ -127,8 +153,9 @@ def analyze(packing):
 def plot_report(packing, path):
     """A figure of the analyses (profile and flanks, packing fraction against
     height, contact distribution, small-fraction map) written to ``path``.
-    3D: the surface is a height map (boxes) or h(r) (heaps), and there is no
-    small-fraction map."""
+    3D: the surface is a height map (boxes) or h(r) (heaps), and the
+    small-fraction map lies in the vertical x-z plane (the section through
+    the heap axis, or a box averaged over y)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -146,7 +173,7 @@ def plot_report(packing, path):
         SurfaceHeight().compute(packing).plot(axes[0, 0])
     PackingFraction().compute(packing).plot(axes[0, 1])
     Contacts().compute(packing).plot(axes[1, 0])
-    if packing.dim == 2 and packing.radii.min() < packing.radii.max():
+    if packing.radii.min() < packing.radii.max():
         Segregation().compute(packing).plot(axes[1, 1])
     else:
         axes[1, 1].set_axis_off()

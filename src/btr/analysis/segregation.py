@@ -1,8 +1,10 @@
-"""Size segregation and stratification of mixtures (the paper's Sec. 4)."""
+"""Size segregation and stratification of mixtures (the paper's Sec. 4), for
+2D packings of disks and 3D packings of spheres (vertical axis last)."""
 import math
 
 import numpy as np
 
+from .._checks import positive_finite
 from ..errors import ConfigurationError
 
 
@@ -26,6 +28,14 @@ def _fraction_field(x, y, weight, is_small, x_edges, y_edges):
                                  weights=weight[is_small])
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(total > 0, small / total, np.nan)
+
+
+def _binned_fraction(distance, weight, is_small, edges):
+    """(bin centres, weighted fraction of small particles per bin; NaN if empty)."""
+    total, _ = np.histogram(distance, edges, weights=weight)
+    small, _ = np.histogram(distance[is_small], edges, weights=weight[is_small])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return 0.5 * (edges[:-1] + edges[1:]), np.where(total > 0, small / total, np.nan)
 
 
 def stripe_analysis(field, cell, longest=None):
@@ -96,32 +106,66 @@ class Segregation:
     """Local fraction of small particles: a map, radial and flank profiles,
     and the stripes of stratification.
 
-    Fractions are by area (each particle weighted by its area, binned by
-    its centre).
+    Fractions are by area in 2D and by volume in 3D (each particle weighted
+    by its area or volume, binned by its centre). A particle is small if its
+    radius is below ``threshold`` (:func:`small_mask`).
+
+    2D: the map covers the plane of the packing (x, y); the radial profile is
+    the fraction against ``|x - x_c|`` (``x_c`` the median x of the
+    particles) and the flank profile the fraction within ``layer`` below the
+    surface h(x) against ``|x - apex|``.
+
+    3D (spheres, vertical axis z): the map lies in the vertical x-z plane.
+    On an open floor it is the vertical section through the heap axis: the
+    particles whose centres lie in the slab ``|y - axis_y| <= slab / 2``.
+    In a box or periodic box it is the x-z map of all particles (averaged
+    over y). On an open floor the radial profile is the fraction in
+    cylindrical shells around the heap axis (distance in the x-y plane, all
+    heights), and the flank profile the same for the particles within
+    ``layer`` below the azimuthally averaged surface h(r)
+    (:class:`~btr.analysis.HeapShape`). The stripes of a 3D heap (cones
+    parallel to its surface) show in the section as stripes parallel to the
+    flanks; :attr:`stripes` and :attr:`stratification` analyse the section
+    map as in 2D.
 
     Args:
-        cell: cell size of the map (default: two largest diameters).
+        cell: cell size of the map and the bin width of the profiles
+            (default: two largest diameters).
         threshold: radius below which a particle is small (default: the
             midpoint of the smallest and largest radius).
         region: ``(x0, x1, y0, y1)`` in which stripes are analysed (default:
-            the whole packing).
+            the whole packing); 3D: ``(x0, x1, z0, z1)`` in the x-z plane.
         layer: depth below the surface of the flank profile (default: ten
             largest diameters).
         shuffles: random relabellings of the sizes that give the stripe
             contrast of an unstratified packing with the same positions.
+        axis: 3D on an open floor: ``(x, y)`` of the heap axis (default: the
+            median centre of the particles, as :class:`HeapShape`); ignored
+            otherwise.
+        slab: 3D on an open floor: thickness (along y) of the vertical slab
+            around the axis that makes the section map (default: two largest
+            diameters); ignored otherwise.
     """
 
-    def __init__(self, cell=None, threshold=None, region=None, layer=None, shuffles=5):
+    def __init__(self, cell=None, threshold=None, region=None, layer=None, shuffles=5,
+                 axis=None, slab=None):
         self.cell = cell
         self.threshold = threshold
         self.region = region
         self.layer = layer
         self.shuffles = shuffles
+        self.axis = None if axis is None else (float(axis[0]), float(axis[1]))
+        self.slab = None if slab is None else positive_finite(slab, "slab thickness")
+        self._heap_axis = None
+        self._used_slab = None
+        self._dim = None
 
     def compute(self, packing):
         """Compute the map, the profiles and the stripe analysis; returns self."""
+        if packing.dim == 3:
+            return self._compute_3d(packing)
         if packing.dim != 2:
-            raise ConfigurationError("Segregation handles 2D packings")
+            raise ConfigurationError("Segregation handles 2D and 3D packings")
         radii = packing.radii
         if radii.min() == radii.max():
             raise ConfigurationError("segregation needs particles of different sizes")
@@ -136,30 +180,38 @@ class Segregation:
         y_edges = np.arange(y0, y1 + cell, cell)
         field = _fraction_field(x, y, weight, is_small, x_edges, y_edges)
         self._field = (x_edges, y_edges, field)
-        # the same analysis with the sizes shuffled among the positions
-        rng = np.random.default_rng(0)
-        null = []
-        for _ in range(self.shuffles):
-            shuffled = rng.permutation(is_small)
-            null.append(stripe_analysis(
-                _fraction_field(x, y, weight, shuffled, x_edges, y_edges), cell)["anisotropy"])
-        self._null_anisotropy = float(np.mean(null)) if null else float("nan")
+        self._null_anisotropy = self._null(x, y, weight, is_small, x_edges, y_edges, cell)
         self._small_fraction = float(weight[is_small].sum() / weight.sum())
         centre = float(np.median(x)) if packing.container.kind == "open" else None
         if centre is not None:
             distance = np.abs(x - centre)
             edges = np.arange(0.0, distance.max() + cell, cell)
-            total, _ = np.histogram(distance, edges, weights=weight)
-            small, _ = np.histogram(distance[is_small], edges, weights=weight[is_small])
-            with np.errstate(invalid="ignore", divide="ignore"):
-                self._radial = (0.5 * (edges[:-1] + edges[1:]),
-                                np.where(total > 0, small / total, np.nan))
+            self._radial = _binned_fraction(distance, weight, is_small, edges)
         else:
             self._radial = None
         self._stripes = stripe_analysis(field, cell)
         self._flank = self._flank_profile(packing, is_small, weight) if centre is not None \
             else None
+        self._heap_axis = None
+        self._used_slab = None
+        self._dim = 2
         return self
+
+    def _null(self, x, y, weight, is_small, x_edges, y_edges, cell, in_map=None):
+        """Mean anisotropy of the map with the sizes shuffled among the positions.
+
+        ``is_small`` labels all particles and is permuted among all of them;
+        ``x``, ``y``, ``weight`` are those of the particles in the map, which
+        ``in_map`` selects (default: all)."""
+        rng = np.random.default_rng(0)
+        null = []
+        for _ in range(self.shuffles):
+            shuffled = rng.permutation(is_small)
+            if in_map is not None:
+                shuffled = shuffled[in_map]
+            null.append(stripe_analysis(
+                _fraction_field(x, y, weight, shuffled, x_edges, y_edges), cell)["anisotropy"])
+        return float(np.mean(null)) if null else float("nan")
 
     def _flank_profile(self, packing, is_small, weight):
         from .surface import SurfaceHeight
@@ -176,36 +228,98 @@ class Segregation:
         distance = np.abs(x - apex)
         step = self.cell or 4.0 * float(radii.max())
         edges = np.arange(0.0, distance.max() + step, step)
-        total, _ = np.histogram(distance[near], edges, weights=weight[near])
-        small, _ = np.histogram(distance[near & is_small], edges,
-                                weights=weight[near & is_small])
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return 0.5 * (edges[:-1] + edges[1:]), np.where(total > 0, small / total, np.nan)
+        return _binned_fraction(distance[near], weight[near], is_small[near], edges)
+
+    def _compute_3d(self, packing):
+        from .heap_shape import HeapShape
+
+        radii = packing.radii
+        if radii.min() == radii.max():
+            raise ConfigurationError("segregation needs particles of different sizes")
+        rmax = float(radii.max())
+        is_small = small_mask(radii, self.threshold)
+        x, y, z = packing.positions.T
+        weight = (4.0 * np.pi / 3.0) * radii ** 3
+        cell = self.cell or 4.0 * rmax
+        heap = packing.container.kind == "open"
+        if heap:
+            axis = self.axis or (float(np.median(x)), float(np.median(y)))
+            slab = self.slab or 4.0 * rmax
+            in_map = np.abs(y - axis[1]) <= 0.5 * slab
+            if not in_map.any():
+                raise ConfigurationError(f"no particle centre within {slab / 2:g} of "
+                                         f"y = {axis[1]:g} (the section through the axis)")
+        else:
+            axis = slab = None
+            in_map = np.ones(packing.n, dtype=bool)
+        xs, zs, ws = x[in_map], z[in_map], weight[in_map]
+        x0, x1, z0, z1 = self.region or (float(xs.min()), float(xs.max()) + 1e-9,
+                                         0.0, float(zs.max()) + 1e-9)
+        x_edges = np.arange(x0, x1 + cell, cell)
+        z_edges = np.arange(z0, z1 + cell, cell)
+        field = _fraction_field(xs, zs, ws, is_small[in_map], x_edges, z_edges)
+        self._field = (x_edges, z_edges, field)
+        self._null_anisotropy = self._null(xs, zs, ws, is_small, x_edges, z_edges, cell,
+                                           in_map)
+        self._small_fraction = float(weight[is_small].sum() / weight.sum())
+        self._stripes = stripe_analysis(field, cell)
+        if heap:
+            distance = np.hypot(x - axis[0], y - axis[1])
+            edges = np.arange(0.0, distance.max() + cell, cell)
+            self._radial = _binned_fraction(distance, weight, is_small, edges)
+            # the flank: within ``layer`` below the azimuthally averaged surface h(r)
+            ring_r, ring_h = HeapShape(axis=axis).compute(packing).profile
+            surface = np.interp(distance, ring_r, ring_h)
+            near = (surface - (z + radii)) <= (self.layer or 20.0 * rmax)
+            self._flank = _binned_fraction(distance[near], weight[near], is_small[near], edges)
+        else:
+            self._radial = self._flank = None
+        self._heap_axis = axis
+        self._used_slab = slab
+        self._dim = 3
+        return self
 
     @property
     def small_fraction(self):
-        """Area fraction of small particles in the whole packing."""
+        """Area (3D: volume) fraction of small particles in the whole packing."""
         return self._small_fraction
 
     @property
     def field(self):
-        """(x edges, y edges, fraction per cell ``(nx, ny)``)."""
+        """(x edges, y edges, fraction per cell ``(nx, ny)``); 3D: (x edges,
+        z edges, fraction per cell ``(nx, nz)``) in the vertical x-z plane
+        (the section through the axis on an open floor, all of y in a box)."""
         return self._field
 
     @property
     def radial_profile(self):
-        """(distance from the heap axis, small fraction) or None for boxes."""
+        """(distance from the heap axis, small fraction) or None for boxes.
+        3D: distance in the x-y plane from the axis, cylindrical shells of
+        width ``cell`` over the whole height of the heap."""
         return self._radial
 
     @property
     def flank_profile(self):
         """(horizontal distance from the apex, small fraction within ``layer``
-        of the surface), or None for boxes."""
+        of the surface), or None for boxes. 3D: distance in the x-y plane
+        from the heap axis, within ``layer`` below the azimuthally averaged
+        surface h(r)."""
         return self._flank
 
     @property
+    def heap_axis(self):
+        """3D on an open floor: ``(x, y)`` of the heap axis used; else None."""
+        return self._heap_axis
+
+    @property
+    def used_slab(self):
+        """3D on an open floor: thickness of the slab of the section map; else None."""
+        return self._used_slab
+
+    @property
     def stripes(self):
-        """Stripe orientation, spacing and contrast (see :func:`stripe_analysis`)."""
+        """Stripe orientation, spacing and contrast (see :func:`stripe_analysis`;
+        3D: in the x-z plane, orientation from +x)."""
         return dict(self._stripes)
 
     @property
@@ -219,13 +333,21 @@ class Segregation:
         return out
 
     def plot(self, ax=None):
-        """Draw the fraction map; returns the Axes."""
+        """Draw the fraction map (3D: in the x-z plane); returns the Axes."""
         if ax is None:
             from matplotlib.figure import Figure
 
             ax = Figure().subplots()
         x_edges, y_edges, field = self._field
         image = ax.pcolormesh(x_edges, y_edges, field.T, cmap="viridis", vmin=0, vmax=1)
-        ax.figure.colorbar(image, ax=ax, label="area fraction of small particles")
+        if self._dim == 3:
+            ax.figure.colorbar(image, ax=ax, label="volume fraction of small particles")
+            ax.set_xlabel("x")
+            ax.set_ylabel("height z")
+            if self._heap_axis is not None:
+                ax.set_title(f"section |y - {self._heap_axis[1]:.3g}| <= "
+                             f"{0.5 * self._used_slab:.3g}", fontsize="small")
+        else:
+            ax.figure.colorbar(image, ax=ax, label="area fraction of small particles")
         ax.set_aspect("equal")
         return ax
