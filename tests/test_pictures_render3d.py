@@ -302,7 +302,7 @@ def test_cli_renders_a_3d_packing(tmp_path, capsys, random_box):
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--movie", "m.gif"], "--movie is for 2D packings"),
+    (["--movie", "m.avi"], ".avi"),
     (["-o", "x.png", "--surface"], "--surface is for 2D packings"),
     (["-o", "x.png", "--slice-y", "50"], "cuts no sphere"),
     (["-o", "x.png", "--elevation", "-10"], "elevation"),

@@ -337,8 +337,8 @@ def cmd_render(args):
     if args.output is None and not args.movie:
         raise ConfigurationError("give -o OUT (a picture) and/or --movie OUT.gif")
     if packing.dim == 3:
-        for given, option in ((args.movie, "--movie"), (args.surface, "--surface"),
-                              (args.window, "--window"), (args.closeup, "--closeup")):
+        for given, option in ((args.surface, "--surface"), (args.window, "--window"),
+                              (args.closeup, "--closeup")):
             if given:
                 raise ConfigurationError(f"{option} is for 2D packings")
     else:
@@ -350,35 +350,39 @@ def cmd_render(args):
                 raise ConfigurationError(f"{option} is for 3D packings")
     if args.output is not None:
         _check_writable(args.output, picture=True, avoid=(args.file, args.movie))
+    if args.movie:
+        _check_writable(args.movie, avoid=(args.file,))
     if packing.dim == 3:
-        render3d(packing, args.output, view=args.view or "perspective",
-                 color_by=args.color_by or "height",
-                 elevation_deg=25.0 if args.elevation is None else args.elevation,
-                 azimuth_deg=-60.0 if args.azimuth is None else args.azimuth,
-                 slice_y=args.slice_y, width_px=args.width_px)
+        color_by = args.color_by or "height"
+        camera = {"view": args.view or "perspective",
+                  "elevation_deg": 25.0 if args.elevation is None else args.elevation,
+                  "azimuth_deg": -60.0 if args.azimuth is None else args.azimuth}
+    else:
+        color_by = args.color_by or "radius"
+        camera = {}
+    # the picture first (quick, and it checks --slice-y), then the movie
+    if args.output is not None:
+        if packing.dim == 3:
+            render3d(packing, args.output, color_by=color_by, slice_y=args.slice_y,
+                     width_px=args.width_px, **camera)
+        else:
+            render(packing, args.output, color_by=color_by, highlight_surface=args.surface,
+                   window=args.window, closeups=args.closeup or None, width_px=args.width_px)
         if not args.quiet:
             print(f"wrote {args.output}")
-        return 0
-    color_by = args.color_by or "radius"
     if args.movie:
         from .pictures import movie
 
-        _check_writable(args.movie, avoid=(args.file,))
-        frames = movie(packing, args.movie, frames=args.frames, fps=args.fps,
-                       color_by="order" if color_by == "order" else "radius")
+        try:
+            frames = movie(packing, args.movie, frames=args.frames, fps=args.fps,
+                           color_by=color_by if packing.dim == 3 else
+                           "order" if color_by == "order" else "radius", **camera)
+        except BaseException:
+            if args.output is not None and os.path.exists(args.output):
+                os.unlink(args.output)  # all or nothing
+            raise
         if not args.quiet:
             print(f"wrote {args.movie} ({frames} frames)")
-        if args.output is None:
-            return 0
-    try:
-        render(packing, args.output, color_by=color_by, highlight_surface=args.surface,
-               window=args.window, closeups=args.closeup or None, width_px=args.width_px)
-    except BaseException:
-        if args.movie and os.path.exists(args.movie):
-            os.unlink(args.movie)  # all or nothing
-        raise
-    if not args.quiet:
-        print(f"wrote {args.output}")
     return 0
 
 
@@ -509,7 +513,8 @@ def build_parser():
     render.add_argument("file")
     render.add_argument("-o", "--output", help="picture file (.png, .pdf, .svg)")
     render.add_argument("--movie", help="growth movie in deposition order (.gif, or .mp4 "
-                                        "with ffmpeg)")
+                                        "with ffmpeg); 3D: through the camera of the "
+                                        "picture (--view, --elevation, --azimuth)")
     render.add_argument("--frames", type=_count, default=60, help="movie frames (default 60)")
     render.add_argument("--fps", type=_count, default=12, help="movie frames per second")
     render.add_argument("--color-by", choices=("radius", "order", "height", "none"),
