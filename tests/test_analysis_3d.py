@@ -7,6 +7,7 @@ import pytest
 import btr
 from btr.analysis import Contacts, HeapShape, PackingFraction, SurfaceHeight
 from btr.analysis import bulk_summary, bulk_window
+from btr.analysis.windows import HEAP_CORE_3D
 from btr.analysis.geometry import sphere_box_volume, sphere_slab_volume
 from btr.analysis.report import analyze, plot_report
 from btr.packing import Packing
@@ -242,11 +243,14 @@ def test_analyze_and_bulk_summary_of_a_3d_heap(tmp_path):
     # the bulk of a heap lies below half the surface height over the central region
     x0, x1, y0, y1, z0, z1 = bulk_window(heap, margin_diameters=2.0)
     assert x0 < 3.0 < x1 and y0 < -2.0 < y1 and z0 == 2.0
-    assert x1 - x0 == pytest.approx(0.6 * base * math.sqrt(2), rel=0.05)
-    assert z1 == pytest.approx(0.5 * (30 - 0.6 * base * math.tan(math.radians(35))), abs=1.0)
+    core = HEAP_CORE_3D * base  # the square is inscribed in the disk of this radius
+    assert x1 - x0 == pytest.approx(core * math.sqrt(2), rel=0.05)
+    assert z1 == pytest.approx(0.5 * (30 - core * math.tan(math.radians(35))), abs=1.0)
     window = (x0, x1, y0, y1, z0, z1)
+    # the window is not commensurate with the lattice: the spheres cut by its
+    # faces make an error of order (spacing / width) ~ 2 / 26 of a layer's share
     assert PackingFraction(window).compute(heap).fraction == pytest.approx(
-        SIMPLE_CUBIC, rel=0.01)
+        SIMPLE_CUBIC, rel=0.02)
     assert Contacts(window=window).compute(heap).mean_bulk == pytest.approx(6.0)
     # with the default margin of ten diameters, 30 diameters are too low for a bulk
     result = analyze(heap)

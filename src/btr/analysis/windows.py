@@ -6,6 +6,11 @@ import numpy as np
 from .surface import SurfaceHeight
 
 
+#: 3D heaps: the bulk window is the square inscribed in the disk of this
+#: fraction of the base radius around the axis
+HEAP_CORE_3D = 0.45
+
+
 def bulk_window(packing, margin_diameters=5.0):
     """A window inside the bulk, or None if the packing is too small to have
     one: a rectangle ``(x0, x1, y0, y1)`` in 2D (y vertical), a box
@@ -26,10 +31,12 @@ def bulk_window(packing, margin_diameters=5.0):
     * box / periodic box: the full cross-section (minus ``margin`` at the
       walls of a box), from ``margin`` above the floor to ``margin`` below the
       lowest 10 % of the column heights in it;
-    * open floor (heap): the square inscribed in the disk of 60 % of the
-      base radius (the largest horizontal distance of a floor particle's
-      centre from the median centre) around the median centre, up to half
-      the lowest column height over it.
+    * open floor (heap): the square inscribed in the disk of 45 % of the
+      base radius (:data:`HEAP_CORE_3D`; the base radius is the largest
+      horizontal distance of a floor particle's centre from the median
+      centre) around the median centre, up to half the lowest column height
+      over it. A cone is lower at its square's corners than a 2D heap at
+      60 % of its half-width, hence the smaller fraction.
 
     The lateral extent must exceed two margins (each side in 3D) and the
     height one margin.
@@ -85,7 +92,7 @@ def _bulk_window_3d(packing, margin_diameters):
         if not on_floor.any():
             on_floor = np.ones(packing.n, dtype=bool)
         base = float(np.hypot(x[on_floor] - centre[0], y[on_floor] - centre[1]).max())
-        half = 0.6 * base / math.sqrt(2.0)
+        half = HEAP_CORE_3D * base / math.sqrt(2.0)
         x0, x1 = centre[0] - half, centre[0] + half
         y0, y1 = centre[1] - half, centre[1] + half
     inside = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1) & np.isfinite(h)
