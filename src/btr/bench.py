@@ -423,42 +423,25 @@ def _measure_compile(code=_COMPILE_CODE[2]):
 def _evaluate_targets(result):
     """The entries of :data:`TARGETS` (or :data:`TARGETS_3D`) whose size was run."""
     dim = result.get("parameters", {}).get("dim", 2)
-    if dim == 3:
-        return _evaluate_targets_3d(result)
     measured = {}
     heap = {record["n"]: record for record in result["heap"]}
-    if 100_000 in heap:
+    if dim == 2 and 100_000 in heap:
         measured["heap_1e5_seconds"] = heap[100_000]["seconds"]
     if 1_000_000 in heap:
         measured["heap_1e6_seconds"] = heap[1_000_000]["seconds"]
-    box = result.get("box")
-    if box is not None and box["n"] == 1_000_000 and box["width"] == 1e4:
-        measured["box_1e6_seconds"] = box["seconds"]
-    memory = result.get("memory") or {}
-    if memory.get("heap_n") == 1_000_000:
-        measured["heap_memory_1e6"] = memory["heap_bytes_per_particle"]
-    if memory.get("box_n") == 1_000_000:
-        measured["box_memory_1e6"] = memory["box_bytes_per_particle"]
-    return _compare(measured, TARGETS)
-
-
-def _evaluate_targets_3d(result):
-    measured = {}
-    heap = {record["n"]: record for record in result["heap"]}
-    if 1_000_000 in heap:
-        measured["heap_1e6_seconds"] = heap[1_000_000]["seconds"]
     reference = result.get("reference")
-    if reference is not None:
+    if dim == 3 and reference is not None:
         measured["reference_us_per_sphere"] = reference["us_per_particle"]
     box = result.get("box")
-    if box is not None and box["n"] == 1_000_000 and box["width"] == BOX_WIDTH_3D:
+    box_width = 1e4 if dim == 2 else BOX_WIDTH_3D
+    if box is not None and box["n"] == 1_000_000 and box["width"] == box_width:
         measured["box_1e6_seconds"] = box["seconds"]
     memory = result.get("memory") or {}
     if memory.get("heap_n") == 1_000_000:
         measured["heap_memory_1e6"] = memory["heap_bytes_per_particle"]
     if memory.get("box_n") == 1_000_000:
         measured["box_memory_1e6"] = memory["box_bytes_per_particle"]
-    return _compare(measured, TARGETS_3D)
+    return _compare(measured, TARGETS_3D if dim == 3 else TARGETS)
 
 
 def _compare(measured, targets_table):

@@ -515,16 +515,26 @@ def _layout(overview_window, closeup_windows, width_px, dpi, title, *, has_legen
             closeup_ax.set_anchor("N")
             closeup_axes.append(closeup_ax)
         cursor += closeup_height + below_ticks
-    key_boxes = {}
-    if has_legend:
-        key_boxes["legend"] = fractions(left, cursor, usable_width, legend_height)
-        cursor += legend_height
-    if has_colorbar:
-        bar_width = 0.4 * width_px
-        key_boxes["colorbar"] = fractions(0.5 * (width_px - bar_width),
-                                          cursor + 0.15 * colorbar_height,
-                                          bar_width, 0.22 * colorbar_height)
+    key_boxes = key_boxes_below(fractions, cursor, left, usable_width, width_px,
+                                has_legend and legend_height, has_colorbar and colorbar_height)
     return figure, overview_ax, closeup_axes, key_boxes
+
+
+def key_boxes_below(fractions, cursor, left, usable_width, width_px, legend_height,
+                    colorbar_height):
+    """Boxes (figure fractions) for the legend and the colour bar stacked
+    from pixel row ``cursor`` down; a height of 0 (or False) omits the key.
+    Shared by the 2D and 3D layouts."""
+    boxes = {}
+    if legend_height:
+        boxes["legend"] = fractions(left, cursor, usable_width, legend_height)
+        cursor += legend_height
+    if colorbar_height:
+        bar_width = 0.4 * width_px
+        boxes["colorbar"] = fractions(0.5 * (width_px - bar_width),
+                                      cursor + 0.15 * colorbar_height,
+                                      bar_width, 0.22 * colorbar_height)
+    return boxes
 
 
 def _panel_height(window, panel_width, max_height):

@@ -52,7 +52,9 @@ from .render2d import (
     _draw_panel,
     _DrawableDisks,
     _overview_window,
+    _panel_height,
     _Style,
+    key_boxes_below,
 )
 
 __all__ = ["COLOR_BY_MODES_3D", "VIEWS", "project", "render3d", "slice_circles"]
@@ -626,18 +628,6 @@ def _layout(view_window, slice_window, width_px, dpi, title, *, has_legend, has_
             label="slice")
         slice_ax.set_anchor("C")
     cursor += panel_height + below
-    key_boxes = {}
-    if has_legend:
-        key_boxes["legend"] = fractions(edge, cursor, width_px - 2.0 * edge, legend_height)
-        cursor += legend_height
-    if has_colorbar:
-        bar_width = 0.4 * width_px
-        key_boxes["colorbar"] = fractions(0.5 * (width_px - bar_width),
-                                          cursor + 0.15 * colorbar_height,
-                                          bar_width, 0.22 * colorbar_height)
+    key_boxes = key_boxes_below(fractions, cursor, edge, width_px - 2.0 * edge, width_px,
+                                has_legend and legend_height, has_colorbar and colorbar_height)
     return figure, view_ax, slice_ax, key_boxes
-
-
-def _panel_height(window, panel_width, max_height):
-    x0, x1, y0, y1 = window
-    return float(np.clip(panel_width * (y1 - y0) / (x1 - x0), 8.0, max_height))
