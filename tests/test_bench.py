@@ -265,3 +265,38 @@ def test_measure_compile_real():
     assert compile_["cold_seconds"] > compile_["warm_seconds"] > 0
     assert compile_["compile_seconds"] > 0
     json.dumps(result, allow_nan=False)
+
+
+def test_bench_3d_small_run_and_its_targets(tmp_path):
+    result = bench.run_benchmark(max_n=2000, min_n=1000, repeats=1, box_n=3000, box_width=12.0,
+                                 measure_compile=False, dim=3)
+    assert result["parameters"]["dim"] == 3
+    assert [r["n"] for r in result["heap"]] == [1000, 2000]
+    assert all(r["surface"] is None and r["events_per_particle"] > 1 for r in result["heap"])
+    assert result["box"]["width"] == 12.0 and result["box"]["n"] == 3000
+    reference = result["reference"]
+    n_ref, width_ref = bench.REFERENCE_3D
+    assert reference["n"] == n_ref and reference["width"] == width_ref
+    # the reference case is a target whatever the other sizes: it is always run
+    assert set(result["targets"]) == {"reference_us_per_sphere"}
+    target = result["targets"]["reference_us_per_sphere"]
+    assert target["limit"] == 6.0 and target["measured"] == reference["us_per_particle"]
+    table = bench.format_table(result)
+    assert "3D heap of spheres" in table and "SALTED" in table and "periodic box 12" in table
+    bench.write_plot(result, tmp_path / "b3.png")
+    assert imread(tmp_path / "b3.png").ndim == 3
+
+
+def test_bench_3d_targets_from_a_synthetic_result():
+    record = dict(n=1_000_000, seconds=100.0, seconds_min=99.0, seconds_max=101.0,
+                  runs=[100.0], events=1, events_per_particle=1.0, ns_per_event=1.0,
+                  us_per_particle=100.0, surface=None)
+    result = {"parameters": {"dim": 3}, "heap": [record],
+              "box": dict(record, seconds=40.0, width=bench.BOX_WIDTH_3D),
+              "reference": dict(record, n=100_000, us_per_particle=7.0),
+              "memory": {"heap_n": 1_000_000, "heap_bytes_per_particle": 140.0,
+                         "box_n": 1_000_000, "box_bytes_per_particle": 160.0}}
+    targets = bench._evaluate_targets(result)
+    assert {key: t["met"] for key, t in targets.items()} == {
+        "reference_us_per_sphere": False, "box_1e6_seconds": False,
+        "heap_1e6_seconds": True, "heap_memory_1e6": True, "box_memory_1e6": False}
