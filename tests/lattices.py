@@ -38,3 +38,15 @@ def fcc(cells, radius=1.0, shift=(0.0, 0.0)):
     positions = ((grid.reshape(-1, 1, 3) + basis) * a).reshape(-1, 3)
     positions += [shift[0], shift[1], radius]
     return bottom_to_top(positions), a
+
+
+def random_unit_spheres(count, low, high, seed):
+    """Centres of ``count`` non-overlapping unit spheres drawn uniformly in
+    the box [low, high] (3 corners each) by rejection, in drawing order."""
+    rng = np.random.default_rng(seed)
+    kept = []
+    while len(kept) < count:
+        q = rng.uniform(low, high)
+        if all(np.linalg.norm(q - k) > 2.0 for k in kept):
+            kept.append(q)
+    return np.array(kept)

@@ -11,7 +11,7 @@ from btr.analysis.windows import HEAP_CORE_3D
 from btr.analysis.geometry import sphere_box_volume, sphere_slab_volume
 from btr.analysis.report import analyze, plot_report
 from btr.packing import Packing
-from lattices import bottom_to_top, fcc, packing, simple_cubic
+from lattices import bottom_to_top, fcc, packing, random_unit_spheres, simple_cubic
 
 SIMPLE_CUBIC = math.pi / 6
 FCC = math.pi / (3 * math.sqrt(2))
@@ -143,13 +143,8 @@ def test_periodic_images_in_x_and_y_fill_the_window(offset, window):
 
 
 def test_random_spheres_fraction_is_the_sum_of_their_volumes():
-    rng = np.random.default_rng(1)
-    kept = []
-    while len(kept) < 200:
-        q = rng.uniform([1, 1, 1], [19, 15, 12])
-        if all(np.linalg.norm(q - k) > 2.0 for k in kept):
-            kept.append(q)
-    p = packing(np.array(kept), 1.0, btr.Box(20.0, 16.0))
+    kept = random_unit_spheres(200, [1, 1, 1], [19, 15, 12], seed=1)
+    p = packing(kept, 1.0, btr.Box(20.0, 16.0))
     everything = (0.0, 20.0, 0.0, 16.0, 0.0, 13.0)
     expected = 200 * 4 * math.pi / 3 / (20 * 16 * 13)
     assert PackingFraction(everything).compute(p).fraction == pytest.approx(expected, rel=1e-13)

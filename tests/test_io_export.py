@@ -44,12 +44,17 @@ def test_ovito_reads_counts_radii_positions_and_box(tmp_path, packing, file_form
         assert data.cell[0, 3] == pytest.approx(0.0)
 
 
+def read_vtu(path):
+    """The unstructured grid in ``path``, read by VTK's own XML reader."""
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    return reader.GetOutput()
+
+
 def test_vtk_reads_vertices_radii_and_box(tmp_path, packing):
     export(packing, tmp_path / "p.vtu", "vtk")
-    reader = vtk.vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(tmp_path / "p.vtu"))
-    reader.Update()
-    grid = reader.GetOutput()
+    grid = read_vtu(tmp_path / "p.vtu")
     assert grid.GetNumberOfPoints() == packing.n and grid.GetNumberOfCells() == packing.n
     assert all(grid.GetCellType(i) == vtk.VTK_VERTEX for i in range(0, packing.n, 50))
     assert np.array_equal(vtk_to_numpy(grid.GetPointData().GetArray("radius")), packing.radii)
@@ -117,10 +122,7 @@ def test_ovito_reads_3d_packings_and_their_cell(tmp_path, kind, file_format, nam
 def test_vtk_reads_3d_packings_and_their_box(tmp_path, kind):
     packing = packing_3d(kind)
     export(packing, tmp_path / "p.vtu", "vtk")
-    reader = vtk.vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(tmp_path / "p.vtu"))
-    reader.Update()
-    grid = reader.GetOutput()
+    grid = read_vtu(tmp_path / "p.vtu")
     assert grid.GetNumberOfPoints() == packing.n and grid.GetNumberOfCells() == packing.n
     assert np.array_equal(vtk_to_numpy(grid.GetPointData().GetArray("radius")), packing.radii)
     assert np.array_equal(vtk_to_numpy(grid.GetPoints().GetData()), packing.positions)

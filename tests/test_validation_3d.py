@@ -9,7 +9,7 @@ from scipy.optimize import nnls
 
 import btr
 from btr.neighbors import contact_pairs
-from lattices import fcc, packing, simple_cubic
+from lattices import fcc, packing, random_unit_spheres, simple_cubic
 from btr.validation import CONE_TOLERANCE, _supported_cone
 
 
@@ -128,13 +128,8 @@ def test_random_spheres_match_a_brute_force_contact_search():
 
 
 def test_random_non_overlapping_spheres_have_no_overlap_but_are_unsupported():
-    rng = np.random.default_rng(8)
-    kept = []
-    while len(kept) < 150:
-        p = rng.uniform([1, 1, 3], [19, 19, 20])
-        if all(np.linalg.norm(p - q) > 2.0 for q in kept):
-            kept.append(p)
-    report = btr.validate(packing(np.array(kept), 1.0, btr.Box(20.0, 20.0)))
+    kept = random_unit_spheres(150, [1, 1, 3], [19, 19, 20], seed=8)
+    report = btr.validate(packing(kept, 1.0, btr.Box(20.0, 20.0)))
     assert counts(report) == {"unsupported": 150}
     assert report.max_overlap == 0.0
 
