@@ -30,6 +30,7 @@ from .circles import circle_intersections
 from .coverage2d import FULL, boundary_mask, pair_masks
 from .jit import jit, jit_inline
 from .rng import uniform
+from .scalar import larger, smaller
 from .spatial2d import (column_insert, column_of, column_remove, column_span,
                         fold_column, hash_cell, hash_insert, hash_key, wrap_dx, wrap_x)
 
@@ -101,20 +102,20 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
                 if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
                     continue  # floor and walls are not rolled on; nor are side contacts
                 for dirx in (-1, 1):
-                    if abs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
+                    if math.fabs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
                         continue
                     if not _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
                         continue
-                    speed = abs(c_nx[k])
+                    speed = math.fabs(c_nx[k])
                     if not count_pass:
-                        best = max(best, speed)
+                        best = larger(best, speed)
                     elif speed >= best - TOL_DIRECTION:
                         nchoice += 1
     if nchoice > 0:
         mode = ROLL
         rank = 0
         if nchoice > 1:
-            rank = min(int(uniform(seed, particle, draw) * nchoice), nchoice - 1)
+            rank = smaller(int(uniform(seed, particle, draw) * nchoice), nchoice - 1)
             used = 1
         # the rank-th (in canonical order) of the choices within tolerance of best
         last_id = -(2 ** 62)
@@ -124,10 +125,10 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
             for k in range(nc):
                 if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
                     continue
-                if abs(c_nx[k]) < best - TOL_DIRECTION:
+                if math.fabs(c_nx[k]) < best - TOL_DIRECTION:
                     continue
                 for dirx in (-1, 1):
-                    if abs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
+                    if math.fabs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
                         continue
                     after_last = c_ids[k] > last_id or (c_ids[k] == last_id and dirx > last_dir)
                     if not after_last:
@@ -276,7 +277,7 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
     # floor line y = radius
     fy = radius - py
     if 0.0 <= fy <= sy:
-        fx = dirx * math.sqrt(max(rho * rho - fy * fy, 0.0))
+        fx = dirx * math.sqrt(larger(rho * rho - fy * fy, 0.0))
         chord = (fx - sx) ** 2 + (fy - sy) ** 2
         if chord < best:
             best = chord
@@ -285,8 +286,8 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
             by = fy
     if walls:
         wx = (radius - px) if dirx < 0 else (width - radius - px)
-        if abs(wx) <= rho:
-            wy = math.sqrt(max(rho * rho - wx * wx, 0.0))
+        if math.fabs(wx) <= rho:
+            wy = math.sqrt(larger(rho * rho - wx * wx, 0.0))
             if dirx * (sx * wy - sy * wx) <= tol_behind:
                 chord = (wx - sx) ** 2 + (wy - sy) ** 2
                 if chord < best:
@@ -475,7 +476,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                         dx = col_data[cc, slot, 0] - x
                         if period > 0.0:
                             dx = wrap_dx(dx, period)
-                        if abs(dx) > s * (1.0 + TOL_CONTACT):
+                        if math.fabs(dx) > s * (1.0 + TOL_CONTACT):
                             continue
                         other = col_ids[cc, slot]
                         buf_xyr[m, 0] = x + dx
@@ -483,7 +484,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                         buf_xyr[m, 2] = s - radius
                         buf_ids[m] = other
                         m += 1
-                        if abs(dx) >= s:
+                        if math.fabs(dx) >= s:
                             continue
                         leaving = False
                         for k in range(nc):

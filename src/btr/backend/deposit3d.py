@@ -37,6 +37,12 @@ are unstable: the sphere leaves them in a random feasible direction (a
 uniform azimuth on a top, either way along a crest), drawn counter-based from
 (seed, particle, draw number).
 
+Every search has two passes: the cells' chains are walked with a
+branch-free test (within a reach of the motion's bounding box?) that only
+buffers ids, and the exact tests run on the few buffered spheres. Ties are
+decided by id, never by the order of the chains, so the result does not
+depend on how the grid is walked.
+
 Coordinates: floor at z = 0; a box spans [0, width] x [0, depth]; a
 periodic box stores x, y in [0, width) x [0, depth).
 """
@@ -48,6 +54,7 @@ from . import codes
 from .circles import circle_intersections
 from .jit import jit, jit_inline
 from .rng import uniform
+from .scalar import box_gap, larger, smaller
 from .spatial2d import wrap_x
 from .spatial3d import column_key, fold, grid_insert, min_image
 
@@ -131,8 +138,8 @@ def _arc_range(centre, a1, a2, rc, c_end, s_end):
     t = 0 to the end point ``(c_end, s_end)`` (at most a half circle)."""
     v0 = centre + rc * a1
     v1 = centre + rc * (a1 * c_end + a2 * s_end)
-    lo = min(v0, v1)
-    hi = max(v0, v1)
+    lo = smaller(v0, v1)
+    hi = larger(v0, v1)
     # an interior extremum: the derivative changes sign along the arc
     slope_start = a2
     slope_end = a2 * c_end - a1 * s_end
@@ -265,7 +272,7 @@ def _azimuth_arc(c_n, c_s, nc, skip):
                 length = 0.0
                 break
             continue
-        half = math.acos(max(-1.0, -TOL_DIRECTION / hj))
+        half = math.acos(larger(-1.0, -TOL_DIRECTION / hj))
         new_start = math.atan2(c_n[j, 1], c_n[j, 0]) - half
         new_length = 2.0 * half
         if length >= TWO_PI:
@@ -275,10 +282,10 @@ def _azimuth_arc(c_n, c_s, nc, skip):
         offset = new_start - start
         offset -= TWO_PI * math.floor(offset / TWO_PI)
         # two arcs of at most ~pi meet in at most two pieces: keep the longer
-        s1 = max(0.0, offset)
-        e1 = min(length, offset + new_length)
+        s1 = larger(0.0, offset)
+        e1 = smaller(length, offset + new_length)
         s2 = 0.0
-        e2 = min(length, offset - TWO_PI + new_length)
+        e2 = smaller(length, offset - TWO_PI + new_length)
         if e2 - s2 > e1 - s1:
             s1 = s2
             e1 = e2
@@ -383,7 +390,7 @@ def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
                 if not counting:
                     if options == 0:
                         break
-                    pick = min(int(uniform(seed, particle, draw) * options), options - 1)
+                    pick = smaller(int(uniform(seed, particle, draw) * options), options - 1)
                     used = 1
                 index = 0
                 for k in range(nc):
@@ -414,7 +421,7 @@ def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
                         vy = c_n[k, 2] * c_n[j, 0] - c_n[k, 0] * c_n[j, 2]
                         vz = c_n[k, 0] * c_n[j, 1] - c_n[k, 1] * c_n[j, 0]
                         length = math.sqrt(vx * vx + vy * vy + vz * vz)
-                        if length <= TOL_PARALLEL or abs(vz) > TOL_DIRECTION * length:
+                        if length <= TOL_PARALLEL or math.fabs(vz) > TOL_DIRECTION * length:
                             continue
                         cosine = (c_n[k, 0] * c_n[j, 0] + c_n[k, 1] * c_n[j, 1]
                                   + c_n[k, 2] * c_n[j, 2])
@@ -465,7 +472,7 @@ def _choose_supports(c_ids, c_n, nc, out):
                 det = (c_n[a, 0] * (c_n[b, 1] * c_n[c, 2] - c_n[b, 2] * c_n[c, 1])
                        + c_n[a, 1] * (c_n[b, 2] * c_n[c, 0] - c_n[b, 0] * c_n[c, 2])
                        + c_n[a, 2] * nbc_z)
-                if abs(det) <= 1e-12:
+                if math.fabs(det) <= 1e-12:
                     continue
                 la = nbc_z / det
                 lb = nca_z / det
@@ -473,7 +480,7 @@ def _choose_supports(c_ids, c_n, nc, out):
                 total = la + lb + lc
                 if total <= 0.0:
                     continue
-                margin = min(la, lb, lc) / total
+                margin = smaller(smaller(la, lb), lc) / total
                 if margin > best:
                     best = margin
                     out[0] = c_ids[a]
@@ -500,15 +507,15 @@ def scratch_arrays(capacity):
 
 @jit
 def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
-            head, nxt, top, cell, ncx, ncy, kind, width, depth, rmax, seed,
+            head, links, top, cell, ncx, ncy, kind, width, depth, rmax, seed,
             max_events, counters, buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen):
     """Deposit spheres ``start .. stop-1`` (radii already set).
 
     ``insert_xy[n - first_new]`` is where sphere ``n`` enters (x, y).
     ``counters`` accumulates (events, largest event count of one sphere,
-    candidates buffered). ``head, nxt, top`` are the grid of
+    candidates buffered). ``head, links, top`` are the grid of
     :mod:`btr.backend.spatial3d` with cell sides ``cell`` (3,) and ``ncx,
-    ncy`` cells per period (0: not periodic). The last six arrays are scratch
+    ncy`` cells per period (0: not periodic). The last seven arrays are scratch
     space from :func:`scratch_arrays`.
 
     ``xyzr`` (N, 4) holds the centre and radius of every fixed sphere side by
@@ -562,57 +569,66 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                 iy_lo = int(math.floor((y - reach_max) / cy))
                 iy_hi = int(math.floor((y + reach_max) / cy))
                 if ncx > 0:
-                    ix_hi = min(ix_hi, ix_lo + ncx - 1)
+                    ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
                 if ncy > 0:
-                    iy_hi = min(iy_hi, iy_lo + ncy - 1)
+                    iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
                 iz_hi = -1
                 for ix in range(ix_lo, ix_hi + 1):
                     for iy in range(iy_lo, iy_hi + 1):
                         level = top[column_key(fold(ix, ncx), fold(iy, ncy)) & top_mask]
-                        iz_hi = max(iz_hi, level)
+                        iz_hi = larger(iz_hi, int(level))
                 if z < np.inf:
-                    iz_hi = min(iz_hi, int(math.floor((z + reach_max) / cz)))
+                    iz_hi = smaller(iz_hi, int(math.floor((z + reach_max) / cz)))
                 for iz in range(iz_hi, -1, -1):
                     if (iz + 1) * cz + reach_max < best:
                         break  # nothing lower can be hit or touched
+                    # this level's spheres within a reach of the line (branch-free,
+                    # as in the rolls), then the exact tests on them
+                    level_start = m
                     for ix in range(ix_lo, ix_hi + 1):
-                        gap_x = max(0.0, ix * cx - x, x - (ix + 1) * cx)
+                        gap_x = box_gap(ix * cx, (ix + 1) * cx, x, x)
                         for iy in range(iy_lo, iy_hi + 1):
-                            gap_y = max(0.0, iy * cy - y, y - (iy + 1) * cy)
+                            gap_y = box_gap(iy * cy, (iy + 1) * cy, y, y)
                             if gap_x * gap_x + gap_y * gap_y > reach_max * reach_max:
                                 continue  # a corner column out of reach of the line
-                            k = head[(column_key(fold(ix, ncx), fold(iy, ncy)) + iz) & mask]
+                            base = column_key(fold(ix, ncx), fold(iy, ncy))
+                            if iz > top[base & top_mask]:
+                                continue  # above the column's highest sphere
+                            k = head[(base + iz) & mask]
                             while k >= 0:
+                                if m == capacity:
+                                    return codes.BUFFER_FULL, n, m
                                 pz = xyzr[k, 2]
-                                s = radius + xyzr[k, 3]
-                                reach = s * (1.0 + TOL_CONTACT)
-                                if pz <= z + reach and pz + reach >= best:
-                                    dx = min_image(xyzr[k, 0] - x, period_x)
-                                    dy = min_image(xyzr[k, 1] - y, period_y)
-                                    d2 = dx * dx + dy * dy
-                                    if d2 <= reach * reach:
-                                        if m == capacity:
-                                            return codes.BUFFER_FULL, n, m
-                                        buf[m, 0] = x + dx
-                                        buf[m, 1] = y + dy
-                                        buf[m, 2] = pz
-                                        buf[m, 3] = xyzr[k, 3]
-                                        buf_ids[m] = k
-                                        m += 1
-                                        # grazing lines pass beside (see the rolls)
-                                        if d2 < (s * (1.0 - TOL_CONTACT)) ** 2:
-                                            leaving = False
-                                            for j in range(nc):
-                                                if c_ids[j] == k:
-                                                    leaving = True
-                                            if not leaving:
-                                                top_z = pz + math.sqrt(s * s - d2)
-                                                if top_z <= z and (top_z > best or (
-                                                        top_z == best and hit >= 0
-                                                        and k < buf_ids[hit])):
-                                                    best = top_z
-                                                    hit = m - 1
-                                k = nxt[k]
+                                reach = (radius + xyzr[k, 3]) * (1.0 + TOL_CONTACT)
+                                dx = min_image(xyzr[k, 0] - x, period_x)
+                                dy = min_image(xyzr[k, 1] - y, period_y)
+                                buf_ids[m] = k
+                                m += ((pz <= z + reach) & (pz + reach >= best)
+                                      & (dx * dx + dy * dy <= reach * reach))
+                                k = links[k, 0]
+                    for i in range(level_start, m):
+                        k = buf_ids[i]
+                        pz = xyzr[k, 2]
+                        dx = min_image(xyzr[k, 0] - x, period_x)
+                        dy = min_image(xyzr[k, 1] - y, period_y)
+                        buf[i, 0] = x + dx
+                        buf[i, 1] = y + dy
+                        buf[i, 2] = pz
+                        buf[i, 3] = xyzr[k, 3]
+                        s = radius + xyzr[k, 3]
+                        d2 = dx * dx + dy * dy
+                        # grazing lines pass beside (see the rolls)
+                        if d2 < (s * (1.0 - TOL_CONTACT)) ** 2:
+                            leaving = False
+                            for j in range(nc):
+                                if c_ids[j] == k:
+                                    leaving = True
+                            if not leaving:
+                                top_z = pz + math.sqrt(s * s - d2)
+                                if top_z <= z and (top_z > best or (
+                                        top_z == best and hit >= 0 and k < buf_ids[hit])):
+                                    best = top_z
+                                    hit = i
                 z = best
             else:
                 # the circle C + rc (cos t u1 + sin t u2), t from 0 to the end point
@@ -626,86 +642,115 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                 ix_hi = int(math.floor((x_hi + reach_max) / cx))
                 iy_lo = int(math.floor((y_lo - reach_max) / cy))
                 iy_hi = int(math.floor((y_hi + reach_max) / cy))
-                iz_lo = max(int(math.floor((z_lo - reach_max) / cz)), 0)
+                iz_lo = larger(int(math.floor((z_lo - reach_max) / cz)), 0)
                 iz_hi = int(math.floor((z_hi + reach_max) / cz))
                 if ncx > 0:
-                    ix_hi = min(ix_hi, ix_lo + ncx - 1)
+                    ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
                 if ncy > 0:
-                    iy_hi = min(iy_hi, iy_lo + ncy - 1)
+                    iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
                 best_t = key_end
                 best_c = c_end
                 best_s = s_end
                 end = END_ARC
                 hit_a = hit_b = 0.0
                 reach2 = reach_max * reach_max
+                # 1. the cells' chains: the id of every sphere within its reach of
+                # the arc's box goes into the buffer. The test is branch-free: its
+                # outcome is a coin flip for most spheres of a chain, and with a
+                # branch a heap of 3·10^4 spheres took 19 % longer. The exact
+                # tests run on the few buffered ones below. The box is kept as
+                # centre and half sides, relative to the circle's centre.
+                box_x = 0.5 * (x_lo + x_hi) - ox
+                box_y = 0.5 * (y_lo + y_hi) - oy
+                box_z = 0.5 * (z_lo + z_hi) - oz
+                half_x = 0.5 * (x_hi - x_lo)
+                half_y = 0.5 * (y_hi - y_lo)
+                half_z = 0.5 * (z_hi - z_lo)
                 for ix in range(ix_lo, ix_hi + 1):
                     # cells farther than a reach from the arc's box hold no candidate
-                    gap_x = max(0.0, ix * cx - x_hi, x_lo - (ix + 1) * cx)
+                    gap_x = box_gap(ix * cx, (ix + 1) * cx, x_lo, x_hi)
                     for iy in range(iy_lo, iy_hi + 1):
-                        gap_y = max(0.0, iy * cy - y_hi, y_lo - (iy + 1) * cy)
+                        gap_y = box_gap(iy * cy, (iy + 1) * cy, y_lo, y_hi)
                         gap_xy = gap_x * gap_x + gap_y * gap_y
                         if gap_xy > reach2:
                             continue
                         base = column_key(fold(ix, ncx), fold(iy, ncy))
-                        for iz in range(iz_lo, iz_hi + 1):
-                            gap_z = max(0.0, iz * cz - z_hi, z_lo - (iz + 1) * cz)
+                        # no cell above the column's highest occupied one (on a
+                        # heap's surface, half the cells of a search are air)
+                        for iz in range(iz_lo, smaller(iz_hi, int(top[base & top_mask])) + 1):
+                            gap_z = box_gap(iz * cz, (iz + 1) * cz, z_lo, z_hi)
                             if gap_xy + gap_z * gap_z > reach2:
                                 continue
                             k = head[(base + iz) & mask]
                             while k >= 0:
-                                s = radius + xyzr[k, 3]
-                                reach = s * (1.0 + TOL_CONTACT)
-                                qz = xyzr[k, 2] - oz
-                                if qz < z_lo - oz - reach or qz > z_hi - oz + reach:
-                                    k = nxt[k]
-                                    continue
-                                qx = min_image(xyzr[k, 0] - ox, period_x)
-                                qy = min_image(xyzr[k, 1] - oy, period_y)
-                                if qx < x_lo - ox - reach or qx > x_hi - ox + reach \
-                                        or qy < y_lo - oy - reach or qy > y_hi - oy + reach:
-                                    k = nxt[k]
-                                    continue
-                                qa = qx * u1x + qy * u1y + qz * u1z
-                                qb = qx * u2x + qy * u2y + qz * u2z
-                                qe = qx * e3x + qy * e3y + qz * e3z
-                                ring = math.sqrt(qa * qa + qb * qb) - rc
-                                if ring * ring + qe * qe > reach * reach:
-                                    k = nxt[k]
-                                    continue  # cannot touch any point of the circle
-                                if m == capacity:
-                                    return codes.BUFFER_FULL, n, m
-                                buf[m, 0] = ox + qx
-                                buf[m, 1] = oy + qy
-                                buf[m, 2] = oz + qz
-                                buf[m, 3] = xyzr[k, 3]
-                                buf_ids[m] = k
-                                m += 1
-                                # a contact sphere the whole circle only grazes (within
-                                # the tolerance) does not stop the motion: the hit of a
-                                # tangent circle is ill-conditioned (sqrt of round-off)
-                                grazing = ring * ring + qe * qe >= (s * (1.0 - TOL_CONTACT)) ** 2
-                                sp2 = s * s - qe * qe
-                                if k != id_a and k != id_b and not grazing:
-                                    leaving = False
-                                    for j in range(nc):
-                                        if c_ids[j] == k:
-                                            leaving = True
-                                    reached, point_a, point_b = _arc_hit(
-                                        qa, qb, math.sqrt(sp2), rc, leaving, np.inf, 0.0, 0.0)
-                                    # exact ties go to the lowest id: the result must
-                                    # not depend on the order of the hash chains
-                                    if reached < best_t or (
-                                            reached == best_t and end == END_HIT
-                                            and k < buf_ids[hit]):
-                                        best_t = reached
-                                        hit_a = point_a
-                                        hit_b = point_b
-                                        hit = m - 1
-                                        end = END_HIT
-                                k = nxt[k]
-                # the floor z = radius
-                t_floor, c_floor, s_floor = _first_root(rc * u1z, rc * u2z, radius - oz, 0.0,
-                                                        best_t)
+                                if m + 2 > capacity:
+                                    return codes.BUFFER_FULL, n, m + 2
+                                # two spheres per step: the link after next is
+                                # stored too, so the walk waits on half the loads
+                                second = links[k, 0]
+                                after = links[k, 1]
+                                for step in range(2):
+                                    if step == 1:
+                                        if second < 0:
+                                            break
+                                        k = second
+                                    reach = (radius + xyzr[k, 3]) * (1.0 + TOL_CONTACT)
+                                    qx = min_image(xyzr[k, 0] - ox, period_x)
+                                    qy = min_image(xyzr[k, 1] - oy, period_y)
+                                    qz = xyzr[k, 2] - oz
+                                    buf_ids[m] = k
+                                    m += ((math.fabs(qz - box_z) <= half_z + reach)
+                                          & (math.fabs(qx - box_x) <= half_x + reach)
+                                          & (math.fabs(qy - box_y) <= half_y + reach))
+                                k = after
+                # 2. the exact tests on the buffered spheres
+                for i in range(m):
+                    k = buf_ids[i]
+                    qx = min_image(xyzr[k, 0] - ox, period_x)
+                    qy = min_image(xyzr[k, 1] - oy, period_y)
+                    qz = xyzr[k, 2] - oz
+                    buf[i, 0] = ox + qx
+                    buf[i, 1] = oy + qy
+                    buf[i, 2] = oz + qz
+                    buf[i, 3] = xyzr[k, 3]
+                    if k == id_a or k == id_b:
+                        continue  # a support: in the buffer for the contact set only
+                    s = radius + buf[i, 3]
+                    reach = s * (1.0 + TOL_CONTACT)
+                    qa = qx * u1x + qy * u1y + qz * u1z
+                    qb = qx * u2x + qy * u2y + qz * u2z
+                    qe = qx * e3x + qy * e3y + qz * e3z
+                    ring = math.sqrt(qa * qa + qb * qb) - rc
+                    if ring * ring + qe * qe > reach * reach:
+                        continue  # cannot touch any point of the circle
+                    # a contact sphere the whole circle only grazes (within
+                    # the tolerance) does not stop the motion: the hit of a
+                    # tangent circle is ill-conditioned (sqrt of round-off)
+                    grazing = ring * ring + qe * qe >= (s * (1.0 - TOL_CONTACT)) ** 2
+                    if not grazing:
+                        leaving = False
+                        for j in range(nc):
+                            if c_ids[j] == k:
+                                leaving = True
+                        reached, point_a, point_b = _arc_hit(
+                            qa, qb, math.sqrt(s * s - qe * qe), rc, leaving, np.inf, 0.0, 0.0)
+                        # exact ties go to the lowest id: the result must
+                        # not depend on the order of the hash chains
+                        if reached < best_t or (
+                                reached == best_t and end == END_HIT
+                                and k < buf_ids[hit]):
+                            best_t = reached
+                            hit_a = point_a
+                            hit_b = point_b
+                            hit = i
+                            end = END_HIT
+                # the floor z = radius (out of reach of most arcs: the margin
+                # covers the rounding of the arc's lowest point)
+                t_floor = np.inf
+                c_floor = s_floor = 0.0
+                if z_lo - radius <= 1e-9 * (radius + math.fabs(oz) + rc):
+                    t_floor, c_floor, s_floor = _first_root(rc * u1z, rc * u2z, radius - oz, 0.0,
+                                                            best_t)
                 if t_floor < best_t:
                     best_t = t_floor
                     best_c = c_floor
@@ -791,6 +836,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
             tol = TOL_CONTACT * radius
             for boundary in (codes.FLOOR, codes.WALL_X_LOW, codes.WALL_X_HIGH,
                              codes.WALL_Y_LOW, codes.WALL_Y_HIGH):
+                if boundary != codes.FLOOR and not walls:
+                    break
                 nx = 0.0
                 ny = 0.0
                 nz = 0.0
@@ -888,7 +935,7 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                 ox = ax + along * ex
                 oy = ay + along * ey
                 oz = az + along * ez
-                rc = math.sqrt(max((rho_a - along) * (rho_a + along), 0.0))
+                rc = math.sqrt(larger((rho_a - along) * (rho_a + along), 0.0))
                 u1x = x - ox
                 u1y = y - oy
                 u1z = z - oz
@@ -950,7 +997,7 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     else:
                         den = beta_b - cosine * beta_a
                         num = cosine * alpha_a - alpha_b
-                    if abs(den) > 1e-15 and rc > 0.0:
+                    if math.fabs(den) > 1e-15 and rc > 0.0:
                         progress, c_release, s_release = _first_root(
                             u1z, u2z, num / den, START_PROGRESS, key_end)
                         if progress < key_end:
@@ -972,7 +1019,7 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
         xyzr[n, 1] = y
         xyzr[n, 2] = z
         xyzr[n, 3] = radius
-        grid_insert(n, positions, head, nxt, top, cell, ncx, ncy)
+        grid_insert(n, positions, head, links, top, cell, ncx, ncy)
         counters[0] += events
         if events > counters[1]:
             counters[1] = events

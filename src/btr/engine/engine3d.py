@@ -56,13 +56,13 @@ class Engine3D:
         total = radii.shape[0]
         self.head = np.full(_table_size(total), -1, dtype=np.int32)
         self.top = np.full(_table_size(total), -1, dtype=np.int32)
-        self.next = np.full(total, -1, dtype=np.int32)
+        self.links = np.full((total, 2), -1, dtype=np.int32)
         self.counters = np.zeros(3, dtype=np.int64)
         self.xyzr = np.empty((total, 4))
         self.xyzr[:n_fixed, :3] = positions[:n_fixed]
         self.xyzr[:n_fixed, 3] = radii[:n_fixed]
         self.buffer_capacity = _INITIAL_BUFFER
-        grid_build(self.positions, n_fixed, self.head, self.next, self.top, self.cell,
+        grid_build(self.positions, n_fixed, self.head, self.links, self.top, self.cell,
                    self.ncx, self.ncy)
         self.n_fixed = n_fixed
 
@@ -73,7 +73,7 @@ class Engine3D:
         while self.n_fixed < stop:
             status, particle, extra = deposit3d.deposit(
                 self.positions, self.radii, self.supports, self.xyzr, insert_xy, first_new,
-                self.n_fixed, stop, self.head, self.next, self.top, self.cell,
+                self.n_fixed, stop, self.head, self.links, self.top, self.cell,
                 self.ncx, self.ncy, self.kind, self.width, self.depth, self.rmax,
                 self.seed, max_events, self.counters, *scratch)
             self.n_fixed = particle

@@ -1,0 +1,25 @@
+"""Scalar helpers for the kernels.
+
+Numba compiles the builtins ``min`` and ``max`` as out-of-line functions: on
+the per-cell path of a search every call spilled the floating-point
+registers, and the calls took a quarter of an event. These are inlined."""
+from .jit import jit_inline
+
+
+@jit_inline
+def larger(a, b):
+    """``max(a, b)`` (the first one on ties, like the builtin)."""
+    return b if b > a else a
+
+
+@jit_inline
+def smaller(a, b):
+    """``min(a, b)`` (the first one on ties, like the builtin)."""
+    return b if b < a else a
+
+
+@jit_inline
+def box_gap(low_edge, high_edge, lo, hi):
+    """Distance along one axis from the interval [lo, hi] to the cell
+    [low_edge, high_edge] (0 when they overlap)."""
+    return larger(larger(0.0, low_edge - hi), lo - high_edge)
