@@ -56,7 +56,7 @@ from .jit import jit, jit_inline
 from .rng import uniform
 from .scalar import box_gap, larger, smaller
 from .spatial2d import wrap_x
-from .spatial3d import column_key, fold, grid_insert, min_image
+from .spatial3d import box_candidates, column_key, fold, grid_insert, min_image
 
 # relative gap below which two surfaces are in contact
 TOL_CONTACT = 1e-9
@@ -638,71 +638,17 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                 x_lo, x_hi = _arc_range(ox, u1x, u2x, rc, c_end, s_end)
                 y_lo, y_hi = _arc_range(oy, u1y, u2y, rc, c_end, s_end)
                 z_lo, z_hi = _arc_range(oz, u1z, u2z, rc, c_end, s_end)
-                ix_lo = int(math.floor((x_lo - reach_max) / cx))
-                ix_hi = int(math.floor((x_hi + reach_max) / cx))
-                iy_lo = int(math.floor((y_lo - reach_max) / cy))
-                iy_hi = int(math.floor((y_hi + reach_max) / cy))
-                iz_lo = larger(int(math.floor((z_lo - reach_max) / cz)), 0)
-                iz_hi = int(math.floor((z_hi + reach_max) / cz))
-                if ncx > 0:
-                    ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
-                if ncy > 0:
-                    iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
                 best_t = key_end
                 best_c = c_end
                 best_s = s_end
                 end = END_ARC
                 hit_a = hit_b = 0.0
-                reach2 = reach_max * reach_max
-                # 1. the cells' chains: the id of every sphere within its reach of
-                # the arc's box goes into the buffer. The test is branch-free: its
-                # outcome is a coin flip for most spheres of a chain, and with a
-                # branch a heap of 3·10^4 spheres took 19 % longer. The exact
-                # tests run on the few buffered ones below. The box is kept as
-                # centre and half sides, relative to the circle's centre.
-                box_x = 0.5 * (x_lo + x_hi) - ox
-                box_y = 0.5 * (y_lo + y_hi) - oy
-                box_z = 0.5 * (z_lo + z_hi) - oz
-                half_x = 0.5 * (x_hi - x_lo)
-                half_y = 0.5 * (y_hi - y_lo)
-                half_z = 0.5 * (z_hi - z_lo)
-                for ix in range(ix_lo, ix_hi + 1):
-                    # cells farther than a reach from the arc's box hold no candidate
-                    gap_x = box_gap(ix * cx, (ix + 1) * cx, x_lo, x_hi)
-                    for iy in range(iy_lo, iy_hi + 1):
-                        gap_y = box_gap(iy * cy, (iy + 1) * cy, y_lo, y_hi)
-                        gap_xy = gap_x * gap_x + gap_y * gap_y
-                        if gap_xy > reach2:
-                            continue
-                        base = column_key(fold(ix, ncx), fold(iy, ncy))
-                        # no cell above the column's highest occupied one (on a
-                        # heap's surface, half the cells of a search are air)
-                        for iz in range(iz_lo, smaller(iz_hi, int(top[base & top_mask])) + 1):
-                            gap_z = box_gap(iz * cz, (iz + 1) * cz, z_lo, z_hi)
-                            if gap_xy + gap_z * gap_z > reach2:
-                                continue
-                            k = head[(base + iz) & mask]
-                            while k >= 0:
-                                if m + 2 > capacity:
-                                    return codes.BUFFER_FULL, n, m + 2
-                                # two spheres per step: the link after next is
-                                # stored too, so the walk waits on half the loads
-                                second = links[k, 0]
-                                after = links[k, 1]
-                                for step in range(2):
-                                    if step == 1:
-                                        if second < 0:
-                                            break
-                                        k = second
-                                    reach = (radius + xyzr[k, 3]) * (1.0 + TOL_CONTACT)
-                                    qx = min_image(xyzr[k, 0] - ox, period_x)
-                                    qy = min_image(xyzr[k, 1] - oy, period_y)
-                                    qz = xyzr[k, 2] - oz
-                                    buf_ids[m] = k
-                                    m += ((math.fabs(qz - box_z) <= half_z + reach)
-                                          & (math.fabs(qx - box_x) <= half_x + reach)
-                                          & (math.fabs(qy - box_y) <= half_y + reach))
-                                k = after
+                # 1. the ids of the spheres within their reach of the arc's box
+                m = box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max,
+                                   1.0 + TOL_CONTACT, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi,
+                                   ox, oy, oz, cell, ncx, ncy, period_x, period_y)
+                if m < 0:
+                    return codes.BUFFER_FULL, n, capacity + 1
                 # 2. the exact tests on the buffered spheres
                 for i in range(m):
                     k = buf_ids[i]

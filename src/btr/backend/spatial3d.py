@@ -26,10 +26,12 @@ are air).
 Periodic axes (``ncx > 0`` or ``ncy > 0`` cells per period) fold the cell
 index; positions are stored in [0, period).
 """
+import math
+
 import numpy as np
 
 from .jit import jit, jit_inline
-from .scalar import larger
+from .scalar import box_gap, larger, smaller
 
 _MIX_X = 73856093
 _MIX_Y = 19349663
@@ -103,3 +105,87 @@ def grid_build(positions, count, head, links, top, cell, ncx, ncy):
     top[:] = -1
     for particle in range(count):
         grid_insert(particle, positions, head, links, top, cell, ncx, ncy)
+
+
+@jit
+def box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max, reach_scale,
+                   x_lo, x_hi, y_lo, y_hi, z_lo, z_hi, ox, oy, oz, cell, ncx, ncy,
+                   period_x, period_y):
+    """Ids of the spheres within their reach of the box ``[x_lo, x_hi] x [y_lo,
+    y_hi] x [z_lo, z_hi]``, written to ``buf_ids``; returns their number, or -1
+    when ``buf_ids`` is too small.
+
+    A sphere ``k`` (row ``xyzr[k] = (x, y, z, r)``) is within its reach when
+    each coordinate difference to the box is at most ``(radius + r) *
+    reach_scale``: a superset of the spheres a moving sphere of ``radius``
+    can touch anywhere in the box. ``(ox, oy, oz)`` is a point in the box
+    from which periodic differences are taken (minimum image). The cells
+    above a column's highest occupied one are skipped (on a heap's surface,
+    half the cells of a search are air).
+
+    A function of its own, not inlined: in the kernel, its loop variables
+    would compete for registers with the whole event loop (spilled to the
+    stack)."""
+    capacity = buf_ids.shape[0]
+    mask = head.shape[0] - 1
+    top_mask = top.shape[0] - 1
+    cx = cell[0]
+    cy = cell[1]
+    cz = cell[2]
+    ix_lo = int(math.floor((x_lo - reach_max) / cx))
+    ix_hi = int(math.floor((x_hi + reach_max) / cx))
+    iy_lo = int(math.floor((y_lo - reach_max) / cy))
+    iy_hi = int(math.floor((y_hi + reach_max) / cy))
+    iz_lo = larger(int(math.floor((z_lo - reach_max) / cz)), 0)
+    iz_hi = int(math.floor((z_hi + reach_max) / cz))
+    if ncx > 0:
+        ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
+    if ncy > 0:
+        iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
+    # the box as centre and half sides, relative to (ox, oy, oz)
+    box_x = 0.5 * (x_lo + x_hi) - ox
+    box_y = 0.5 * (y_lo + y_hi) - oy
+    box_z = 0.5 * (z_lo + z_hi) - oz
+    half_x = 0.5 * (x_hi - x_lo)
+    half_y = 0.5 * (y_hi - y_lo)
+    half_z = 0.5 * (z_hi - z_lo)
+    reach2 = reach_max * reach_max
+    m = 0
+    for ix in range(ix_lo, ix_hi + 1):
+        # cells farther than the largest reach from the box hold no candidate
+        gap_x = box_gap(ix * cx, (ix + 1) * cx, x_lo, x_hi)
+        for iy in range(iy_lo, iy_hi + 1):
+            gap_y = box_gap(iy * cy, (iy + 1) * cy, y_lo, y_hi)
+            gap_xy = gap_x * gap_x + gap_y * gap_y
+            if gap_xy > reach2:
+                continue
+            base = column_key(fold(ix, ncx), fold(iy, ncy))
+            for iz in range(iz_lo, smaller(iz_hi, int(top[base & top_mask])) + 1):
+                gap_z = box_gap(iz * cz, (iz + 1) * cz, z_lo, z_hi)
+                if gap_xy + gap_z * gap_z > reach2:
+                    continue
+                k = head[(base + iz) & mask]
+                while k >= 0:
+                    if m + 2 > capacity:
+                        return -1
+                    # two spheres per step (the link after next is stored)
+                    second = links[k, 0]
+                    after = links[k, 1]
+                    for step in range(2):
+                        if step == 1:
+                            if second < 0:
+                                break
+                            k = second
+                        reach = (radius + xyzr[k, 3]) * reach_scale
+                        qx = min_image(xyzr[k, 0] - ox, period_x)
+                        qy = min_image(xyzr[k, 1] - oy, period_y)
+                        qz = xyzr[k, 2] - oz
+                        buf_ids[m] = k
+                        # branch-free: the outcome is a coin flip for most spheres
+                        # of a chain, and with a branch a heap of 3·10^4 spheres
+                        # took 19 % longer
+                        m += ((math.fabs(qz - box_z) <= half_z + reach)
+                              & (math.fabs(qx - box_x) <= half_x + reach)
+                              & (math.fabs(qy - box_y) <= half_y + reach))
+                    k = after
+    return m
