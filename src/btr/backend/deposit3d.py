@@ -649,47 +649,52 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                                    ox, oy, oz, cell, ncx, ncy, period_x, period_y)
                 if m < 0:
                     return codes.BUFFER_FULL, n, capacity + 1
-                # 2. the exact tests on the buffered spheres
+                # 2. the exact tests on the buffered spheres; those that can touch
+                # the circle stay in the buffer (moved to the front), the others
+                # cannot be in contact at the end of the motion
+                kept = 0
                 for i in range(m):
                     k = buf_ids[i]
                     qx = min_image(xyzr[k, 0] - ox, period_x)
                     qy = min_image(xyzr[k, 1] - oy, period_y)
                     qz = xyzr[k, 2] - oz
-                    buf[i, 0] = ox + qx
-                    buf[i, 1] = oy + qy
-                    buf[i, 2] = oz + qz
-                    buf[i, 3] = xyzr[k, 3]
-                    if k == id_a or k == id_b:
-                        continue  # a support: in the buffer for the contact set only
-                    s = radius + buf[i, 3]
-                    reach = s * (1.0 + TOL_CONTACT)
-                    qa = qx * u1x + qy * u1y + qz * u1z
-                    qb = qx * u2x + qy * u2y + qz * u2z
-                    qe = qx * e3x + qy * e3y + qz * e3z
-                    ring = math.sqrt(qa * qa + qb * qb) - rc
-                    if ring * ring + qe * qe > reach * reach:
-                        continue  # cannot touch any point of the circle
+                    s = radius + xyzr[k, 3]
+                    support = k == id_a or k == id_b  # in contact all along
+                    qa = qb = qe = ring = 0.0
+                    if not support:
+                        qa = qx * u1x + qy * u1y + qz * u1z
+                        qb = qx * u2x + qy * u2y + qz * u2z
+                        qe = qx * e3x + qy * e3y + qz * e3z
+                        ring = math.sqrt(qa * qa + qb * qb) - rc
+                        if ring * ring + qe * qe > (s * (1.0 + TOL_CONTACT)) ** 2:
+                            continue  # cannot touch any point of the circle
+                    buf[kept, 0] = ox + qx
+                    buf[kept, 1] = oy + qy
+                    buf[kept, 2] = oz + qz
+                    buf[kept, 3] = xyzr[k, 3]
+                    buf_ids[kept] = k
+                    kept += 1
                     # a contact sphere the whole circle only grazes (within
                     # the tolerance) does not stop the motion: the hit of a
                     # tangent circle is ill-conditioned (sqrt of round-off)
-                    grazing = ring * ring + qe * qe >= (s * (1.0 - TOL_CONTACT)) ** 2
-                    if not grazing:
-                        leaving = False
-                        for j in range(nc):
-                            if c_ids[j] == k:
-                                leaving = True
-                        reached, point_a, point_b = _arc_hit(
-                            qa, qb, math.sqrt(s * s - qe * qe), rc, leaving, np.inf, 0.0, 0.0)
-                        # exact ties go to the lowest id: the result must
-                        # not depend on the order of the hash chains
-                        if reached < best_t or (
-                                reached == best_t and end == END_HIT
-                                and k < buf_ids[hit]):
-                            best_t = reached
-                            hit_a = point_a
-                            hit_b = point_b
-                            hit = i
-                            end = END_HIT
+                    if support or ring * ring + qe * qe >= (s * (1.0 - TOL_CONTACT)) ** 2:
+                        continue
+                    leaving = False
+                    for j in range(nc):
+                        if c_ids[j] == k:
+                            leaving = True
+                    reached, point_a, point_b = _arc_hit(
+                        qa, qb, math.sqrt(s * s - qe * qe), rc, leaving, np.inf, 0.0, 0.0)
+                    # exact ties go to the lowest id: the result must
+                    # not depend on the order of the hash chains
+                    if reached < best_t or (
+                            reached == best_t and end == END_HIT and k < buf_ids[hit]):
+                        best_t = reached
+                        hit_a = point_a
+                        hit_b = point_b
+                        hit = kept - 1
+                        end = END_HIT
+                m = kept
                 # the floor z = radius (out of reach of most arcs: the margin
                 # covers the rounding of the arc's lowest point)
                 t_floor = np.inf
