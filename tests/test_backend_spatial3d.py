@@ -1,10 +1,11 @@
 """The hashed cell grid of the 3D engine, and the independence of the
 deposition from the order in which the grid is walked."""
 import numpy as np
+import pytest
 
 import btr
 from btr.backend import codes
-from btr.backend.spatial3d import column_key, grid_build, grid_insert
+from btr.backend.spatial3d import box_candidates, column_key, grid_build, grid_insert
 from btr.engine.engine3d import Engine3D
 from btr.validation import validate
 
@@ -61,42 +62,127 @@ def test_spatial3d_insertion_in_front_keeps_the_others_links():
     assert links[3].tolist() == [2, 1] and links[1].tolist() == [0, -1]
 
 
-def test_spatial3d_deposit_does_not_depend_on_the_grid():
-    # other cell sides, a tiny hash table (merged chains) and a shuffled
-    # filling order change which spheres a search visits and in what order:
-    # the searches are supersets and ties go by id, so the bits are the same
-    # (equal spheres from a point source: close-packed, many exact contacts)
-    sim = btr.Simulation(btr.OpenFloor(), seed=11, dim=3)
-    sim.deposit(1500, btr.Monodisperse(0.5))
-    old = sim.packing
-    new, total = 600, 2100
+CASES = {
+    # equal spheres from a point source: close-packed, many exact contacts
+    "heap": (btr.OpenFloor(), btr.Monodisperse(0.5), btr.PointSource(0.0, 0.0)),
+    "periodic": (btr.PeriodicBox(6.0, 5.0), btr.Monodisperse(0.5), None),
+    "walls": (btr.Box(5.0, 4.0), btr.Discrete([0.3, 0.5], [0.5, 0.5]), None),
+}
 
-    def continued(side=None, table=None, order=None):
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_spatial3d_deposit_does_not_depend_on_the_grid(case):
+    # other cell sides, a tiny hash table (merged chains), a shuffled filling
+    # order and a candidate buffer too small (restarts) change which spheres a
+    # search visits and in what order: the searches are supersets and ties go
+    # by id, so the bits must be the same
+    container, sizes, source = CASES[case]
+    sim = btr.Simulation(container, seed=11, dim=3)
+    sim.deposit(1200, sizes, source)
+    old = sim.packing
+    first, total = 1200, 1600
+    more = btr.Simulation(container, seed=12, dim=3)
+    more.deposit(total, sizes, source)  # radii and insertion points for the new ones
+    radii = np.concatenate([old.radii, more.packing.radii[first:]])
+    rmax = float(radii.max())
+    insert_xy = np.ascontiguousarray(more.packing.positions[first:, :2])
+
+    def continued(side=None, table=None, order=None, buffer=None):
         positions = np.zeros((total, 3))
-        positions[:1500] = old.positions
+        positions[:first] = old.positions
         supports = np.full((total, 3), codes.NONE, dtype=np.int64)
-        supports[:1500] = old.supports
-        radii = np.full(total, 0.5)
-        engine = Engine3D(btr.OpenFloor(), positions, radii, supports, 1500, 0.5,
-                          np.uint64(5))
+        supports[:first] = old.supports
+        engine = Engine3D(container, positions, radii, supports, first, rmax, np.uint64(5))
         if side is not None:
             engine.cell[:] = side
+            if engine.ncx:
+                engine.ncx = int(container.width // side)
+                engine.ncy = int(container.depth // side)
+                engine.cell[0] = container.width / engine.ncx
+                engine.cell[1] = container.depth / engine.ncy
         if table is not None:
             engine.head = np.full(table, -1, dtype=np.int32)
             engine.top = np.full(table, -1, dtype=np.int32)
+        if buffer is not None:
+            engine.buffer_capacity = buffer
         engine.head[:] = -1
         engine.top[:] = -1
-        for k in (range(1500) if order is None else order):
+        for k in (range(first) if order is None else order):
             grid_insert(k, positions, engine.head, engine.links, engine.top,
                         engine.cell, engine.ncx, engine.ncy)
-        engine.run(np.zeros((new, 2)), 1500, total, 10_000)
-        return positions, supports, radii
+        engine.run(insert_xy, first, total, 10_000)
+        return positions, supports, engine
 
     reference = continued()
-    variants = [continued(side=1.7), continued(side=3.1, table=64),
-                continued(order=np.random.default_rng(0).permutation(1500))]
+    variants = [continued(side=2.5 * rmax), continued(side=3.1 * rmax, table=64),
+                continued(order=np.random.default_rng(0).permutation(first)),
+                continued(buffer=2)]
+    assert variants[-1][2].buffer_capacity > 2  # the small buffer did overflow
     for positions, supports, _ in variants:
         assert np.array_equal(reference[0], positions)
         assert np.array_equal(reference[1], supports)
-    packing = btr.Packing(reference[0], reference[2], reference[1], old.meta)
+    packing = btr.Packing(reference[0], radii, reference[1], old.meta)
     assert validate(packing).ok
+
+
+def _gaps(xyzr, k, radius, box, origin, periods, scale=1.0 + 1e-9):
+    """Per-axis distances of sphere k (minimum image) to the box, and its reach."""
+    gaps = []
+    for axis in range(3):
+        q = xyzr[k, axis] - origin[axis]
+        if axis < 2 and periods[axis] > 0:
+            q -= periods[axis] * round(q / periods[axis])
+        centre = 0.5 * (box[axis][0] + box[axis][1]) - origin[axis]
+        half = 0.5 * (box[axis][1] - box[axis][0])
+        gaps.append(max(0.0, abs(q - centre) - half))
+    return np.array(gaps), (radius + xyzr[k, 3]) * scale
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("table", [64, 4096])
+def test_spatial3d_box_candidates_hold_every_sphere_within_reach(periodic, table):
+    rng = np.random.default_rng(7 + periodic)
+    width = 12.0
+    n = 900
+    rmax = 0.6
+    xyzr = np.empty((n, 4))
+    xyzr[:, :2] = rng.uniform(0, width, size=(n, 2)) if periodic else \
+        rng.uniform(-width / 2, width / 2, size=(n, 2))
+    xyzr[:, 2] = rng.uniform(0, 9, size=n)
+    xyzr[:, 3] = rng.uniform(0.1, rmax, size=n)
+    side = 2 * rmax
+    cell = np.full(3, side)
+    ncx = ncy = 0
+    periods = (0.0, 0.0)
+    if periodic:
+        ncx = ncy = int(width // side)
+        cell[:2] = width / ncx
+        periods = (width, width)
+    head = np.full(table, -1, dtype=np.int32)
+    top = np.full(table, -1, dtype=np.int32)
+    links = np.full((n, 2), -1, dtype=np.int32)
+    grid_build(xyzr[:, :3], n, head, links, top, cell, ncx, ncy)
+    radius = 0.35
+    reach_max = (radius + rmax) * (1.0 + 1e-9)
+    for trial in range(40):
+        lo = rng.uniform(0 if periodic else -width / 2, width / 2, size=3)
+        lo[2] = rng.uniform(-1, 9)
+        size = rng.uniform(0, 1.5, size=3) * (trial % 4 != 0)  # some boxes are points
+        box = [(lo[a], lo[a] + size[a]) for a in range(3)]
+        origin = lo + rng.uniform(0, 1, size=3) * size
+        buf = np.empty(4 * n + 2, dtype=np.int64)
+        m = box_candidates(head, links, top, xyzr, buf, radius, reach_max, 1.0 + 1e-9,
+                           box[0][0], box[0][1], box[1][0], box[1][1], box[2][0], box[2][1],
+                           origin[0], origin[1], origin[2], cell, ncx, ncy, *periods)
+        found = set(buf[:m].tolist())  # merged chains may list a sphere twice
+        gaps = [_gaps(xyzr, k, radius, box, origin, periods) for k in range(n)]
+        # every sphere within its reach of the box (Euclidean), none beyond
+        # its reach on an axis
+        assert {k for k, (g, reach) in enumerate(gaps) if np.hypot.reduce(g) <= reach} <= found
+        assert found <= {k for k, (g, reach) in enumerate(gaps) if g.max() <= reach}
+        if len(buf[:m]) >= 2:  # a buffer that is too small is reported, not overrun
+            small = np.empty(1, dtype=np.int64)
+            assert box_candidates(head, links, top, xyzr, small, radius, reach_max,
+                                  1.0 + 1e-9, box[0][0], box[0][1], box[1][0], box[1][1],
+                                  box[2][0], box[2][1], origin[0], origin[1], origin[2],
+                                  cell, ncx, ncy, *periods) == -1

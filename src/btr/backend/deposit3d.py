@@ -648,7 +648,7 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                                    1.0 + TOL_CONTACT, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi,
                                    ox, oy, oz, cell, ncx, ncy, period_x, period_y)
                 if m < 0:
-                    return codes.BUFFER_FULL, n, capacity + 1
+                    return codes.BUFFER_FULL, n, capacity
                 # 2. the exact tests on the buffered spheres; those that can touch
                 # the circle stay in the buffer (moved to the front), the others
                 # cannot be in contact at the end of the motion
@@ -798,7 +798,7 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                 else:
                     axis, coordinate, normal = _wall_plane(boundary, radius, width, depth)
                     position = x if axis == 0 else y
-                    touching = walls and (position - coordinate) * normal <= tol
+                    touching = (position - coordinate) * normal <= tol
                     if axis == 0:
                         nx = normal
                     else:

@@ -1,8 +1,9 @@
 """Scalar helpers for the kernels.
 
-Numba compiles the builtins ``min`` and ``max`` as out-of-line functions: on
-the per-cell path of a search every call spilled the floating-point
-registers, and the calls took a quarter of an event. These are inlined."""
+Numba compiles the builtins ``min`` and ``max`` as out-of-line functions: a
+profile of the 3D kernel showed a call per cell of every search, each one
+spilling the floating-point registers. These are inlined (alone, the change
+made no difference above the noise of the machine)."""
 from .jit import jit_inline
 
 

@@ -5,10 +5,11 @@ Every fixed sphere, buried or not, is in a cell of a regular grid (cell side
 own). The cells are kept as linked lists in a hash table of fixed size:
 ``head[key]`` is the newest sphere of the key, ``links[particle, 0]`` the
 next one and ``links[particle, 1]`` the one after it (-1: none). A walk reads
-two spheres per dependent load (it waits on half as many links: a heap of
-3·10^5 spheres took 7 % less time than with single links). No grid extent is assumed, so
-an open floor needs no growth and a small sphere that passes through the gap
-between large ones (beyond the Apollonian ratio) is found at any depth.
+two spheres per dependent load: it waits on half as many links, and a heap
+of 3·10^5 spheres took 7 % less time than with single links. No grid extent
+is assumed, so an open floor needs no growth and a small sphere that passes
+through the gap between large ones (beyond the Apollonian ratio) is found
+at any depth.
 
 The key of cell ``(ix, iy, iz)`` is ``(column_key(ix, iy) + iz) & mask``: the
 cells of one vertical column follow each other in the table, so a fall that
@@ -113,15 +114,20 @@ def box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max, reach_sca
                    period_x, period_y):
     """Ids of the spheres within their reach of the box ``[x_lo, x_hi] x [y_lo,
     y_hi] x [z_lo, z_hi]``, written to ``buf_ids``; returns their number, or -1
-    when ``buf_ids`` is too small.
+    when ``buf_ids`` may be too small (a step needs two free slots).
 
     A sphere ``k`` (row ``xyzr[k] = (x, y, z, r)``) is within its reach when
-    each coordinate difference to the box is at most ``(radius + r) *
-    reach_scale``: a superset of the spheres a moving sphere of ``radius``
-    can touch anywhere in the box. ``(ox, oy, oz)`` is a point in the box
-    from which periodic differences are taken (minimum image). The cells
-    above a column's highest occupied one are skipped (on a heap's surface,
-    half the cells of a search are air).
+    its distance to the box is at most ``(radius + r) * reach_scale``: every
+    such sphere is returned, which includes every sphere a moving sphere of
+    ``radius`` can touch anywhere in the box. Some more may be: spheres are
+    tested per axis (each coordinate difference within the reach), cells by
+    their distance to the box. ``reach_max`` must be at least the reach of
+    the largest ``r`` (cells farther away are not read). Periodic
+    differences are minimum images taken from ``(ox, oy, oz)``, a point within
+    half a period of every candidate (the kernel passes the circle's centre:
+    candidates are within ``4 Rmax`` of it, periods at least ``8 Rmax``). The
+    cells above a column's highest occupied one are skipped (on a heap's
+    surface, half the cells of a search are air).
 
     A function of its own, not inlined: in the kernel, its loop variables
     would compete for registers with the whole event loop (spilled to the
