@@ -284,3 +284,94 @@ def test_engine3d_a_feasible_roll_on_one_support_wins_over_grooves():
     b = [0.0, -0.6, 0.8]
     mode, slot_a, _, tx, ty, tz, _ = _decide([3, 5], [a, b], [2.0, 2.0])
     assert mode == ROLL1 and slot_a == 0 and ty < 0 and tz < 0
+
+
+# --- recorded paths ----------------------------------------------------------
+def _touch(point, packing, partner, radius):
+    """Whether a sphere of ``radius`` at ``point`` touches ``partner`` (a
+    sphere, or a wall of the container) within round-off."""
+    if partner >= 0:
+        gap = np.linalg.norm(np.asarray(point) - packing.positions[partner])
+        return gap == pytest.approx(radius + packing.radii[partner], rel=2e-9)
+    container = packing.container.for_dim(3)
+    x, y = point[0], point[1]
+    distance = {codes.WALL_X_LOW: x, codes.WALL_X_HIGH: container.width - x,
+                codes.WALL_Y_LOW: y, codes.WALL_Y_HIGH: container.depth - y}[partner]
+    return distance == pytest.approx(radius, rel=2e-9)
+
+
+def _check_paths_follow_the_rule(sim, particles):
+    packing = sim.packing
+    assert sorted(sim.paths) == list(particles)
+    for particle, path in sim.paths.items():
+        radius = packing.radii[particle]
+        kinds = [entry[0] for entry in path]
+        assert kinds[0] == codes.PATH_START and kinds[1] == codes.PATH_FALL
+        assert kinds[-1] == codes.PATH_REST and kinds.count(codes.PATH_REST) == 1
+        assert path[0][5] == np.inf
+        assert np.array_equal(path[-1][3:], packing.positions[particle])
+        for before, entry in zip(path, path[1:-1]):
+            kind, support_a, support_b, *point = entry
+            if kind == codes.PATH_FALL:  # a vertical line, downwards
+                assert support_a == support_b == codes.NONE
+                assert point[:2] == list(before[3:5]) and point[2] <= before[5]
+            elif kind == codes.PATH_ROLL:  # began and ended touching its support
+                assert support_b == codes.NONE
+                assert _touch(before[3:], packing, support_a, radius)
+                assert _touch(point, packing, support_a, radius)
+            else:
+                assert kind == codes.PATH_GROOVE
+                for support in (support_a, support_b):
+                    assert _touch(before[3:], packing, support, radius)
+                    assert _touch(point, packing, support, radius)
+        # the last event ends where the sphere rests
+        assert np.array_equal(path[-2][3:], path[-1][3:])
+
+
+def test_engine3d_recorded_paths_follow_the_rule():
+    sim = btr.Simulation(btr.OpenFloor(), seed=2, dim=3)
+    sim.deposit(300, btr.EqualMassPerRadius(0.5, 1.0), btr.PointSource(0.0, 0.0),
+                record_paths=100_000)
+    _check_paths_follow_the_rule(sim, range(300))
+    kinds = {entry[0] for path in sim.paths.values() for entry in path}
+    assert {codes.PATH_ROLL, codes.PATH_GROOVE} <= kinds
+    # recording does not change the packing
+    plain = _deposit(btr.OpenFloor(), 300, btr.EqualMassPerRadius(0.5, 1.0),
+                     btr.PointSource(0.0, 0.0), seed=2)
+    assert np.array_equal(plain.positions, sim.packing.positions)
+
+
+def test_engine3d_recorded_paths_along_walls_and_across_periods():
+    box = btr.Simulation(btr.Box(4.0, 3.0), seed=4, dim=3)
+    box.deposit(60, btr.Uniform(0.4, 0.7), record_paths=10_000)
+    _check_paths_follow_the_rule(box, range(60))
+    walls = {support for path in box.paths.values() for entry in path
+             for support in entry[1:3] if support < codes.NONE}
+    assert walls  # some rolls ran along a wall
+    ring = btr.Simulation(btr.PeriodicBox(5.0), seed=4, dim=3)
+    ring.deposit(80, btr.Monodisperse(0.5), record_paths=10_000)
+    assert all(0.0 <= entry[3] < 5.0 and 0.0 <= entry[4] < 5.0
+               for path in ring.paths.values() for entry in path)
+
+
+def test_engine3d_paths_survive_buffer_restarts(monkeypatch):
+    from btr.engine import engine3d
+
+    def recorded():
+        sim = btr.Simulation(btr.OpenFloor(), seed=5, dim=3)
+        sim.deposit(200, btr.Uniform(0.5, 1.0), btr.PointSource(0.0, 0.0),
+                    record_paths=100_000)
+        return sim
+
+    reference = recorded()
+    monkeypatch.setattr(engine3d, "_INITIAL_BUFFER", 2)
+    restarted = recorded()
+    assert restarted.last_engine.buffer_capacity > 2  # the buffer did overflow
+    assert restarted.paths == reference.paths
+
+
+def test_engine3d_path_capacity_exceeded_is_an_error():
+    sim = btr.Simulation(btr.OpenFloor(), seed=1, dim=3)
+    with pytest.raises(btr.DepositionError, match="capacity"):
+        sim.deposit(50, btr.Monodisperse(1.0), btr.PointSource(0.0, 0.0), record_paths=20)
+    assert sim.n == 0  # the failed deposit left the simulation as it was

@@ -28,3 +28,10 @@ OVERLAP = 4  # internal consistency guard: an overlap beyond round-off appeared
 TOO_MANY_CONTACTS = 5
 STUCK = 6  # a particle made no progress for many events (a defect of the engine)
 BUFFER_FULL = 7  # the candidate buffer of the 3D kernel is too small
+
+# kinds of the entries of a recorded path (see ``Simulation.deposit(record_paths=...)``)
+PATH_START = 0   # where the particle enters (height +inf)
+PATH_FALL = 1    # the end of a vertical fall
+PATH_ROLL = 2    # the end of a roll on one partner
+PATH_REST = 3    # the final position
+PATH_GROOVE = 4  # 3D: the end of a roll on two supports (a groove)

@@ -53,11 +53,11 @@ FALL = 0
 ROLL = 1
 STABLE = 2
 
-# kinds of the entries of a recorded path
-PATH_START = 0  # insertion abscissa (height +inf)
-PATH_FALL = 1   # end of a vertical fall
-PATH_ROLL = 2   # end of a roll on the recorded partner
-PATH_REST = 3   # the final position
+# kinds of the entries of a recorded path (defined with the 3D ones)
+PATH_START = codes.PATH_START
+PATH_FALL = codes.PATH_FALL
+PATH_ROLL = codes.PATH_ROLL
+PATH_REST = codes.PATH_REST
 
 
 @jit_inline

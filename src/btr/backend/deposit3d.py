@@ -499,6 +499,25 @@ def _choose_supports(c_ids, c_n, nc, out):
                 filled += 1
 
 
+@jit
+def _record(path_xyz, path_info, path_count, particle, kind, support_a, support_b, x, y, z):
+    """Append one entry to the recorded paths (silently full at capacity).
+    Called only when recording: a function of its own costs the event loop
+    nothing otherwise."""
+    k = path_count[0]
+    if k < path_xyz.shape[0]:
+        path_xyz[k, 0] = x
+        path_xyz[k, 1] = y
+        path_xyz[k, 2] = z
+        path_info[k, 0] = particle
+        path_info[k, 1] = kind
+        path_info[k, 2] = support_a
+        path_info[k, 3] = support_b
+        path_count[0] = k + 1
+    else:
+        path_count[1] = 1  # overflow
+
+
 def scratch_arrays(capacity):
     """Scratch arrays of :func:`deposit`: a candidate buffer of ``capacity``
     entries and the contact set."""
@@ -511,7 +530,8 @@ def scratch_arrays(capacity):
 @jit
 def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
             head, links, top, cell, ncx, ncy, kind, width, depth, rmax, seed,
-            max_events, counters, buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen):
+            max_events, counters, buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen,
+            path_xyz, path_info, path_count):
     """Deposit spheres ``start .. stop-1`` (radii already set).
 
     ``insert_xy[n - first_new]`` is where sphere ``n`` enters (x, y).
@@ -525,6 +545,10 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
     side (one cache line per candidate instead of two); the kernel fills it
     for the spheres it fixes.
 
+    Paths are recorded when ``path_xyz`` (K, 3) has rows (see
+    :mod:`btr.engine.paths`): every event appends its end point and
+    (particle, kind, support a, support b) to ``path_info`` (K, 4).
+
     Returns ``(status, particle, extra)``: :data:`codes.OK` with ``particle ==
     stop``, or a code for the sphere that could not be finished.
     """
@@ -537,12 +561,17 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
     cx = cell[0]
     cy = cell[1]
     cz = cell[2]
+    recording = path_xyz.shape[0] > 0
     for n in range(start, stop):
         radius = radii[n]
         reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
         x = insert_xy[n - first_new, 0]
         y = insert_xy[n - first_new, 1]
         z = np.inf
+        path_count[2] = path_count[0]
+        if recording:
+            _record(path_xyz, path_info, path_count, n, codes.PATH_START, codes.NONE,
+                    codes.NONE, wrap_x(x, period_x), wrap_x(y, period_y), z)
         nc = 0
         mode = FALL
         events = 0
@@ -828,6 +857,16 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     for axis in range(3):
                         c_n[j - 1, axis], c_n[j, axis] = c_n[j, axis], c_n[j - 1, axis]
                     j -= 1
+            if recording:
+                kind_done = codes.PATH_FALL
+                if mode == ROLL1:
+                    kind_done = codes.PATH_ROLL
+                elif mode == ROLL2:
+                    kind_done = codes.PATH_GROOVE
+                _record(path_xyz, path_info, path_count, n, kind_done,
+                        codes.NONE if mode == FALL else id_a,
+                        codes.NONE if mode == FALL else id_b,
+                        wrap_x(x, period_x), wrap_x(y, period_y), z)
             mode, slot_a, slot_b, tx, ty, tz, used = _decide(c_ids, c_n, c_s, nc, seed, n,
                                                              draw)
             draw += used
@@ -962,6 +1001,9 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
             return codes.MAX_EVENTS, n, events
         x = wrap_x(x, period_x)
         y = wrap_x(y, period_y)
+        if recording:
+            _record(path_xyz, path_info, path_count, n, codes.PATH_REST, codes.NONE,
+                    codes.NONE, x, y, z)
         _choose_supports(c_ids, c_n, nc, chosen)
         positions[n, 0] = x
         positions[n, 1] = y

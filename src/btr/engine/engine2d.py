@@ -14,6 +14,7 @@ from ..backend import codes
 from ..backend import deposit2d
 from ..backend.spatial2d import fill_columns
 from ..errors import ConfigurationError, DepositionError
+from .paths import PathRecorder
 from .status import raise_for_status
 
 _INITIAL_CAPACITY = 16
@@ -28,7 +29,7 @@ def _next_power_of_two(value):
     return 1 << max(int(value - 1).bit_length(), 10)
 
 
-class Engine2D:
+class Engine2D(PathRecorder):
     """Drive the 2D kernel over arrays owned by the caller.
 
     Args:
@@ -170,7 +171,7 @@ class Engine2D:
                 self.col_x0, self.col_w, self.kind, self.width, self.probe, self.rmax,
                 self.seed, max_events, self.counters,
                 *deposit2d.scratch_arrays(self.col_ids.shape[1]),
-                self.path_xy, self.path_info, self.path_count)
+                self.path_xyz, self.path_info, self.path_count)
             self.n_fixed = particle
             if status == codes.OK:
                 return
@@ -188,25 +189,6 @@ class Engine2D:
                 self._rebuild()
             else:
                 raise_for_status(status, particle, extra, max_events)
-
-    def record_paths(self, capacity):
-        """Record up to ``capacity`` path entries from now on (0: none)."""
-        self.path_xy = np.zeros((capacity, 2))
-        self.path_info = np.zeros((capacity, 3), dtype=np.int64)
-        self.path_count = np.zeros(2, dtype=np.int64)
-
-    def paths(self):
-        """Recorded paths: {particle: list of (kind, partner, x, y)} with the
-        ``PATH_*`` kinds of :mod:`btr.backend.deposit2d`. Raises if the
-        capacity was too small."""
-        if self.path_count[1]:
-            raise DepositionError("path recording capacity exceeded")
-        out = {}
-        for k in range(int(self.path_count[0])):
-            particle, kind, partner = (int(v) for v in self.path_info[k])
-            out.setdefault(particle, []).append(
-                (kind, partner, float(self.path_xy[k, 0]), float(self.path_xy[k, 1])))
-        return out
 
     @property
     def events(self):

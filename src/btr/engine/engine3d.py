@@ -9,6 +9,7 @@ import numpy as np
 
 from ..backend import codes, deposit3d
 from ..backend.spatial3d import grid_build
+from .paths import PathRecorder
 from .status import raise_for_status
 
 _INITIAL_BUFFER = 512
@@ -22,7 +23,7 @@ def _table_size(count):
     return 1 << max(int(2 * count - 1).bit_length(), 10)
 
 
-class Engine3D:
+class Engine3D(PathRecorder):
     """Drive the 3D kernel over arrays owned by the caller.
 
     Args:
@@ -65,6 +66,7 @@ class Engine3D:
         grid_build(self.positions, n_fixed, self.head, self.links, self.top, self.cell,
                    self.ncx, self.ncy)
         self.n_fixed = n_fixed
+        self.record_paths(0)
 
     def run(self, insert_xy, first_new, stop, max_events):
         """Deposit spheres ``n_fixed .. stop-1``; ``insert_xy[n - first_new]``
@@ -75,11 +77,13 @@ class Engine3D:
                 self.positions, self.radii, self.supports, self.xyzr, insert_xy, first_new,
                 self.n_fixed, stop, self.head, self.links, self.top, self.cell,
                 self.ncx, self.ncy, self.kind, self.width, self.depth, self.rmax,
-                self.seed, max_events, self.counters, *scratch)
+                self.seed, max_events, self.counters, *scratch,
+                self.path_xyz, self.path_info, self.path_count)
             self.n_fixed = particle
             if status == codes.OK:
                 return
             if status == codes.BUFFER_FULL:
+                self._forget_unfinished_path()  # the sphere starts again
                 self.buffer_capacity *= 2
                 scratch = deposit3d.scratch_arrays(self.buffer_capacity)
             else:

@@ -85,7 +85,9 @@ class Simulation:
         self.initial_count = self._radii.shape[0]
         self._steps = []
         #: recorded paths of the last deposit with ``record_paths``:
-        #: {particle: [(kind, partner, x, y), ...]}, kinds in btr.backend.deposit2d
+        #: {particle: [(kind, partner, x, y), ...]} in 2D and
+        #: {particle: [(kind, support_a, support_b, x, y, z), ...]} in 3D, with
+        #: the ``PATH_*`` kinds of :mod:`btr.backend.codes`
         self.paths = {}
 
     @property
@@ -137,12 +139,16 @@ class Simulation:
                 particle exceeding it raises :class:`~btr.errors.DepositionError`.
             record_paths: capacity (events) for recording the path of every
                 new particle; read them from :attr:`paths` (0: no recording).
+                A path starts where the particle enters (height +inf) and
+                has one entry per fall or roll and one for the final
+                position.
 
         Returns:
             self, so that calls chain.
         """
         n = count(n, "particle count")
         max_events = count(max_events, "max_events", minimum=1)
+        record_paths = count(record_paths, "record_paths")
         sizes = Monodisperse(1.0) if sizes is None else sizes
         source = self._default_source() if source is None else source
         if not isinstance(sizes, SizeDistribution):
@@ -175,7 +181,7 @@ class Simulation:
         total = first + n
         if self.dim == 3:
             self._deposit3d(radii, insert_x, first, total, rmax, engine_seed, max_events,
-                            progress)
+                            progress, record_paths)
             self._steps.append(step)
             return self
         origin = self._frame_origin(source)
@@ -187,7 +193,7 @@ class Simulation:
         supports[:first] = self._supports
         engine = Engine2D(self.container, positions, radii, supports, first,
                           float(new_radii.min()), rmax, engine_seed)
-        engine.record_paths(count(record_paths, "record_paths"))
+        engine.record_paths(record_paths)
         self._run(engine, insert_x, first, total, max_events, progress)
         # only the new rows go back to the user's frame: the old ones stay
         # exactly as they were (x - origin + origin may differ by one ulp)
@@ -206,7 +212,7 @@ class Simulation:
         return self
 
     def _deposit3d(self, radii, insert_xy, first, total, rmax, engine_seed, max_events,
-                   progress):
+                   progress, record_paths):
         ratio = rmax / float(radii.min())
         if ratio > APOLLONIAN_RATIO:
             warnings.warn(
@@ -220,7 +226,10 @@ class Simulation:
         supports[:first] = self._supports
         engine = Engine3D(self.container, positions, radii, supports, first, rmax,
                           engine_seed)
+        engine.record_paths(record_paths)
         self._run(engine, insert_xy, first, total, max_events, progress)
+        if record_paths:
+            self.paths = engine.paths()
         self._positions = positions
         self._radii = radii
         self._supports = supports
