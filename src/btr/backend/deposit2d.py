@@ -29,6 +29,7 @@ from . import codes
 from .circles import circle_intersections
 from .coverage2d import FULL, boundary_mask, pair_masks
 from .jit import jit, jit_inline
+from .paths import record_path
 from .rng import uniform
 from .scalar import larger, smaller
 from .spatial2d import (column_insert, column_of, column_remove, column_span,
@@ -390,21 +391,6 @@ def scratch_arrays(capacity):
             np.empty(MAX_CONTACTS), np.empty(MAX_CONTACTS, dtype=np.int64))
 
 
-@jit_inline
-def _record(path_xy, path_info, path_count, particle, kind, partner, x, y):
-    """Append one entry to the recorded paths (silently full at capacity)."""
-    k = path_count[0]
-    if k < path_xy.shape[0]:
-        path_xy[k, 0] = x
-        path_xy[k, 1] = y
-        path_info[k, 0] = particle
-        path_info[k, 1] = kind
-        path_info[k, 2] = partner
-        path_count[0] = k + 1
-    else:
-        path_count[1] = 1  # overflow
-
-
 @jit
 def deposit(positions, radii, supports, insert_x, first_new, start, stop,
             masks, in_surface, head, nxt, cell, ncx,
@@ -448,7 +434,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
         recording = path_xy.shape[0] > 0
         path_start = path_count[0]
         if recording:
-            _record(path_xy, path_info, path_count, n, PATH_START, -1, x, y)
+            record_path(path_xy, path_info, path_count, n, PATH_START, -1, -1, x, y, 0.0)
         still = 0  # consecutive events that did not move the particle
         while events < max_events:
             events += 1
@@ -551,9 +537,9 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 c_slot[nc] = -1
                 nc += 1
             if recording:
-                _record(path_xy, path_info, path_count, n,
-                        PATH_FALL if mode == FALL else PATH_ROLL,
-                        -1 if mode == FALL else partner, x, y)
+                record_path(path_xy, path_info, path_count, n,
+                            PATH_FALL if mode == FALL else PATH_ROLL,
+                            -1 if mode == FALL else partner, -1, x, y, 0.0)
             mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw)
             draw += used
             # a motion of length zero is legitimate now and then (a tie, a
@@ -584,7 +570,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 return codes.GROW_RANGE, n, c
             return codes.GROW_CAPACITY, n, c
         if recording:
-            _record(path_xy, path_info, path_count, n, PATH_REST, -1, x, y)
+            record_path(path_xy, path_info, path_count, n, PATH_REST, -1, -1, x, y, 0.0)
         left, right = _choose_supports(c_ids, c_nx, c_ny, nc)
         positions[n, 0] = x
         positions[n, 1] = y

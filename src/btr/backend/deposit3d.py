@@ -53,6 +53,7 @@ import numpy as np
 from . import codes
 from .circles import circle_intersections
 from .jit import jit, jit_inline
+from .paths import record_path
 from .rng import uniform
 from .scalar import box_gap, larger, smaller
 from .spatial2d import wrap_x
@@ -499,25 +500,6 @@ def _choose_supports(c_ids, c_n, nc, out):
                 filled += 1
 
 
-@jit
-def _record(path_xyz, path_info, path_count, particle, kind, support_a, support_b, x, y, z):
-    """Append one entry to the recorded paths (silently full at capacity).
-    Called only when recording: a function of its own costs the event loop
-    nothing otherwise."""
-    k = path_count[0]
-    if k < path_xyz.shape[0]:
-        path_xyz[k, 0] = x
-        path_xyz[k, 1] = y
-        path_xyz[k, 2] = z
-        path_info[k, 0] = particle
-        path_info[k, 1] = kind
-        path_info[k, 2] = support_a
-        path_info[k, 3] = support_b
-        path_count[0] = k + 1
-    else:
-        path_count[1] = 1  # overflow
-
-
 def scratch_arrays(capacity):
     """Scratch arrays of :func:`deposit`: a candidate buffer of ``capacity``
     entries and the contact set."""
@@ -570,8 +552,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
         z = np.inf
         path_count[2] = path_count[0]
         if recording:
-            _record(path_xyz, path_info, path_count, n, codes.PATH_START, codes.NONE,
-                    codes.NONE, wrap_x(x, period_x), wrap_x(y, period_y), z)
+            record_path(path_xyz, path_info, path_count, n, codes.PATH_START, codes.NONE,
+                        codes.NONE, wrap_x(x, period_x), wrap_x(y, period_y), z)
         nc = 0
         mode = FALL
         events = 0
@@ -863,10 +845,10 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     kind_done = codes.PATH_ROLL
                 elif mode == ROLL2:
                     kind_done = codes.PATH_GROOVE
-                _record(path_xyz, path_info, path_count, n, kind_done,
-                        codes.NONE if mode == FALL else id_a,
-                        codes.NONE if mode == FALL else id_b,
-                        wrap_x(x, period_x), wrap_x(y, period_y), z)
+                record_path(path_xyz, path_info, path_count, n, kind_done,
+                            codes.NONE if mode == FALL else id_a,
+                            codes.NONE if mode == FALL else id_b,
+                            wrap_x(x, period_x), wrap_x(y, period_y), z)
             mode, slot_a, slot_b, tx, ty, tz, used = _decide(c_ids, c_n, c_s, nc, seed, n,
                                                              draw)
             draw += used
@@ -1002,8 +984,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
         x = wrap_x(x, period_x)
         y = wrap_x(y, period_y)
         if recording:
-            _record(path_xyz, path_info, path_count, n, codes.PATH_REST, codes.NONE,
-                    codes.NONE, x, y, z)
+            record_path(path_xyz, path_info, path_count, n, codes.PATH_REST, codes.NONE,
+                        codes.NONE, x, y, z)
         _choose_supports(c_ids, c_n, nc, chosen)
         positions[n, 0] = x
         positions[n, 1] = y
