@@ -1,4 +1,5 @@
 """3D analyses (spheres, vertical axis z) on configurations with known answers."""
+import json
 import math
 
 import numpy as np
@@ -262,6 +263,29 @@ def test_analyze_and_bulk_summary_of_a_3d_heap(tmp_path):
     assert 4.0 < summary["mean_contacts"] < 6.0
     plot_report(heap, tmp_path / "heap.png")
     assert (tmp_path / "heap.png").stat().st_size > 0
+
+
+def test_info_and_analyze_with_a_smaller_bulk_margin(tmp_path, capsys):
+    from btr.cli import main
+
+    heap, _ = cone(35.0, height=30.0)
+    path = tmp_path / "cone.npz"
+    heap.save(path)
+    assert main(["info", str(path), "--json"]) == 0
+    default = json.loads(capsys.readouterr().out)
+    assert default["bulk_margin_diameters"] == 5.0 and default["bulk_window"] is None
+    assert main(["info", str(path), "--json", "--margin", "2"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["bulk_margin_diameters"] == 2.0
+    assert info["bulk_window"] == pytest.approx(list(bulk_window(heap, margin_diameters=2.0)))
+    assert info["packing_fraction_bulk"] == pytest.approx(SIMPLE_CUBIC, rel=0.02)
+    assert info["mean_contacts_bulk"] == pytest.approx(6.0)
+    assert main(["analyze", str(path), "--json", "--margin", "2"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["bulk_window"] == info["bulk_window"]
+    assert result["packing_fraction_bulk"] == info["packing_fraction_bulk"]
+    with pytest.raises(btr.ConfigurationError, match=">= 0"):
+        bulk_window(heap, margin_diameters=-1.0)
 
 
 def test_analyze_a_3d_bed_with_two_sizes(tmp_path):

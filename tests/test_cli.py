@@ -93,6 +93,8 @@ def test_check_fails_on_an_invalid_packing(tmp_path, capsys):
     (["box", "-n", "10", "--width", "5", "--periodic"], "at least 8"),
     (["box", "-n", "10"], "--width is required"),
     (["heap", "--bogus"], "unrecognized"),
+    (["info", "heap.npz", "--margin", "-1"], "must be >= 0"),
+    (["analyze", "heap.npz", "--margin", "nan"], "finite"),
     (["check", "missing.npz"], "cannot read"),
     (["heap", "-n", "10", "-o", "/nonexistent-dir/x.npz"], "does not exist"),
 ])

@@ -289,11 +289,16 @@ def test_engine3d_a_feasible_roll_on_one_support_wins_over_grooves():
 # --- recorded paths ----------------------------------------------------------
 def _touch(point, packing, partner, radius):
     """Whether a sphere of ``radius`` at ``point`` touches ``partner`` (a
-    sphere, or a wall of the container) within round-off."""
-    if partner >= 0:
-        gap = np.linalg.norm(np.asarray(point) - packing.positions[partner])
-        return gap == pytest.approx(radius + packing.radii[partner], rel=2e-9)
+    sphere, or a wall of the container) within round-off (minimum image in a
+    periodic box)."""
     container = packing.container.for_dim(3)
+    if partner >= 0:
+        delta = np.asarray(point) - packing.positions[partner]
+        if container.kind == "periodic":
+            periods = np.array([container.width, container.depth])
+            delta[:2] -= periods * np.round(delta[:2] / periods)
+        gap = np.linalg.norm(delta)
+        return gap == pytest.approx(radius + packing.radii[partner], rel=2e-9)
     x, y = point[0], point[1]
     distance = {codes.WALL_X_LOW: x, codes.WALL_X_HIGH: container.width - x,
                 codes.WALL_Y_LOW: y, codes.WALL_Y_HIGH: container.depth - y}[partner]
@@ -346,12 +351,19 @@ def test_engine3d_recorded_paths_along_walls_and_across_periods():
     box.deposit(60, btr.Uniform(0.4, 0.7), record_paths=10_000)
     _check_paths_follow_the_rule(box, range(60))
     walls = {support for path in box.paths.values() for entry in path
-             for support in entry[1:3] if support < codes.NONE}
+             for support in entry[1:3] if support <= codes.WALL_X_LOW}
     assert walls  # some rolls ran along a wall
     ring = btr.Simulation(btr.PeriodicBox(5.0), seed=4, dim=3)
     ring.deposit(80, btr.Monodisperse(0.5), record_paths=10_000)
+    _check_paths_follow_the_rule(ring, range(80))
     assert all(0.0 <= entry[3] < 5.0 and 0.0 <= entry[4] < 5.0
                for path in ring.paths.values() for entry in path)
+    # some rolls touched a support across the period
+    positions = ring.packing.positions
+    across = [entry for path in ring.paths.values() for entry in path[1:-1]
+              if entry[1] >= 0 and np.abs(np.asarray(entry[3:5]) - positions[entry[1], :2]).max()
+              > 2.5]
+    assert across
 
 
 def test_engine3d_paths_survive_buffer_restarts(monkeypatch):
@@ -375,3 +387,25 @@ def test_engine3d_path_capacity_exceeded_is_an_error():
     with pytest.raises(btr.DepositionError, match="capacity"):
         sim.deposit(50, btr.Monodisperse(1.0), btr.PointSource(0.0, 0.0), record_paths=20)
     assert sim.n == 0  # the failed deposit left the simulation as it was
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("capacity", [-1, True, 2.5])
+def test_bad_path_capacity_is_refused_before_the_run(dim, capacity):
+    sim = btr.Simulation(btr.OpenFloor(), seed=1, dim=dim)
+    with pytest.raises(btr.ConfigurationError, match="record_paths"):
+        sim.deposit(10, btr.Monodisperse(1.0), record_paths=capacity)
+    assert sim.n == 0
+
+
+def test_engine3d_paths_onto_an_existing_packing_and_only_of_the_last_deposit():
+    sim = btr.Simulation(btr.OpenFloor(), seed=6, dim=3)
+    sim.deposit(30, btr.Monodisperse(0.8), btr.PointSource(0.0, 0.0), record_paths=10_000)
+    assert sorted(sim.paths) == list(range(30))
+    more = btr.Simulation(btr.OpenFloor(), seed=7, dim=3, packing=sim.packing)
+    more.deposit(30, btr.Monodisperse(0.8), btr.PointSource(0.0, 0.0), record_paths=10_000)
+    _check_paths_follow_the_rule(more, range(30, 60))
+    old_supports = {entry[1] for path in more.paths.values() for entry in path if entry[1] >= 0}
+    assert min(old_supports) < 30  # the new spheres rolled over the old ones
+    sim.deposit(5, btr.Monodisperse(0.8), btr.PointSource(0.0, 0.0))
+    assert sim.paths == {}  # a deposit without recording leaves no stale paths

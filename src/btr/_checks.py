@@ -29,8 +29,11 @@ def finite(value, name):
 
 
 def count(value, name, minimum=0):
-    """``value`` as an int >= minimum, or ConfigurationError."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+    """``value`` as an int >= minimum, or ConfigurationError (booleans are
+    refused: ``record_paths=True`` is not a capacity)."""
+    if isinstance(value, bool):
+        raise ConfigurationError(f"{name} must be a whole number, got {value!r}")
+    if not isinstance(value, numbers.Integral):
         if isinstance(value, numbers.Real) and float(value).is_integer():
             value = int(value)
         else:

@@ -50,6 +50,13 @@ def _positive(text):
     return value
 
 
+def _non_negative(text):
+    value = _real(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
 def _real_list(text):
     try:
         return [_real(part) for part in text.split(",") if part.strip()]
@@ -253,10 +260,14 @@ def cmd_check(args):
     return 0 if report.ok else EXIT_INVALID
 
 
-def _info(packing):
+def _info(packing, margin_diameters=None):
     import numpy as np
 
     from .analysis import bulk_summary
+    from .analysis.report import BULK_MARGIN_DIAMETERS
+
+    if margin_diameters is None:
+        margin_diameters = BULK_MARGIN_DIAMETERS
 
     radii = packing.radii
     distinct = np.unique(radii)
@@ -278,14 +289,15 @@ def _info(packing):
         out["extent"]["height"] = float(hi[:, -1].max())
         # the 3D engine keeps no surface set
         out["surface_particles"] = int(packing.surface.sum()) if packing.dim == 2 else None
-        out.update(bulk_summary(packing))
+        out["bulk_margin_diameters"] = float(margin_diameters)
+        out.update(bulk_summary(packing, margin_diameters))
     return out
 
 
 def cmd_info(args):
     from .packing import load
 
-    info = _info(load(args.file))
+    info = _info(load(args.file), args.margin)
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
@@ -302,13 +314,13 @@ def _print_fields(fields):
 
 
 def cmd_analyze(args):
-    from .analysis.report import analyze, plot_report
+    from .analysis.report import BULK_MARGIN_DIAMETERS, analyze, plot_report
     from .packing import load
 
     packing = load(args.file)
     if args.png:
         _check_writable(args.png, picture=True, avoid=(args.file,))
-    result = analyze(packing)
+    result = analyze(packing, BULK_MARGIN_DIAMETERS if args.margin is None else args.margin)
     if args.png:
         plot_report(packing, args.png)
     if args.json:
@@ -461,6 +473,12 @@ def cmd_bench(args):
     return 0
 
 
+def _margin_option(parser):
+    parser.add_argument("--margin", type=_non_negative, default=None, metavar="DIAMETERS",
+                        help="margin of the bulk window from the floor, walls and surface, "
+                             "in largest diameters (default 5; small 3D heaps need 2 or 3)")
+
+
 def build_parser():
     parser = _Parser(prog="btr", description="Granular packings by Bottom-To-Top Reconstruction.")
     parser.add_argument("--version", action="version", version=f"btr {__version__}")
@@ -500,6 +518,7 @@ def build_parser():
     info = sub.add_parser("info", help="N, radii, extent, packing fraction, contacts")
     info.add_argument("file")
     info.add_argument("--json", action="store_true")
+    _margin_option(info)
     info.set_defaults(func=cmd_info)
 
     analyze = sub.add_parser("analyze", help="packing fraction, contacts, heap angles, "
@@ -507,6 +526,7 @@ def build_parser():
     analyze.add_argument("file")
     analyze.add_argument("--json", action="store_true", help="machine-readable output")
     analyze.add_argument("--png", help="also draw the analyses into this picture")
+    _margin_option(analyze)
     analyze.set_defaults(func=cmd_analyze)
 
     render = sub.add_parser("render", help="draw a packing to a picture")

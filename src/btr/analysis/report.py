@@ -11,6 +11,10 @@ from .segregation import Segregation
 from .surface import SurfaceHeight
 from .windows import bulk_window
 
+#: default margin of the bulk window from the floor, walls and surface, in
+#: largest diameters (see :func:`~btr.analysis.bulk_window`)
+BULK_MARGIN_DIAMETERS = 5.0
+
 #: spectral anisotropy this many times that of the shuffled sizes counts as
 #: stratification. A heuristic: in our runs 50:50 bidisperse heaps of 4e4 to
 #: 1e5 disks gave 1.36 to 1.56, radii uniform in [0.5, 1] gave 1.07 to 1.14.
@@ -41,15 +45,16 @@ def flank_regions(shape, rmax):
     return regions
 
 
-def _bulk(packing):
+def _bulk(packing, margin_diameters):
     """(PackingFraction, Contacts) computed in the same bulk window."""
-    window = bulk_window(packing)
+    window = bulk_window(packing, margin_diameters)
     return (PackingFraction(window=window).compute(packing),
             Contacts(window=window).compute(packing))
 
 
-def bulk_summary(packing):
-    """The bulk figures of ``btr info``, for 2D and 3D packings.
+def bulk_summary(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
+    """The bulk figures of ``btr info``, for 2D and 3D packings, in the
+    window of :func:`~btr.analysis.bulk_window` with ``margin_diameters``.
 
     Returns:
         dict with ``bulk_window`` (:func:`~btr.analysis.bulk_window`: a
@@ -66,7 +71,7 @@ def bulk_summary(packing):
             "mean_support_links_bulk")
     if packing.n == 0:
         return dict.fromkeys(keys)
-    fraction, contacts = _bulk(packing)
+    fraction, contacts = _bulk(packing, margin_diameters)
     return {"bulk_window": fraction.used_window,
             "packing_fraction_bulk": _finite(fraction.fraction),
             "mean_contacts": _finite(contacts.mean),
@@ -74,11 +79,11 @@ def bulk_summary(packing):
             "mean_support_links_bulk": _finite(contacts.mean_support_links_bulk)}
 
 
-def analyze(packing):
+def analyze(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
     """A JSON-ready dict of the analyses that apply to ``packing``.
 
     Always ``n``, ``dim``, ``container``; for a non-empty packing
-    ``bulk_window``, ``packing_fraction_bulk``, ``mean_contacts_bulk``,
+    ``bulk_margin_diameters`` (the margin of the bulk window), ``bulk_window``, ``packing_fraction_bulk``, ``mean_contacts_bulk``,
     ``mean_contacts``, ``mean_height``; on an open floor ``height``,
     ``base_radius``, ``angle_of_repose_deg``. 2D only: the flank angles
     ``angle_of_repose_left_deg`` / ``_right_deg``.
@@ -100,7 +105,8 @@ def analyze(packing):
     out = {"n": packing.n, "dim": packing.dim, "container": packing.container.kind}
     if packing.n == 0:
         return out
-    fraction, contacts = _bulk(packing)
+    fraction, contacts = _bulk(packing, margin_diameters)
+    out["bulk_margin_diameters"] = float(margin_diameters)
     out["bulk_window"] = fraction.used_window
     out["packing_fraction_bulk"] = _finite(fraction.fraction)
     out["mean_contacts_bulk"] = _finite(contacts.mean_bulk)

@@ -3,6 +3,8 @@ import math
 
 import numpy as np
 
+from .._checks import finite
+from ..errors import ConfigurationError
 from .surface import SurfaceHeight
 
 
@@ -39,8 +41,12 @@ def bulk_window(packing, margin_diameters=5.0):
       60 % of its half-width, hence the smaller fraction.
 
     The lateral extent must exceed two margins (each side in 3D) and the
-    height one margin.
+    height one margin. Small 3D heaps (below about 10^5 spheres) have no
+    window with the default margin; a smaller one (2 or 3 diameters) gives
+    one, closer to the floor and the surface.
     """
+    if finite(margin_diameters, "the bulk margin") < 0:
+        raise ConfigurationError(f"the bulk margin must be >= 0, got {margin_diameters!r}")
     if packing.n == 0:
         return None
     if packing.dim == 3:

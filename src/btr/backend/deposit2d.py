@@ -407,8 +407,9 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
 
     Paths are recorded when ``path_xy`` (K, 2) has rows: every event appends
     (x, y) and (particle, kind, partner) to ``path_info`` (K, 3), see the
-    ``PATH_*`` kinds; ``path_count`` (2,) holds the number of entries and an
-    overflow flag.
+    ``PATH_*`` kinds and :mod:`btr.engine.paths`; ``path_count`` (3,) holds
+    the number of entries and an overflow flag (its third entry is the 3D
+    kernel's: this one rolls back a particle's entries itself).
 
     Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
     ``particle == stop``, or a code for the particle that could not be

@@ -520,7 +520,7 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
     ``counters`` accumulates (events, largest event count of one sphere,
     candidates buffered). ``head, links, top`` are the grid of
     :mod:`btr.backend.spatial3d` with cell sides ``cell`` (3,) and ``ncx,
-    ncy`` cells per period (0: not periodic). The last seven arrays are scratch
+    ncy`` cells per period (0: not periodic). ``buf .. chosen`` are scratch
     space from :func:`scratch_arrays`.
 
     ``xyzr`` (N, 4) holds the centre and radius of every fixed sphere side by

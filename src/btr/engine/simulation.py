@@ -84,7 +84,7 @@ class Simulation:
             self._surface = np.zeros(0, dtype=bool)
         self.initial_count = self._radii.shape[0]
         self._steps = []
-        #: recorded paths of the last deposit with ``record_paths``:
+        #: recorded paths of the last deposit (empty unless it had ``record_paths``):
         #: {particle: [(kind, partner, x, y), ...]} in 2D and
         #: {particle: [(kind, support_a, support_b, x, y, z), ...]} in 3D, with
         #: the ``PATH_*`` kinds of :mod:`btr.backend.codes`
@@ -137,11 +137,14 @@ class Simulation:
             progress: show a progress bar on standard error.
             max_events: bound on the falls and rolls of one particle; a
                 particle exceeding it raises :class:`~btr.errors.DepositionError`.
-            record_paths: capacity (events) for recording the path of every
-                new particle; read them from :attr:`paths` (0: no recording).
-                A path starts where the particle enters (height +inf) and
-                has one entry per fall or roll and one for the final
-                position.
+            record_paths: capacity (entries) for recording the path of
+                every new particle; read them from :attr:`paths` (0: no
+                recording). A path starts where the particle enters (height
+                +inf) and has one entry per fall or roll and one for the
+                final position: ``2 + events`` entries. If the capacity is
+                too small, the deposit raises
+                :class:`~btr.errors.DepositionError` at its end and leaves
+                the simulation as it was.
 
         Returns:
             self, so that calls chain.
@@ -149,6 +152,7 @@ class Simulation:
         n = count(n, "particle count")
         max_events = count(max_events, "max_events", minimum=1)
         record_paths = count(record_paths, "record_paths")
+        self.paths = {}
         sizes = Monodisperse(1.0) if sizes is None else sizes
         source = self._default_source() if source is None else source
         if not isinstance(sizes, SizeDistribution):
