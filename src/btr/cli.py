@@ -566,11 +566,11 @@ def build_parser():
     rerun.set_defaults(func=cmd_rerun)
 
     export = sub.add_parser("export", help="write XYZ, LAMMPS dump or VTK for OVITO, ParaView "
-                                           "and DEM codes")
+                                           "and DEM codes, or the contact network as CSV")
     export.add_argument("file")
-    export.add_argument("--format", required=True, choices=("xyz", "lammps", "vtk"))
-    export.add_argument("-o", "--output", help="output file (default: FILE with .xyz, .dump "
-                                               "or .vtu)")
+    export.add_argument("--format", required=True, choices=("xyz", "lammps", "vtk", "contacts"))
+    export.add_argument("-o", "--output", help="output file (default: FILE with .xyz, .dump, "
+                                               ".vtu or .csv)")
     export.set_defaults(func=cmd_export)
 
     paper = sub.add_parser("paper", help="regenerate the paper's figures and the validation table")

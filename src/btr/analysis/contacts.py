@@ -1,9 +1,43 @@
 """Contact network: from geometry, and from the supports the engine recorded."""
 import numpy as np
 
+from ..backend import codes
 from ..containers import Box
 from ..neighbors import contact_pairs
 from .windows import bulk_window
+
+
+def boundary_contacts(packing, tol=1e-7):
+    """Contacts of particles with the floor and the walls of a box.
+
+    A particle touches a boundary when its gap to the boundary's plane is at
+    most ``tol`` times its radius.
+
+    Returns:
+        ``(particle, marker, gap, normal)``: ``(M,)`` particle indices,
+        ``(M,)`` support markers of :mod:`btr.backend.codes` (floor, walls),
+        ``(M,)`` centre-to-plane distances and ``(M, d)`` unit vectors from
+        the centre towards the plane, in the order floor, x walls, y walls.
+    """
+    positions = packing.positions
+    radii = packing.radii
+    dim = packing.dim
+    container = packing.container.for_dim(dim)
+    planes = [(dim - 1, 0.0, -1.0, codes.FLOOR)]  # (axis, coordinate, direction, marker)
+    if isinstance(container, Box):
+        planes += [(0, 0.0, -1.0, codes.WALL_X_LOW),
+                   (0, float(container.width), 1.0, codes.WALL_X_HIGH)]
+        if dim == 3:
+            planes += [(1, 0.0, -1.0, codes.WALL_Y_LOW),
+                       (1, float(container.depth), 1.0, codes.WALL_Y_HIGH)]
+    found = []
+    for axis, coordinate, direction, marker in planes:
+        gap = np.abs(positions[:, axis] - coordinate)
+        touching = np.flatnonzero(np.abs(gap - radii) <= tol * radii)
+        normal = np.zeros((touching.size, dim))
+        normal[:, axis] = direction
+        found.append((touching, np.full(touching.size, marker), gap[touching], normal))
+    return tuple(np.concatenate(parts) for parts in zip(*found))
 
 
 class Contacts:
@@ -32,17 +66,7 @@ class Contacts:
         i, j, _, _, _ = contact_pairs(positions, radii, packing.container, self.tol)
         self._pairs = np.stack([i, j], axis=1)
         counts = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
-        boundary = np.abs(positions[:, -1] - radii) <= self.tol * radii
-        container = packing.container.for_dim(packing.dim)
-        if isinstance(container, Box):
-            boundary = boundary.astype(int)
-            walls = [(0, container.width)]
-            if packing.dim == 3:
-                walls.append((1, container.depth))
-            for axis, extent in walls:
-                x = positions[:, axis]
-                boundary = boundary + (np.abs(x - radii) <= self.tol * radii) + (
-                    np.abs(extent - x - radii) <= self.tol * radii)
+        boundary = np.bincount(boundary_contacts(packing, self.tol)[0], minlength=n)
         self._counts = counts
         self._with_boundaries = counts + boundary
         supports = packing.supports

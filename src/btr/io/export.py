@@ -7,7 +7,16 @@
 * ``vtk``: VTK XML unstructured grid (``.vtu``) written by the format's
   specification: one vertex cell per particle so that ParaView shows the
   points, point arrays ``radius``, ``id`` and ``type``, and the box as field
-  data.
+  data;
+* ``contacts``: the contact network as CSV, one row per contact: particle
+  ``i``, partner ``j`` (a particle, or a marker of :mod:`btr.backend.codes`
+  for the floor and the walls), ``support`` (1 if the engine recorded the
+  contact as one of the supports of the later particle, or of ``i`` for a
+  boundary), the centre distance (to the plane for a boundary), the sum of
+  radii (the radius for a boundary) and the unit normal from ``i`` to ``j``
+  (three components, vertical last; z = 0 in 2D, minimum image in periodic
+  boxes). Particle pairs have ``i < j``; contacts are gaps of at most 1e-7
+  of the radius sum, as in :class:`~btr.analysis.Contacts`.
 
 Positions are written in three dimensions; a 2D packing gets z = 0. The box
 is [0, width] in x for a box or periodic box (periodic for the latter), and
@@ -96,6 +105,38 @@ def write_lammps(packing, path):
                       f"ITEM: ATOMS id type x y z radius\n{body}\n")
 
 
+#: relative gap of a contact in the exported network
+CONTACT_TOL = 1e-7
+
+
+def write_contacts(packing, path):
+    """The contact network as CSV (see the module docstring)."""
+    from ..analysis.contacts import boundary_contacts
+    from ..neighbors import contact_pairs
+
+    i, j, distance, radius_sum, normal = contact_pairs(
+        packing.positions, packing.radii, packing.container, CONTACT_TOL)
+    # j rests on i when i is one of j's recorded supports (supports are earlier)
+    support = (packing.supports[j] == i[:, None]).any(axis=1)
+    b_particle, b_marker, b_gap, b_normal = boundary_contacts(packing, CONTACT_TOL)
+    b_support = (packing.supports[b_particle] == b_marker[:, None]).any(axis=1)
+    first = np.concatenate([i, b_particle])
+    second = np.concatenate([j, b_marker])
+    flags = np.concatenate([support, b_support]).astype(np.int64)
+    lengths = np.concatenate([distance, b_gap])
+    sums = np.concatenate([radius_sum, packing.radii[b_particle]])
+    normals = np.zeros((first.size, 3))
+    normals[:, : packing.dim] = np.concatenate([normal, b_normal])
+    order = np.lexsort((second, first))
+    rows = zip(first[order].tolist(), second[order].tolist(), flags[order].tolist(),
+               lengths[order].tolist(), sums[order].tolist(), *normals[order].T.tolist())
+    body = "\n".join(",".join(
+        (f"{a}", f"{b}", f"{s}", *(f"{v:.17g}" for v in values)))
+        for a, b, s, *values in rows)
+    _write_text(path, "i,j,support,distance,radius_sum,nx,ny,nz\n"
+                + (body + "\n" if body else ""))
+
+
 def write_vtk(packing, path):
     """VTK XML unstructured grid (.vtu), written by the VTK file-format
     specification: one vertex cell per particle, point arrays ``radius``,
@@ -159,7 +200,7 @@ def write_vtk(packing, path):
 
 #: format name -> (writer, usual extension)
 FORMATS = {"xyz": (write_xyz, ".xyz"), "lammps": (write_lammps, ".dump"),
-           "vtk": (write_vtk, ".vtu")}
+           "vtk": (write_vtk, ".vtu"), "contacts": (write_contacts, ".csv")}
 
 
 def export(packing, path, file_format):
