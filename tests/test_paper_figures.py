@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import btr
-from btr.backend.deposit2d import PATH_FALL, PATH_REST, PATH_ROLL, PATH_START
+from btr.backend.codes import PATH_FALL, PATH_REST, PATH_ROLL, PATH_START
 from btr.cli import main
 from btr.paper import figure1, figure6, figure8
 from btr.paper.table import (apollonian_fractions, close_packed_bed, markdown,

@@ -83,7 +83,8 @@ def analyze(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
     """A JSON-ready dict of the analyses that apply to ``packing``.
 
     Always ``n``, ``dim``, ``container``; for a non-empty packing
-    ``bulk_margin_diameters`` (the margin of the bulk window), ``bulk_window``, ``packing_fraction_bulk``, ``mean_contacts_bulk``,
+    ``bulk_margin_diameters`` (the margin of the bulk window),
+    ``bulk_window``, ``packing_fraction_bulk``, ``mean_contacts_bulk``,
     ``mean_contacts``, ``mean_height``; on an open floor ``height``,
     ``base_radius``, ``angle_of_repose_deg``. 2D only: the flank angles
     ``angle_of_repose_left_deg`` / ``_right_deg``.

@@ -54,12 +54,6 @@ FALL = 0
 ROLL = 1
 STABLE = 2
 
-# kinds of the entries of a recorded path (defined with the 3D ones)
-PATH_START = codes.PATH_START
-PATH_FALL = codes.PATH_FALL
-PATH_ROLL = codes.PATH_ROLL
-PATH_REST = codes.PATH_REST
-
 
 @jit_inline
 def _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
@@ -408,8 +402,8 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
     Paths are recorded when ``path_xy`` (K, 2) has rows: every event appends
     (x, y) and (particle, kind, partner) to ``path_info`` (K, 3), see the
     ``PATH_*`` kinds and :mod:`btr.engine.paths`; ``path_count`` (3,) holds
-    the number of entries and an overflow flag (its third entry is the 3D
-    kernel's: this one rolls back a particle's entries itself).
+    the number of entries, an overflow flag and the number of entries before
+    the current particle.
 
     Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
     ``particle == stop``, or a code for the particle that could not be
@@ -433,9 +427,10 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
         stable = False
         events = 0
         recording = path_xy.shape[0] > 0
-        path_start = path_count[0]
+        path_count[2] = path_count[0]  # the engine drops this particle's entries on growth
         if recording:
-            record_path(path_xy, path_info, path_count, n, PATH_START, -1, -1, x, y, 0.0)
+            record_path(path_xy, path_info, path_count, n, codes.PATH_START, -1, -1, x, y,
+                        0.0)
         still = 0  # consecutive events that did not move the particle
         while events < max_events:
             events += 1
@@ -539,7 +534,7 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
                 nc += 1
             if recording:
                 record_path(path_xy, path_info, path_count, n,
-                            PATH_FALL if mode == FALL else PATH_ROLL,
+                            codes.PATH_FALL if mode == FALL else codes.PATH_ROLL,
                             -1 if mode == FALL else partner, -1, x, y, 0.0)
             mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw)
             draw += used
@@ -566,12 +561,12 @@ def deposit(positions, radii, supports, insert_x, first_new, start, stop,
         x = wrap_x(x, period)
         c = column_of(x, col_x0, col_w, ncol, clamp)
         if c < 0 or c >= ncol or col_count[c] >= cap:
-            path_count[0] = path_start  # the particle is deposited again after growth
             if c < 0 or c >= ncol:
                 return codes.GROW_RANGE, n, c
             return codes.GROW_CAPACITY, n, c
         if recording:
-            record_path(path_xy, path_info, path_count, n, PATH_REST, -1, -1, x, y, 0.0)
+            record_path(path_xy, path_info, path_count, n, codes.PATH_REST, -1, -1, x, y,
+                        0.0)
         left, right = _choose_supports(c_ids, c_nx, c_ny, nc)
         positions[n, 0] = x
         positions[n, 1] = y

@@ -175,6 +175,7 @@ class Engine2D(PathRecorder):
             self.n_fixed = particle
             if status == codes.OK:
                 return
+            self._forget_unfinished_path()  # the particle starts again, or the run stops
             if status == codes.GROW_RANGE:
                 ncol = self.col_count.shape[0]
                 x_needed = self.col_x0 + (extra + 0.5) * self.col_w

@@ -82,8 +82,8 @@ class Engine3D(PathRecorder):
             self.n_fixed = particle
             if status == codes.OK:
                 return
+            self._forget_unfinished_path()  # the sphere starts again, or the run stops
             if status == codes.BUFFER_FULL:
-                self._forget_unfinished_path()  # the sphere starts again
                 self.buffer_capacity *= 2
                 scratch = deposit3d.scratch_arrays(self.buffer_capacity)
             else:

@@ -5,10 +5,10 @@ position at the end of the event ``path_xyz[k]`` (d,) and ``path_info[k] =
 (particle, kind, partners...)`` (d + 1,), with the ``PATH_*`` kinds of
 :mod:`btr.backend.codes` (one partner in 2D, two supports in 3D, -1 where
 there is none). ``path_count`` holds the number of entries, an overflow flag
-and the number of entries before the particle being deposited (the 3D
-kernel sets it when a sphere starts, so that the engine can drop the entries
-of a sphere that is deposited again after the engine grew its buffer; the 2D
-kernel rolls back such entries itself).
+and the number of entries before the particle being deposited (the kernels
+set it when a particle starts, so that the engine can drop the entries of a
+particle that is deposited again after the engine grew its tables or
+buffers).
 
 A particle's path has ``2 + events`` entries: where it enters, one per fall
 or roll, and where it rests.

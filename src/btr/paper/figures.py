@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from .. import bench
 from ..analysis.report import analyze
-from ..backend.deposit2d import PATH_FALL, PATH_REST, PATH_ROLL, PATH_START
+from ..backend.codes import PATH_FALL, PATH_REST, PATH_ROLL, PATH_START
 from ..containers import OpenFloor
 from ..engine.simulation import Simulation
 from ..pictures import render
