@@ -260,14 +260,19 @@ def cmd_check(args):
     return 0 if report.ok else EXIT_INVALID
 
 
+def _margin(value):
+    """The bulk margin of ``--margin`` (None: the analyses' default)."""
+    from .analysis.report import BULK_MARGIN_DIAMETERS
+
+    return BULK_MARGIN_DIAMETERS if value is None else value
+
+
 def _info(packing, margin_diameters=None):
     import numpy as np
 
     from .analysis import bulk_summary
-    from .analysis.report import BULK_MARGIN_DIAMETERS
 
-    if margin_diameters is None:
-        margin_diameters = BULK_MARGIN_DIAMETERS
+    margin_diameters = _margin(margin_diameters)
 
     radii = packing.radii
     distinct = np.unique(radii)
@@ -314,13 +319,13 @@ def _print_fields(fields):
 
 
 def cmd_analyze(args):
-    from .analysis.report import BULK_MARGIN_DIAMETERS, analyze, plot_report
+    from .analysis.report import analyze, plot_report
     from .packing import load
 
     packing = load(args.file)
     if args.png:
         _check_writable(args.png, picture=True, avoid=(args.file,))
-    result = analyze(packing, BULK_MARGIN_DIAMETERS if args.margin is None else args.margin)
+    result = analyze(packing, _margin(args.margin))
     if args.png:
         plot_report(packing, args.png)
     if args.json:
