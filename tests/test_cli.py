@@ -236,7 +236,8 @@ def test_cli_3d_heap_and_boxes_are_valid_and_reported(tmp_path, capsys):
     assert info["dim"] == 3 and info["container"] == {"kind": "periodic", "width": 10.0,
                                                       "depth": 10.0}
     assert set(info["extent"]) == {"x", "y", "height"}
-    assert info["surface_particles"] is None
+    # spheres a sphere of the smallest radius can still touch (pores included)
+    assert 0 < info["surface_particles"] < 1500
     depth = btr.load(tmp_path / "p2.npz").container.depth
     assert depth == 6.0
 
@@ -280,3 +281,18 @@ def test_cli_3d_onto_a_2d_file_is_refused(tmp_path, capsys):
     code, _, err = run(["box", "--dim", "3", "--onto", str(flat), "-n", "10", "--no-png",
                         "-o", str(tmp_path / "y.npz")], capsys)
     assert code == 2 and "2D packing" in err
+
+
+def test_cli_info_3d_file_without_surface_flags(tmp_path, capsys):
+    # files written before 3D surface flags existed hold none: reported as unknown
+    sim = btr.Simulation(btr.PeriodicBox(6.0), seed=1, dim=3)
+    sim.deposit(200, btr.Monodisperse(0.5))
+    packing = sim.packing
+    old = btr.Packing(packing.positions, packing.radii, packing.supports, packing.meta,
+                      np.zeros(packing.n, dtype=bool))
+    old.save(tmp_path / "old.npz")
+    packing.save(tmp_path / "new.npz")
+    info_old = json.loads(run(["info", str(tmp_path / "old.npz"), "--json"], capsys)[1])
+    info_new = json.loads(run(["info", str(tmp_path / "new.npz"), "--json"], capsys)[1])
+    assert info_old["surface_particles"] is None
+    assert info_new["surface_particles"] == int(packing.surface.sum()) > 0

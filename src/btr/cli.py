@@ -292,8 +292,10 @@ def _info(packing, margin_diameters=None):
         if packing.dim == 3:
             out["extent"]["y"] = [float(lo[:, 1].min()), float(hi[:, 1].max())]
         out["extent"]["height"] = float(hi[:, -1].max())
-        # the 3D engine keeps no surface set
-        out["surface_particles"] = int(packing.surface.sum()) if packing.dim == 2 else None
+        surface = int(packing.surface.sum())
+        # a 3D file written before its surface flags were computed has none
+        # (a packing always has a touchable particle)
+        out["surface_particles"] = surface if surface or packing.dim == 2 else None
         out["bulk_margin_diameters"] = float(margin_diameters)
         out.update(bulk_summary(packing, margin_diameters))
     return out

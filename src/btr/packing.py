@@ -38,7 +38,10 @@ class Packing:
             ``>= 0``) or boundaries (negative markers) it rests on.
         meta: JSON-serialisable dict with at least ``container``.
         surface: optional boolean array ``(N,)``: particles a further
-            particle could still touch.
+            particle could still touch; or a function without arguments
+            that returns it, called when the flags are first needed (3D
+            packings compute them on demand, see
+            :func:`btr.engine.surface3d.touchable`).
     """
 
     def __init__(self, positions, radii, supports, meta, surface=None):
@@ -62,10 +65,11 @@ class Packing:
                 f"supports must be particle indices < N or markers -1..{codes.LOWEST_MARKER}")
         if surface is None:
             surface = np.zeros(n, dtype=bool)
-        self._surface = np.ascontiguousarray(surface, dtype=bool)
-        if self._surface.shape != (n,):
-            raise PackingFileError("surface must have shape (N,)")
-        for array in (self._positions, self._radii, self._supports, self._surface):
+        self._surface = None
+        self._surface_source = surface if callable(surface) else None
+        if self._surface_source is None:
+            self._set_surface(surface)
+        for array in (self._positions, self._radii, self._supports):
             array.flags.writeable = False
         self._meta = dict(meta)
         self.container = container_from_dict(self._meta.get("container"))
@@ -88,8 +92,19 @@ class Packing:
 
     @property
     def surface(self):
-        """Particles still touchable at the end of the run, ``(N,)`` bool."""
+        """Particles still touchable at the end of the run, ``(N,)`` bool,
+        read-only: by a particle of the smallest radius of the last deposit."""
+        if self._surface is None:
+            self._set_surface(self._surface_source())
+            self._surface_source = None
         return self._surface
+
+    def _set_surface(self, surface):
+        flags = np.ascontiguousarray(surface, dtype=bool)
+        if flags.shape != (self.n,):
+            raise PackingFileError("surface must have shape (N,)")
+        flags.flags.writeable = False
+        self._surface = flags
 
     @property
     def meta(self):
@@ -120,7 +135,7 @@ class Packing:
         with atomic_open(path) as stream:
             np.savez_compressed(
                 stream, positions=self._positions, radii=self._radii,
-                supports=self._supports, surface=self._surface,
+                supports=self._supports, surface=self.surface,
                 meta=np.array(json.dumps(meta)))
 
 

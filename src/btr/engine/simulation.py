@@ -16,6 +16,7 @@ from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
 from ..sources import PointSource, Source, UniformRain, source_from_dict
 from .engine2d import Engine2D
 from .engine3d import Engine3D
+from .surface3d import touchable
 
 #: Rmax / Rmin above which a small sphere passes through the gap between
 #: three touching large ones
@@ -76,13 +77,15 @@ class Simulation:
             self._positions = np.array(packing.positions)
             self._radii = np.array(packing.radii)
             self._supports = np.array(packing.supports)
-            self._surface = np.array(packing.surface)
+            # 3D flags are computed on demand: not for a packing only continued
+            self._surface = np.array(packing.surface) if dim == 2 else None
         else:
             self._positions = np.zeros((0, dim))
             self._radii = np.zeros(0)
             self._supports = np.zeros((0, dim), dtype=np.int64)
             self._surface = np.zeros(0, dtype=bool)
         self.initial_count = self._radii.shape[0]
+        self._probe = None  # smallest radius of the last 3D deposit
         self._steps = []
         #: recorded paths of the last deposit (empty unless it had ``record_paths``):
         #: {particle: [(kind, partner, x, y), ...]} in 2D and
@@ -107,7 +110,19 @@ class Simulation:
             "steps": [dict(step) for step in self._steps],
             "tolerance": TOL_CONTACT,
         }
-        return Packing(self._positions, self._radii, self._supports, meta, self._surface)
+        surface = self._surface
+        if surface is None:
+            surface = self._surface3d
+        return Packing(self._positions, self._radii, self._supports, meta, surface)
+
+    def _surface3d(self):
+        """The surface flags of a 3D packing, computed once per state: the
+        spheres a sphere of the smallest radius of the last deposit (of all
+        spheres, before any) can still touch."""
+        if self._surface is None:
+            probe = self._probe if self._probe is not None else float(self._radii.min())
+            self._surface = touchable(self._positions, self._radii, self.container, probe)
+        return self._surface
 
     def _default_source(self):
         if isinstance(self.container, OpenFloor):
@@ -237,8 +252,10 @@ class Simulation:
         self._positions = positions
         self._radii = radii
         self._supports = supports
-        # the 3D engine keeps no surface set: no particle is flagged
-        self._surface = np.zeros(total, dtype=bool)
+        # the 3D engine keeps no surface set: the flags are computed when
+        # the packing is asked for (see _surface3d)
+        self._surface = None
+        self._probe = float(radii[first:].min())
         self.last_engine = engine
 
     @staticmethod
