@@ -158,3 +158,14 @@ def test_coverage3d_flags_follow_the_packing(tmp_path):
     again = sim.packing
     np.testing.assert_array_equal(
         again.surface, touchable(again.positions, again.radii, again.container, 0.3))
+
+
+@pytest.mark.parametrize("probe", [0.0, -1.0, float("nan"), True])
+def test_coverage3d_refuses_bad_probe(probe):
+    with pytest.raises(btr.ConfigurationError, match="probe"):
+        touchable(np.zeros((1, 3)) + 1.0, np.ones(1), OpenFloor(), probe)
+
+
+def test_coverage3d_refuses_bad_positions():
+    with pytest.raises(btr.ConfigurationError, match="shape"):
+        touchable(np.ones((2, 2)), np.ones(2), OpenFloor(), 0.5)

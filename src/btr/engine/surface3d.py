@@ -7,9 +7,11 @@ the packing is asked for, by the exact coverage test of
 """
 import numpy as np
 
+from .._checks import positive_finite
 from ..backend import codes
 from ..backend.coverage3d import exposed_spheres
 from ..containers import Box, PeriodicBox
+from ..errors import ConfigurationError
 
 #: relative shrink of the caps: a probe that just fits counts as touching
 CAP_TOLERANCE = 1e-9
@@ -33,15 +35,28 @@ def touchable(positions, radii, container, probe, witness=False):
     Returns:
         ``(N,)`` bool, or ``(flags, points)`` with ``points`` (N, 3) when
         ``witness`` is set.
+
+    Raises:
+        ConfigurationError: for a probe that is not a positive number or
+            positions that are not (N, 3).
+
+    Example:
+        >>> import numpy as np
+        >>> from btr.containers import OpenFloor
+        >>> stack = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 3.0]])
+        >>> touchable(stack, np.ones(2), OpenFloor(), probe=1.0).tolist()
+        [True, True]
     """
+    probe = positive_finite(probe, "probe")
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     radii = np.ascontiguousarray(radii, dtype=np.float64)
     n = radii.shape[0]
+    if positions.shape != (n, 3):
+        raise ConfigurationError(f"positions must have shape ({n}, 3), got {positions.shape}")
     flags = np.zeros(n, dtype=bool)
     points = np.full((n if witness else 0, 3), np.nan)
     if n == 0:
         return (flags, points) if witness else flags
-    probe = float(probe)
     side = 2.0 * (float(radii.max()) + probe)
     kind = codes.OPEN
     width = depth = 0.0
@@ -52,8 +67,10 @@ def touchable(positions, radii, container, probe, witness=False):
         kind = codes.PERIODIC
         width, depth = float(container.width), float(container.depth)
         positions = np.array(positions)
-        positions[:, 0] = np.mod(positions[:, 0], width)
-        positions[:, 1] = np.mod(positions[:, 1], depth)
+        for axis, period in ((0, width), (1, depth)):
+            wrapped = np.mod(positions[:, axis], period)
+            wrapped[wrapped >= period] = 0.0  # np.mod of a tiny negative value
+            positions[:, axis] = wrapped
     lo = positions.min(axis=0)
     extent = positions.max(axis=0) - lo
     if kind == codes.PERIODIC:
@@ -67,11 +84,10 @@ def touchable(positions, radii, container, probe, witness=False):
         side *= 2.0
     size = extent / shape
     size[size < side] = side
-    index = np.empty((n, 3), dtype=np.int64)
+    cell = np.zeros(n, dtype=np.int64)
     for axis in range(3):
-        index[:, axis] = np.clip(np.floor((positions[:, axis] - lo[axis]) / size[axis]),
-                                 0, shape[axis] - 1)
-    cell = (index[:, 0] * shape[1] + index[:, 1]) * shape[2] + index[:, 2]
+        index = np.floor((positions[:, axis] - lo[axis]) / size[axis]).astype(np.int64)
+        cell = cell * shape[axis] + np.clip(index, 0, shape[axis] - 1)
     order = np.argsort(cell, kind="stable")
     cell_start = np.zeros(int(np.prod(shape)) + 1, dtype=np.int64)
     np.cumsum(np.bincount(cell, minlength=cell_start.size - 1), out=cell_start[1:])
