@@ -147,6 +147,8 @@ def test_outputs_never_overwrite_each_other_or_the_input(tmp_path, monkeypatch, 
     assert _code(["heap", "-n", "20", "-o", "a.npz", "--png", "a.npz"]) == 2
     assert _code(["heap", "-n", "20", "-o", "a.npz", "--no-png", "-q"]) == 0
     assert _code(["export", "a.npz", "--format", "xyz", "-o", "a.npz"]) == 2
+    assert _code(["export", "a.npz", "--format", "vtk", "-o", ""]) == 2  # not a.vtu
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz"]
     assert btr.load(tmp_path / "a.npz").n == 20
     assert "also the input" in capsys.readouterr().err
 

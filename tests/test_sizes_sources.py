@@ -69,3 +69,13 @@ def test_descriptions_round_trip():
         assert container_from_dict(container.to_dict()) == container
     with pytest.raises(btr.ConfigurationError):
         sizes_from_dict({"kind": "nope"})
+
+
+@pytest.mark.parametrize("distribution", [btr.EqualMassPerRadius, btr.Uniform])
+def test_sizes_degenerate_interval_stays_inside(distribution):
+    # r * r / r may round one ulp above r: a box exactly 2 r wide (or a
+    # periodic cell 8 r wide) would then refuse its own spheres
+    r = 0.8053511526142858
+    radii = distribution(r, r).sample(10_000, np.random.default_rng(0))
+    assert (radii == r).all()
+    btr.Simulation(btr.PeriodicBox(8 * r), seed=1, dim=3).deposit(10, distribution(r, r))

@@ -453,7 +453,9 @@ def cmd_export(args):
     from .packing import load
 
     packing = load(args.file)
-    output = args.output or os.path.splitext(args.file)[0] + FORMATS[args.format][1]
+    output = args.output
+    if output is None:
+        output = os.path.splitext(args.file)[0] + FORMATS[args.format][1]
     _check_writable(output, avoid=(args.file,))
     export(packing, output, args.format)
     print(f"wrote {output} ({packing.n} particles, {args.format})")

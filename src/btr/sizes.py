@@ -107,7 +107,10 @@ class EqualMassPerRadius(_Interval):
 
     def sample(self, n, rng):
         z = rng.random(n)
-        return self.rmin * self.rmax / (self.rmax - z * (self.rmax - self.rmin))
+        radii = self.rmin * self.rmax / (self.rmax - z * (self.rmax - self.rmin))
+        # the rounding of the quotient may step one ulp outside [rmin, rmax]
+        # (then a box exactly 2 rmax wide would refuse its own spheres)
+        return np.clip(radii, self.rmin, self.rmax)
 
 
 class Uniform(_Interval):
@@ -116,7 +119,7 @@ class Uniform(_Interval):
     kind = "uniform"
 
     def sample(self, n, rng):
-        return rng.uniform(self.rmin, self.rmax, n)
+        return np.clip(rng.uniform(self.rmin, self.rmax, n), self.rmin, self.rmax)
 
 
 class Explicit(SizeDistribution):

@@ -31,6 +31,10 @@ class Source(abc.ABC):
         """A representative abscissa (the engine works relative to it on an open floor)."""
         return 0.0
 
+    def reference_y(self):
+        """A representative ordinate (3D; the engine works relative to it on an open floor)."""
+        return 0.0
+
     def __repr__(self):
         args = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items() if k != "kind")
         return f"{type(self).__name__}({args})"
@@ -80,6 +84,9 @@ class PointSource(Source):
 
     def reference_x(self):
         return self.x
+
+    def reference_y(self):
+        return self.y
 
     def to_dict(self):
         out = {"kind": self.kind, "x": self.x}
@@ -139,6 +146,9 @@ class UniformRain(Source):
     def reference_x(self):
         return 0.0 if self.span is None else 0.5 * (self.span[0] + self.span[1])
 
+    def reference_y(self):
+        return 0.0 if self.span_y is None else 0.5 * (self.span_y[0] + self.span_y[1])
+
     def to_dict(self):
         out = {"kind": self.kind, "span": None if self.span is None else list(self.span)}
         if self.span_y is not None:
@@ -186,6 +196,10 @@ class InsertionPoints(Source):
 
     def reference_x(self):
         return float(np.median(self.x.reshape(self.x.shape[0], -1)[:, 0]))
+
+    def reference_y(self):
+        points = self.x.reshape(self.x.shape[0], -1)
+        return float(np.median(points[:, 1])) if points.shape[1] > 1 else 0.0
 
     def to_dict(self):
         return {"kind": self.kind, "x": self.x.tolist()}

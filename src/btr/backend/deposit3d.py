@@ -69,6 +69,10 @@ TOL_TOP = 1e-9
 # a contact this close to tangent to a motion (|v . n|, rounding of contact
 # points within TOL_CONTACT) is decided by the curvature of the motion
 TOL_TANGENT = 1e-6
+# a sphere contact pressed at most this much (|v . n|) by a circular motion
+# that curves away from it fast enough is passed (see _feasible): the
+# rounding of contact normals in crystals of equal spheres reaches 1e-6
+TOL_PASS = 1e-5
 # two contact normals this close to parallel do not define a groove
 TOL_PARALLEL = 1e-12
 # relative overlap treated as an internal error rather than round-off
@@ -203,20 +207,36 @@ def _feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, skip1, skip2):
 
     A contact tangent to the motion (``v . n`` zero within tolerance) is
     decided at second order: the circle must curve away from its contact
-    sphere (radius ``c_s``; 0 for a wall's plane).
+    sphere (radius ``c_s``; 0 for a wall's plane). For a sphere that holds
+    within ``TOL_TANGENT``, also for a slightly negative ``v . n``: in a
+    crystal of equal spheres the normals of contacts that should be exactly
+    tangent carry rounding of 1e-7 to 1e-6, and treating them as pressing
+    declared spheres stable that were not (a roll along a row of
+    neighbours). Within ``TOL_PASS``, for a sphere contact, when the motion
+    curves away fast enough that it overlaps the contact by at most
+    ``TOL_CONTACT``. Walls and falls, which have no curvature to leave by,
+    keep the strict test.
     """
     ok = True
     ww = wx * wx + wy * wy + wz * wz
     for j in range(nc):
         if j != skip1 and j != skip2:
             slope = vx * c_n[j, 0] + vy * c_n[j, 1] + vz * c_n[j, 2]
-            if slope < -TOL_DIRECTION:
+            if slope < -TOL_PASS or (slope < -TOL_DIRECTION
+                                     and (ww <= 0.0 or c_s[j] <= 0.0)):
                 ok = False
                 break
             if slope <= TOL_TANGENT and ww > 0.0:
                 bend = wx * c_n[j, 0] + wy * c_n[j, 1] + wz * c_n[j, 2]
                 if c_s[j] > 0.0:
-                    curving_in = ww - c_s[j] * bend < -TOL_DIRECTION * ww
+                    # ww - s bend is ww times the second derivative of |p - K|^2 / 2
+                    # along the path: passing a contact pressed at a slope costs
+                    # an overlap of slope^2 / (2 (that - slope^2)) of s, at most
+                    # TOL_CONTACT
+                    curvature = ww - c_s[j] * bend
+                    curving_in = curvature < -TOL_DIRECTION * ww
+                    if slope < -TOL_DIRECTION:
+                        curving_in = curvature < slope * slope * (1.0 + 0.5 / TOL_CONTACT) * ww
                 else:
                     curving_in = bend > TOL_DIRECTION * math.sqrt(ww)
                 if curving_in:
@@ -697,8 +717,18 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                     for j in range(nc):
                         if c_ids[j] == k:
                             leaving = True
-                    reached, point_a, point_b = _arc_hit(
-                        qa, qb, math.sqrt(s * s - qe * qe), rc, leaving, np.inf, 0.0, 0.0)
+                    span = math.sqrt(s * s - qe * qe)
+                    if not leaving and span > rc and qa * qa + qb * qb <= (span - rc) ** 2:
+                        # the circle lies inside k's contact circle, yet starts
+                        # outside it (k is no contact): internally tangent within
+                        # rounding, at the start. The circles do not cross in
+                        # floating point; the motion meets k at once
+                        reached = 0.0
+                        point_a = rc
+                        point_b = 0.0
+                    else:
+                        reached, point_a, point_b = _arc_hit(qa, qb, span, rc, leaving, np.inf,
+                                                             0.0, 0.0)
                     # exact ties go to the lowest id: the result must
                     # not depend on the order of the hash chains
                     if reached < best_t or (

@@ -130,15 +130,20 @@ class Simulation:
         return UniformRain()
 
     def _frame_origin(self, source):
-        """x of the engine frame's origin for one deposit (only an open floor
-        has a free one): the source's reference point.
+        """The horizontal origin of the engine frame for one deposit, ``(d -
+        1,)`` (only an open floor has a free one): the source's reference
+        point.
 
         Working relative to the source keeps round-off independent of where
-        the user put the heap.
+        the user put the heap (a heap of small spheres at x = 10^6 would
+        otherwise have contact gaps at the resolution of the coordinates).
         """
-        if not isinstance(self.container, OpenFloor) or self.dim == 3:
-            return 0.0
-        return float(source.reference_x())
+        origin = np.zeros(self.dim - 1)
+        if isinstance(self.container, OpenFloor):
+            origin[0] = float(source.reference_x())
+            if self.dim == 3:
+                origin[1] = float(source.reference_y())
+        return origin
 
     def deposit(self, n, sizes=None, source=None, progress=False,
                 max_events=DEFAULT_MAX_EVENTS, record_paths=0):
@@ -198,12 +203,13 @@ class Simulation:
         self.container.check_radius(rmax, self.dim)
         first = self.n
         total = first + n
+        origin = self._frame_origin(source)
         if self.dim == 3:
             self._deposit3d(radii, insert_x, first, total, rmax, engine_seed, max_events,
-                            progress, record_paths)
+                            progress, record_paths, origin)
             self._steps.append(step)
             return self
-        origin = self._frame_origin(source)
+        origin = origin[0]
         positions = np.zeros((total, 2))
         positions[:first] = self._positions
         positions[:first, 0] -= origin
@@ -231,7 +237,7 @@ class Simulation:
         return self
 
     def _deposit3d(self, radii, insert_xy, first, total, rmax, engine_seed, max_events,
-                   progress, record_paths):
+                   progress, record_paths, origin):
         ratio = rmax / float(radii.min())
         if ratio > APOLLONIAN_RATIO:
             warnings.warn(
@@ -241,14 +247,21 @@ class Simulation:
                 ApollonianWarning, stacklevel=3)
         positions = np.zeros((total, 3))
         positions[:first] = self._positions
+        positions[:first, :2] -= origin
+        insert_xy = insert_xy - origin
         supports = np.full((total, 3), codes.NONE, dtype=np.int64)
         supports[:first] = self._supports
         engine = Engine3D(self.container, positions, radii, supports, first, rmax,
                           engine_seed)
         engine.record_paths(record_paths)
         self._run(engine, insert_xy, first, total, max_events, progress)
+        # as in 2D, only the new rows go back to the user's frame
+        positions[first:, :2] += origin
+        positions[:first] = self._positions
         if record_paths:
-            self.paths = engine.paths()
+            self.paths = {particle: [(kind, a, b, x + origin[0], y + origin[1], z)
+                                     for kind, a, b, x, y, z in path]
+                          for particle, path in engine.paths().items()}
         self._positions = positions
         self._radii = radii
         self._supports = supports
