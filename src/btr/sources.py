@@ -147,7 +147,8 @@ class UniformRain(Source):
         return 0.0 if self.span is None else 0.5 * (self.span[0] + self.span[1])
 
     def reference_y(self):
-        return 0.0 if self.span_y is None else 0.5 * (self.span_y[0] + self.span_y[1])
+        span_y = self.span_y or self.span  # as in sample()
+        return 0.0 if span_y is None else 0.5 * (span_y[0] + span_y[1])
 
     def to_dict(self):
         out = {"kind": self.kind, "span": None if self.span is None else list(self.span)}

@@ -207,15 +207,14 @@ def _feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, skip1, skip2):
 
     A contact tangent to the motion (``v . n`` zero within tolerance) is
     decided at second order: the circle must curve away from its contact
-    sphere (radius ``c_s``; 0 for a wall's plane). For a sphere that holds
-    within ``TOL_TANGENT``, also for a slightly negative ``v . n``: in a
-    crystal of equal spheres the normals of contacts that should be exactly
-    tangent carry rounding of 1e-7 to 1e-6, and treating them as pressing
-    declared spheres stable that were not (a roll along a row of
-    neighbours). Within ``TOL_PASS``, for a sphere contact, when the motion
-    curves away fast enough that it overlaps the contact by at most
-    ``TOL_CONTACT``. Walls and falls, which have no curvature to leave by,
-    keep the strict test.
+    sphere (radius ``c_s``; 0 for a wall's plane). A sphere contact is
+    passed even when it is pressed at first order, down to ``v . n =
+    -TOL_PASS``, if the circle curves away from it fast enough that the
+    overlap on the way stays below ``TOL_CONTACT``: in crystals of equal
+    spheres the normals of contacts that should be exactly tangent carry
+    rounding of 1e-7 to 1e-6, and treating them as pressing declared spheres
+    stable that were not (a roll along a row of neighbours). Walls and
+    falls, which have no curvature to leave by, keep the strict test.
     """
     ok = True
     ww = wx * wx + wy * wy + wz * wz

@@ -209,7 +209,7 @@ class Simulation:
                             progress, record_paths, origin)
             self._steps.append(step)
             return self
-        origin = origin[0]
+        origin = float(origin[0])
         positions = np.zeros((total, 2))
         positions[:first] = self._positions
         positions[:first, 0] -= origin
@@ -259,7 +259,8 @@ class Simulation:
         positions[first:, :2] += origin
         positions[:first] = self._positions
         if record_paths:
-            self.paths = {particle: [(kind, a, b, x + origin[0], y + origin[1], z)
+            origin_x, origin_y = (float(value) for value in origin)
+            self.paths = {particle: [(kind, a, b, x + origin_x, y + origin_y, z)
                                      for kind, a, b, x, y, z in path]
                           for particle, path in engine.paths().items()}
         self._positions = positions
