@@ -106,3 +106,12 @@ def test_rerun_of_a_continued_packing_uses_its_initial_particles():
     assert top.meta["initial_count"] == 200
     again = btr.rerun(top)
     assert np.array_equal(again.positions, top.positions)
+
+
+def test_rerun_refuses_metadata_of_another_dimension():
+    sim = btr.Simulation(btr.PeriodicBox(6.0), seed=2, dim=3).deposit(50, btr.Monodisperse(0.5))
+    packing = sim.packing
+    meta = dict(packing.meta, dim=2)
+    forged = btr.Packing(packing.positions, packing.radii, packing.supports, meta)
+    with pytest.raises(btr.ConfigurationError, match="dim"):
+        btr.rerun(forged)

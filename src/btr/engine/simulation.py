@@ -318,6 +318,13 @@ def rerun(packing, progress=False):
     """
     meta = packing.meta
     try:
+        dim = int(meta.get("dim", 2))
+    except (TypeError, ValueError):
+        dim = None
+    if dim != packing.dim:
+        raise ConfigurationError(f"metadata cannot be replayed (its dim {meta.get('dim')!r} "
+                                 f"is not that of the {packing.dim}D positions)")
+    try:
         initial = int(meta.get("initial_count", 0))
     except (TypeError, ValueError):
         raise ConfigurationError("metadata cannot be replayed (bad initial_count)") from None
