@@ -89,7 +89,18 @@ def dropped_on_one_point():
     return sim.deposit(5, btr.Discrete([0.5, 1.0]), btr.UniformRain(span=(0.0, 1e-9)))
 
 
-@pytest.mark.parametrize("build", [crystal_from_corner, crystal_in_narrow_box,
+def squeezed_in_a_tiny_groove():
+    # a sphere between a wall and a neighbour one diameter from it: their
+    # groove is a circle of radius 5e-5 that passes 6e-7 from the sphere
+    jitter = np.random.default_rng(66699917).uniform(-5e-11, 5e-11, (912, 2))
+    points = grid(1.0, 22, 12, 8, 912, [0.5, 0.5], [21.990176100959474, 11.541655085849698],
+                  jitter)
+    sim = btr.Simulation(btr.Box(22.490176100959474, 12.041655085849698), seed=257586472,
+                         dim=3)
+    return sim.deposit(912, btr.Monodisperse(0.5), btr.InsertionPoints(points))
+
+
+@pytest.mark.parametrize("build", [squeezed_in_a_tiny_groove, crystal_from_corner, crystal_in_narrow_box,
                                    lattice_of_insertion_points, onto_a_crystal,
                                    heap_far_from_the_origin, slot_exactly_two_radii_deep,
                                    wedged_beside_a_wall, dropped_on_one_point])

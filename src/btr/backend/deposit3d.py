@@ -951,6 +951,13 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
             u1x /= norm
             u1y /= norm
             u1z /= norm
+            if mode == ROLL2 and math.fabs(norm - rc) > TOL_CONTACT * rho_a:
+                # a groove whose supports nearly touch it at one point (a
+                # plane or sphere almost tangent to a's contact sphere): its
+                # exact circle is tiny and may lie 1e-6 from the start, which
+                # touches both only within the tolerance. The circle through
+                # the start keeps those gaps and does not jump
+                rc = norm
             if mode == ROLL1:
                 # the decided direction, made exactly perpendicular to u1
                 dot = tx * u1x + ty * u1y + tz * u1z
