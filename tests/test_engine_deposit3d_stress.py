@@ -100,7 +100,23 @@ def squeezed_in_a_tiny_groove():
     return sim.deposit(912, btr.Monodisperse(0.5), btr.InsertionPoints(points))
 
 
-@pytest.mark.parametrize("build", [squeezed_in_a_tiny_groove, crystal_from_corner, crystal_in_narrow_box,
+def rolled_at_a_wall_within_rounding():
+    # a groove roll starts 5.06e-10 from a wall (just beyond the contact
+    # tolerance of 5e-10) and towards it; the circle rebuilt through the
+    # start lay beyond the plane, so its crossing was behind the start and
+    # the sphere rolled 0.019 into the wall
+    points = [(0.5000000006095657, 0.5), (0.5, 1.4999999993362145), (1.499999999045238, 0.5),
+              (1.4999999990705153, 1.5000000002950504), (2.5, 0.5000000006493974), (2.5, 1.5),
+              (3.500000000406, 0.5000000000565092), (3.5000000000480673, 1.5000000006166752),
+              (4.5, 0.5), (4.5, 1.5), (5.5, 0.5), (5.5, 1.5), (6.5, 0.5), (6.5, 1.5),
+              (0.5000000006723191, 0.5), (0.5, 1.5), (1.5, 0.5), (1.5, 1.5), (2.5, 0.5),
+              (2.5, 1.5), (0.5000000003475735, 0.5), (0.5, 1.5), (1.5, 0.5), (1.5, 1.5),
+              (2.5, 0.5), (0.5, 0.5), (1.5, 0.5000000002763)]
+    sim = btr.Simulation(btr.Box(8.0, 2.31), seed=0, dim=3)
+    return sim.deposit(len(points), btr.Monodisperse(0.5), btr.InsertionPoints(np.array(points)))
+
+
+@pytest.mark.parametrize("build", [rolled_at_a_wall_within_rounding, squeezed_in_a_tiny_groove, crystal_from_corner, crystal_in_narrow_box,
                                    lattice_of_insertion_points, onto_a_crystal,
                                    heap_far_from_the_origin, slot_exactly_two_radii_deep,
                                    wedged_beside_a_wall, dropped_on_one_point])

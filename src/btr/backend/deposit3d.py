@@ -138,6 +138,23 @@ def _first_root(a, b, k, lo, hi):
 
 
 @jit_inline
+def _plane_root(a, b, k, normal, lo, hi):
+    """Where a circular motion reaches a plane it may not cross: the first
+    root of ``a cos t + b sin t = k`` with progress in [lo, hi] (see
+    :func:`_first_root`), the allowed side being ``(a cos t + b sin t - k) *
+    normal >= 0``.
+
+    A start already on the far side, within rounding (the plane is no
+    contact, but the circle through the start, rebuilt from its centre and
+    radius, may lie 1e-10 beyond it), moving further in, reaches the plane at
+    once: its crossing lies behind the start, and the motion would pass
+    through the wall or the floor."""
+    if lo <= 0.0 and (a - k) * normal < 0.0 and b * normal < 0.0:
+        return 0.0, 1.0, 0.0
+    return _first_root(a, b, k, lo, hi)
+
+
+@jit_inline
 def _arc_range(centre, a1, a2, rc, c_end, s_end):
     """(min, max) of ``centre + rc (a1 cos t + a2 sin t)`` over the arc from
     t = 0 to the end point ``(c_end, s_end)`` (at most a half circle)."""
@@ -743,8 +760,8 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                 t_floor = np.inf
                 c_floor = s_floor = 0.0
                 if z_lo - radius <= 1e-9 * (radius + math.fabs(oz) + rc):
-                    t_floor, c_floor, s_floor = _first_root(rc * u1z, rc * u2z, radius - oz, 0.0,
-                                                            best_t)
+                    t_floor, c_floor, s_floor = _plane_root(rc * u1z, rc * u2z, radius - oz, 1.0,
+                                                            0.0, best_t)
                 if t_floor < best_t:
                     best_t = t_floor
                     best_c = c_floor
@@ -761,13 +778,15 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                         for j in range(nc):
                             if c_ids[j] == wall:
                                 lo = START_PROGRESS  # leaving it: not its start point
-                        axis, coordinate, _ = _wall_plane(wall, radius, width, depth)
+                        axis, coordinate, normal = _wall_plane(wall, radius, width, depth)
                         if axis == 0:
-                            t_wall, c_wall, s_wall = _first_root(rc * u1x, rc * u2x,
-                                                                 coordinate - ox, lo, best_t)
+                            t_wall, c_wall, s_wall = _plane_root(rc * u1x, rc * u2x,
+                                                                 coordinate - ox, normal, lo,
+                                                                 best_t)
                         else:
-                            t_wall, c_wall, s_wall = _first_root(rc * u1y, rc * u2y,
-                                                                 coordinate - oy, lo, best_t)
+                            t_wall, c_wall, s_wall = _plane_root(rc * u1y, rc * u2y,
+                                                                 coordinate - oy, normal, lo,
+                                                                 best_t)
                         if t_wall < best_t:
                             best_t = t_wall
                             best_c = c_wall
