@@ -116,7 +116,16 @@ def rolled_at_a_wall_within_rounding():
     return sim.deposit(len(points), btr.Monodisperse(0.5), btr.InsertionPoints(np.array(points)))
 
 
-@pytest.mark.parametrize("build", [rolled_at_a_wall_within_rounding, squeezed_in_a_tiny_groove, crystal_from_corner, crystal_in_narrow_box,
+def left_while_curving_back():
+    # a groove leaves a third sphere at a slope of 3.6e-5 while curving back
+    # into it; in floating point its circle lies inside that sphere's contact
+    # sphere, so the return was never found and the sphere rolled into it
+    points = grid(1.0, 9, 9, 2, 117, [0.5, 0.5], [8.5, 8.5])
+    sim = btr.Simulation(btr.PeriodicBox(9.0, 9.851733061872645), seed=470543320, dim=3)
+    return sim.deposit(117, btr.Monodisperse(0.5), btr.InsertionPoints(points))
+
+
+@pytest.mark.parametrize("build", [left_while_curving_back, rolled_at_a_wall_within_rounding, squeezed_in_a_tiny_groove, crystal_from_corner, crystal_in_narrow_box,
                                    lattice_of_insertion_points, onto_a_crystal,
                                    heap_far_from_the_origin, slot_exactly_two_radii_deep,
                                    wedged_beside_a_wall, dropped_on_one_point])

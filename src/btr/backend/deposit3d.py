@@ -734,14 +734,26 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                         if c_ids[j] == k:
                             leaving = True
                     span = math.sqrt(s * s - qe * qe)
-                    if not leaving and span > rc and qa * qa + qb * qb <= (span - rc) ** 2:
-                        # the circle lies inside k's contact circle, yet starts
-                        # outside it (k is no contact): internally tangent within
-                        # rounding, at the start. The circles do not cross in
-                        # floating point; the motion meets k at once
-                        reached = 0.0
+                    if span > rc and qa * qa + qb * qb <= (span - rc) ** 2:
+                        # the circle lies inside k's contact circle in floating
+                        # point: internally tangent, at the start, within
+                        # rounding, so the circles do not cross
+                        reached = np.inf
                         point_a = rc
                         point_b = 0.0
+                        if not leaving:
+                            # k is no contact: the motion meets it at once
+                            reached = 0.0
+                        elif qb < 0.0:
+                            # leaving k at first order, the circle comes back to
+                            # it as far past its point farthest from k (-q) as
+                            # the start lies before it
+                            norm = math.sqrt(qa * qa + qb * qb)
+                            far_a = -qa / norm
+                            far_b = -qb / norm
+                            point_a = rc * (far_a * far_a - far_b * far_b)
+                            point_b = rc * 2.0 * far_a * far_b
+                            reached = _progress(point_a, point_b, rc)
                     else:
                         reached, point_a, point_b = _arc_hit(qa, qb, span, rc, leaving, np.inf,
                                                              0.0, 0.0)
