@@ -791,14 +791,11 @@ def deposit(positions, radii, supports, xyzr, insert_xy, first_new, start, stop,
                             if c_ids[j] == wall:
                                 lo = START_PROGRESS  # leaving it: not its start point
                         axis, coordinate, normal = _wall_plane(wall, radius, width, depth)
-                        if axis == 0:
-                            t_wall, c_wall, s_wall = _plane_root(rc * u1x, rc * u2x,
-                                                                 coordinate - ox, normal, lo,
-                                                                 best_t)
-                        else:
-                            t_wall, c_wall, s_wall = _plane_root(rc * u1y, rc * u2y,
-                                                                 coordinate - oy, normal, lo,
-                                                                 best_t)
+                        a_wall, b_wall, k_wall = ((rc * u1x, rc * u2x, coordinate - ox)
+                                                  if axis == 0 else
+                                                  (rc * u1y, rc * u2y, coordinate - oy))
+                        t_wall, c_wall, s_wall = _plane_root(a_wall, b_wall, k_wall, normal, lo,
+                                                             best_t)
                         if t_wall < best_t:
                             best_t = t_wall
                             best_c = c_wall
