@@ -286,6 +286,48 @@ def test_engine3d_a_feasible_roll_on_one_support_wins_over_grooves():
     assert mode == ROLL1 and slot_a == 0 and ty < 0 and tz < 0
 
 
+def test_engine3d_near_a_crest_top_no_way_back_uphill():
+    # the two rests of an endless crossing (found by a box scan, see
+    # test_engine_deposit3d_stress.py): on the crest of spheres 58 and 78
+    # within 1e-9 of its top, against the wall y = 0 (first set) or sphere 79
+    # (second set); the only way not pressed, along the crest, rises at a
+    # slope of 9e-10
+    from btr.backend.codes import WALL_Y_LOW
+    from btr.backend.deposit3d import ROLL2, STABLE
+
+    at_wall = [[0.0, 1.0, 0.0],
+               [-0.29679571065422466, 0.0, 0.9549409961548692],
+               [1.0, -2.7587228057512903e-09, 2.3872765986254763e-09]]
+    at_neighbour = [[-0.2967957106542248, 1.3340610838241675e-09, 0.9549409961548692],
+                    [1.0, -1.424661721927123e-09, 2.3872765986254763e-09],
+                    [0.20320428715198258, -0.7838585706080756, 0.5867484631145778]]
+    assert _decide([WALL_Y_LOW, 58, 78], at_wall, [0.0, 1.0, 1.0])[0] == STABLE
+    assert _decide([58, 78, 79], at_neighbour, [1.0, 1.0, 1.0])[0] == STABLE
+    # the same crest exactly level: either way along it, as before
+    level = [[-0.29679571065422466, 0.0, 0.9549409961548692], [1.0, 0.0, 0.0]]
+    ways = {np.sign(_decide([58, 78], level, [1.0, 1.0], seed=seed)[4]) for seed in range(20)}
+    assert _decide([58, 78], level, [1.0, 1.0])[0] == ROLL2 and ways == {-1.0, 1.0}
+
+
+@pytest.mark.parametrize("offset", [5e-10, 1e-13])
+def test_engine3d_near_a_top_leaves_downhill_unless_level_within_rounding(offset):
+    # a sphere 5e-10 off the top of its support is balanced (within 1e-9) and
+    # leaves in a random azimuth, but not back over the top: every direction
+    # it takes points away from the support's axis; 1e-13 off, it is level
+    from btr.backend.deposit3d import ROLL1
+
+    normal = [[offset * 0.6, offset * 0.8, np.sqrt(1.0 - offset * offset)]]
+    dots = []
+    for seed in range(40):
+        mode, slot_a, _, tx, ty, tz, used = _decide([4], normal, [1.0], seed=seed)
+        assert (mode, slot_a, tz, used) == (ROLL1, 0, 0.0, 2)
+        dots.append(tx * 0.6 + ty * 0.8)
+    if offset > 1e-12:
+        assert min(dots) >= -1e-12
+    else:
+        assert min(dots) < -0.5 and max(dots) > 0.5
+
+
 # --- recorded paths ----------------------------------------------------------
 def _touch(point, packing, partner, radius):
     """Whether a sphere of ``radius`` at ``point`` touches ``partner`` (a

@@ -125,8 +125,25 @@ def left_while_curving_back():
     return sim.deposit(117, btr.Monodisperse(0.5), btr.InsertionPoints(points))
 
 
-@pytest.mark.parametrize("build", [left_while_curving_back, rolled_at_a_wall_within_rounding, squeezed_in_a_tiny_groove, crystal_from_corner, crystal_in_narrow_box,
-                                   lattice_of_insertion_points, onto_a_crystal,
+def between_a_wall_and_a_neighbour_on_a_crest():
+    # sphere 80 lands on a horizontal crest 1e-9 from its top, a wall on one
+    # side and a neighbour 1.3e-9 away on the other: each of the two rests
+    # took the way back over the top (uphill at a slope of 9e-10, within the
+    # direction tolerance) and it crossed from one to the other until the
+    # event limit
+    width, depth = 11.787666778444468, 2.7838585708494406
+    jitter = np.random.default_rng(566492068).uniform(-1e-9, 1e-9, (81, 2))
+    points = grid(1.0, 11, 2, 4, 81, [0.5, 0.5], [width - 0.5, depth - 0.5], jitter)
+    sim = btr.Simulation(btr.Box(width, depth), seed=482917465, dim=3)
+    return sim.deposit(81, btr.Monodisperse(0.5), btr.InsertionPoints(points),
+                       max_events=10_000)
+
+
+@pytest.mark.parametrize("build", [between_a_wall_and_a_neighbour_on_a_crest,
+                                   left_while_curving_back, rolled_at_a_wall_within_rounding,
+                                   squeezed_in_a_tiny_groove, crystal_from_corner,
+                                   crystal_in_narrow_box, lattice_of_insertion_points,
+                                   onto_a_crystal,
                                    heap_far_from_the_origin, slot_exactly_two_radii_deep,
                                    wedged_beside_a_wall, dropped_on_one_point])
 def test_deposit3d_stress_cases_are_valid(build):

@@ -66,6 +66,11 @@ TOL_DIRECTION = 1e-9
 # a sphere this close (horizontal part of its normal) to the exact top of
 # its support is balanced
 TOL_TOP = 1e-9
+# a balanced sphere (on a top or a crest) leaves it in any direction that
+# rises at most this much at first order (rounding): not uphill by more,
+# else a sphere stopped by a neighbour 1e-9 past the top crossed back to the
+# wall on the other side, and back again, for ever
+TOL_LEVEL = 1e-12
 # a contact this close to tangent to a motion (|v . n|, rounding of contact
 # points within TOL_CONTACT) is decided by the curvature of the motion
 TOL_TANGENT = 1e-6
@@ -293,23 +298,28 @@ def _groove_radius(c_n, c_s, k, j):
 @jit_inline
 def _azimuth_arc(c_n, c_s, nc, skip):
     """The arc ``(start, length)`` of horizontal directions off the top of
-    contact ``skip`` that press into no other contact (length 0: none;
-    2 pi: all)."""
+    contact ``skip`` that press into no other contact and do not climb back
+    over the top (length 0: none; 2 pi: all)."""
     start = 0.0
     length = TWO_PI
     rho = c_s[skip]
     for j in range(nc):
-        if j == skip:
-            continue
         hj = math.hypot(c_n[j, 0], c_n[j, 1])
-        if hj <= TOL_DIRECTION:
+        if j == skip:
+            if hj <= TOL_LEVEL:
+                continue  # on the top within rounding: every way leads down
+            # a direction d rises at the rate -(d . n) n_z: the half circle
+            # away from the top, within rounding
+            half = math.acos(larger(-1.0, -TOL_LEVEL / hj))
+        elif hj <= TOL_DIRECTION:
             # tangent to every horizontal move: second order (the roll's
             # radius vector is rho * up)
             if c_s[j] > 0.0 and rho * rho - c_s[j] * rho * c_n[j, 2] < -TOL_DIRECTION * rho * rho:
                 length = 0.0
                 break
             continue
-        half = math.acos(larger(-1.0, -TOL_DIRECTION / hj))
+        else:
+            half = math.acos(larger(-1.0, -TOL_DIRECTION / hj))
         new_start = math.atan2(c_n[j, 1], c_n[j, 0]) - half
         new_length = 2.0 * half
         if length >= TWO_PI:
@@ -473,6 +483,8 @@ def _decide(c_ids, c_n, c_s, nc, seed, particle, draw):
                         if wz <= 0.0:
                             continue  # the lowest point of the groove, not its crest
                         for sign in (1.0, -1.0):
+                            if sign * vz > TOL_LEVEL * length:
+                                continue  # before the crest's top that way: uphill
                             ux = sign * vx / h
                             uy = sign * vy / h
                             if not _feasible(ux, uy, 0.0, wx, wy, wz, c_n, c_s, nc, k, j):
