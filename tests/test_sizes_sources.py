@@ -79,3 +79,28 @@ def test_sizes_degenerate_interval_stays_inside(distribution):
     radii = distribution(r, r).sample(10_000, np.random.default_rng(0))
     assert (radii == r).all()
     btr.Simulation(btr.PeriodicBox(8 * r), seed=1, dim=3).deposit(10, distribution(r, r))
+
+
+@pytest.mark.parametrize("dim, points", [
+    (2, [1.0, 5.0, 9.0]),
+    (3, [[1.0, 2.0], [5.0, 2.0], [9.0, 2.0]]),
+])
+def test_sources_insertion_points_are_not_changed_by_deposits(dim, points):
+    # an open floor works in a frame centred on the source; that shift once
+    # moved the caller's array and the source's points in place (2D), so a
+    # second deposit from the same source entered 4 units off
+    user = np.array(points)
+    source = btr.InsertionPoints(user)
+    sim = btr.Simulation(btr.OpenFloor(), seed=1, dim=dim)
+    sim.deposit(3, btr.Monodisperse(0.5), source)
+    np.testing.assert_array_equal(user, points)
+    np.testing.assert_array_equal(source.x, points)
+    sim.deposit(3, btr.Monodisperse(0.5), source)
+    user[:] = 0.0
+    np.testing.assert_array_equal(source.x, points)
+    first = sim.packing.positions[:3, :dim - 1]
+    np.testing.assert_array_equal(first, np.reshape(points, first.shape))
+    # the second three entered at the same points: on the first ones' tops
+    # (exactly above, then off in a random direction), so within 2 radii
+    second = sim.packing.positions[3:, :dim - 1]
+    assert np.all(np.linalg.norm(second - first, axis=1) <= 2.0 * 0.5 + 1e-9)

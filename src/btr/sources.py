@@ -165,7 +165,8 @@ class InsertionPoints(Source):
 
     def __init__(self, x):
         try:
-            x = np.asarray(x, dtype=float)
+            # a copy: the source must not change when the caller's array does
+            x = np.array(x, dtype=float)
         except (TypeError, ValueError):
             raise ConfigurationError("insertion points must be numbers") from None
         if x.ndim == 2 and x.shape[1] == 1:

@@ -191,8 +191,10 @@ class Simulation:
             raise ConfigurationError(
                 f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
                 f"neither underflow nor overflow)")
-        insert_x = np.ascontiguousarray(
-            source.sample(new_radii, self.container, rng, self.dim), dtype=np.float64)
+        # a copy of our own: a source may hand out its stored points (the
+        # user's array), and the engine shifts these into its frame in place
+        insert_x = np.array(source.sample(new_radii, self.container, rng, self.dim),
+                            dtype=np.float64, order="C")
         step = {"n": n, "sizes": sizes.to_dict(), "source": source.to_dict(),
                 "max_events": max_events}
         if n == 0:
@@ -248,7 +250,7 @@ class Simulation:
         positions = np.zeros((total, 3))
         positions[:first] = self._positions
         positions[:first, :2] -= origin
-        insert_xy = insert_xy - origin
+        insert_xy -= origin  # in place: one array of insertion points, not two
         supports = np.full((total, 3), codes.NONE, dtype=np.int64)
         supports[:first] = self._supports
         engine = Engine3D(self.container, positions, radii, supports, first, rmax,
