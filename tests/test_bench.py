@@ -67,6 +67,18 @@ def test_box_and_memory(tiny):
     assert memory["box_bytes_per_particle"] >= 40
 
 
+def test_bench_3d_memory_per_sphere_stays_within_its_budget():
+    # the arrays of a 3D deposit, counted by tracemalloc as the benchmark
+    # does: positions, radii, supports, the (x, y, z, r) rows, links, two hash
+    # tables, the insertion points. 10^5 spheres (tables of 2.6 slots per
+    # sphere, more than the 2.1 at 10^6): a second copy of the insertion
+    # points once took 10^6 spheres from 137 to 153 bytes each (here: 143).
+    # Warm first, as the benchmark is: a first call allocates 15 MB more
+    bench._box_deposit(1000, 50, 1, 3)
+    peak = bench._peak_memory(lambda: bench._box_deposit(100_000, 50, 1, 3))
+    assert 100 < peak / 100_000 <= 150
+
+
 def test_json_serialisable(tiny):
     result, _ = tiny
     text = json.dumps(result, allow_nan=False)
