@@ -265,6 +265,31 @@ def test_existing_particles_do_not_move_by_a_single_ulp():
     assert validate(more).ok
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_a_disk_between_two_neighbours_just_past_a_top_comes_to_rest(seed):
+    # neighbours 1.2e-9 beyond where a disk on the top of S touches them:
+    # balanced (within 1e-9 of the top) at each, it took the way back over
+    # the top and crossed from one to the other until the event limit. Now
+    # only downhill: it rests on S against one of them
+    from btr.packing import Packing
+
+    gap = 1.2e-9
+    positions = np.array([[5.0, 2.0], [4.0 - gap, 4.5], [6.0 + gap, 4.5]])
+    radii = np.array([2.0, 0.5, 0.5])
+    meta = btr.Simulation(btr.OpenFloor()).deposit(1, btr.Monodisperse(2.0)).packing.meta
+    bed = Packing(positions, radii, np.full((3, 2), codes.NONE, dtype=np.int64), meta)
+    sim = btr.Simulation(btr.OpenFloor(), seed=seed, packing=bed)
+    sim.deposit(1, btr.Monodisperse(0.5), btr.InsertionPoints([5.0]), max_events=1000)
+    disk = sim.packing.positions[3]
+    supports = set(sim.packing.supports[3].tolist())
+    assert supports in ({0, 1}, {0, 2})
+    for partner in supports:
+        distance = np.linalg.norm(disk - positions[partner])
+        assert distance == pytest.approx(radii[partner] + 0.5, rel=1e-9)
+    assert abs(disk[0] - 5.0) <= 2 * gap
+    assert validate(sim.packing).counts["overlap"] == 0
+
+
 def test_absurd_layouts_get_a_clear_error():
     with pytest.raises(btr.ConfigurationError, match="GiB"):
         btr.Simulation(btr.Box(1e9)).deposit(1, btr.Monodisperse(1.0))
