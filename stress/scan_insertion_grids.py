@@ -1,7 +1,7 @@
-"""Random scan of 3D deposits of equal spheres on jittered insertion grids.
+"""Random scan of deposits of equal spheres (or disks) on jittered insertion grids.
 
-Spheres of radius 0.5 enter on a square grid of spacing 1 (one diameter), the
-grid repeated layer after layer and moved by a uniform jitter of 5e-11, 1e-9 or
+Spheres of radius 0.5 enter on a square grid of spacing 1 (one diameter; in
+2D, disks on a row of points), the grid repeated layer after layer and moved by a uniform jitter of 5e-11, 1e-9 or
 0: nearly every event is then a tie (tops, crests, four or more contacts
 at once, spheres touching walls within the contact tolerance), which is
 where a deposition engine breaks. Every packing is checked with
@@ -10,6 +10,7 @@ where a deposition engine breaks. Every packing is checked with
 Usage::
 
     python stress/scan_insertion_grids.py --container box --seconds 120 --seed 13
+    python stress/scan_insertion_grids.py --dim 2 --container periodic --seconds 60
 
 The random stream depends only on ``--seed`` (not on the results), so a scan
 repeated on another version of the code runs the same configurations. Each
@@ -49,17 +50,25 @@ def draw(rng, container):
     return container, width, depth, count, jitter, jitter_seed, engine_seed
 
 
-def configuration(container, width, depth, count, jitter, jitter_seed, engine_seed):
+def configuration(container, width, depth, count, jitter, jitter_seed, engine_seed, dim=3):
     """``(simulation, insertion points)`` of one run (see :func:`draw`).
 
     On an open floor the grid has ``width`` x ``depth`` points from (0.5, 0.5);
-    in a box or a periodic box one point per unit of its sides."""
+    in a box or a periodic box one point per unit of its sides. In 2D the
+    depth is not used: one row of points."""
     if container == "box":
-        box = btr.Box(width, depth)
+        box = btr.Box(width, depth) if dim == 3 else btr.Box(width)
     elif container == "periodic":
-        box = btr.PeriodicBox(width, depth)
+        box = btr.PeriodicBox(width, depth) if dim == 3 else btr.PeriodicBox(width)
     else:
         box = btr.OpenFloor()
+    if dim == 2:
+        row = 0.5 + np.arange(max(1, int(width)), dtype=float)
+        points = np.tile(row, count // len(row) + 1)[:count]
+        points = points + np.random.default_rng(jitter_seed).uniform(-jitter, jitter, count)
+        if container == "box":
+            points = np.clip(points, RADIUS, width - RADIUS)
+        return btr.Simulation(box, seed=engine_seed, dim=2), points
     columns, rows = max(1, int(width)), max(1, int(depth))
     grid = np.stack(np.meshgrid(0.5 + np.arange(columns), 0.5 + np.arange(rows),
                                 indexing="ij"), -1).reshape(-1, 2)
@@ -70,9 +79,9 @@ def configuration(container, width, depth, count, jitter, jitter_seed, engine_se
     return btr.Simulation(box, seed=engine_seed, dim=3), points
 
 
-def run(numbers):
+def run(numbers, dim=3):
     """Outcome of one run: ``"ok"``, ``"invalid ..."`` or the engine error."""
-    sim, points = configuration(*numbers)
+    sim, points = configuration(*numbers, dim=dim)
     try:
         sim.deposit(len(points), btr.Monodisperse(RADIUS), btr.InsertionPoints(points))
     except btr.BTRError as error:
@@ -88,6 +97,7 @@ def main(argv=None):
     parser.add_argument("--container", choices=("box", "periodic", "open"), default="box")
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dim", type=int, choices=(2, 3), default=3)
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore")  # the expected warnings of narrow boxes
     rng = np.random.default_rng(args.seed)
@@ -96,16 +106,16 @@ def main(argv=None):
     deadline = time.monotonic() + args.seconds
     while time.monotonic() < deadline:
         numbers = draw(rng, args.container)
-        outcome = run(numbers)
+        outcome = run(numbers, args.dim)
         outcomes[outcome] += 1
         first.setdefault(outcome, (outcomes.total(), numbers))
-    print(f"{args.container}: {outcomes.total()} runs, seed {args.seed}")
+    print(f"{args.container} ({args.dim}D): {outcomes.total()} runs, seed {args.seed}")
     for outcome, number in outcomes.most_common():
         print(f"  {number:7d}  {outcome}")
     failures = [outcome for outcome in outcomes if outcome != "ok"]
     for outcome in failures:
         index, numbers = first[outcome]
-        print(f"first '{outcome}': run {index}, configuration{numbers}")
+        print(f"first '{outcome}': run {index}, configuration{numbers}, dim={args.dim}")
     return 1 if failures else 0
 
 

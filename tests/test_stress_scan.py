@@ -37,9 +37,20 @@ def test_stress_scan_configuration_is_the_regression_case(scan):
     assert btr.validate(sim.packing).ok
 
 
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("container", ["box", "periodic", "open"])
-def test_stress_scan_runs_and_reports(scan, container, capsys):
-    assert scan.main(["--container", container, "--seconds", "0.3", "--seed", "5"]) == 0
+def test_stress_scan_runs_and_reports(scan, container, dim, capsys):
+    assert scan.main(["--container", container, "--seconds", "0.3", "--seed", "5",
+                      "--dim", str(dim)]) == 0
     out = capsys.readouterr().out
-    assert out.startswith(f"{container}: ")
+    assert out.startswith(f"{container} ({dim}D): ")
     assert " ok" in out
+
+
+def test_stress_scan_2d_reports_a_failure(scan, monkeypatch, capsys):
+    # a failing run is counted, reported with its configuration, and makes
+    # the exit status 1 (every run made to fail)
+    monkeypatch.setattr(scan, "run", lambda numbers, dim: "DepositionError: made up")
+    assert scan.main(["--container", "box", "--seconds", "0.2", "--dim", "2"]) == 1
+    out = capsys.readouterr().out
+    assert "DepositionError: made up" in out and "first 'DepositionError" in out
