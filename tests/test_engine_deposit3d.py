@@ -309,11 +309,11 @@ def test_engine3d_near_a_crest_top_no_way_back_uphill():
     assert _decide([58, 78], level, [1.0, 1.0])[0] == ROLL2 and ways == {-1.0, 1.0}
 
 
-@pytest.mark.parametrize("offset", [5e-10, 1e-13])
+@pytest.mark.parametrize("offset", [5e-10, 5e-12])
 def test_engine3d_near_a_top_leaves_downhill_unless_level_within_rounding(offset):
     # a sphere 5e-10 off the top of its support is balanced (within 1e-9) and
     # leaves in a random azimuth, but not back over the top: every direction
-    # it takes points away from the support's axis; 1e-13 off, it is level
+    # it takes points away from the support's axis; 5e-12 off, it is level
     from btr.backend.deposit3d import ROLL1
 
     normal = [[offset * 0.6, offset * 0.8, np.sqrt(1.0 - offset * offset)]]
@@ -322,10 +322,30 @@ def test_engine3d_near_a_top_leaves_downhill_unless_level_within_rounding(offset
         mode, slot_a, _, tx, ty, tz, used = _decide([4], normal, [1.0], seed=seed)
         assert (mode, slot_a, tz, used) == (ROLL1, 0, 0.0, 2)
         dots.append(tx * 0.6 + ty * 0.8)
-    if offset > 1e-12:
-        assert min(dots) >= -1e-12
+    if offset > 1e-11:
+        # the rule: d . n_h >= -1e-11, n_h of length `offset`
+        assert min(dots) * offset >= -1e-11
+        assert min(dots) > -0.03  # at 5e-10: within 0.02 of the half circle
     else:
         assert min(dots) < -0.5 and max(dots) > 0.5
+
+
+def test_engine3d_a_crest_tilted_by_rounding_stays_level():
+    # a crest whose normals carry a tilt of 1e-11 (the rounding of coordinates
+    # 10^4 radii from the origin): the way -y rises at 6e-12, the way +y is
+    # blocked by a wall. That is rounding, and the crest is left the other
+    # way, as an exactly level one would be; tilted by 1e-10 it is a slope,
+    # and the sphere rests against the wall
+    from btr.backend.codes import WALL_Y_HIGH
+    from btr.backend.deposit3d import ROLL2, STABLE
+
+    ids, sums = [WALL_Y_HIGH, 3, 5], [0.0, 1.0, 1.0]
+    for tilt, expected in ((1e-11, ROLL2), (1e-10, STABLE)):
+        normals = [[0.0, -1.0, 0.0], [-0.6, tilt, 0.8], [0.6, 0.0, 0.8]]
+        mode, slot_a, slot_b, tx, ty, tz, _ = _decide(ids, normals, sums)
+        assert mode == expected
+        if mode == ROLL2:
+            assert (slot_a, slot_b) == (1, 2) and ty < 0 and tz == 0.0
 
 
 # --- recorded paths ----------------------------------------------------------

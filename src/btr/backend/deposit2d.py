@@ -43,8 +43,8 @@ TOL_DIRECTION = 1e-9
 # it may roll off either way. Farther, only downhill: with 1e-9 here, a disk
 # between two neighbours 2.4e-9 apart across a top took the way back uphill
 # at each of them, and crossed from one to the other for ever (the 3D
-# kernel's TOL_LEVEL)
-TOL_TOP = 1e-12
+# kernel's TOL_LEVEL, which says why not smaller)
+TOL_TOP = 1e-11
 # relative overlap treated as an internal error rather than round-off
 OVERLAP_GUARD = 1e-6
 # an intersection this close (relative chord) to the start point is the contact

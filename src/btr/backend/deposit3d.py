@@ -69,8 +69,11 @@ TOL_TOP = 1e-9
 # a balanced sphere (on a top or a crest) leaves it in any direction that
 # rises at most this much at first order (rounding): not uphill by more,
 # else a sphere stopped by a neighbour 1e-9 past the top crossed back to the
-# wall on the other side, and back again, for ever
-TOL_LEVEL = 1e-12
+# wall on the other side, and back again, for ever. Not smaller: normals
+# carry the rounding of the coordinates (a level crest 10^4 radii from the
+# origin tilts by up to 1e-11, and 1e-12 took it for a slope); a crossing
+# needs slopes of about 1e-9 r / (R + r), far above this unless R / r > 50
+TOL_LEVEL = 1e-11
 # a contact this close to tangent to a motion (|v . n|, rounding of contact
 # points within TOL_CONTACT) is decided by the curvature of the motion
 TOL_TANGENT = 1e-6
