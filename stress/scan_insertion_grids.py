@@ -104,7 +104,7 @@ def main(argv=None):
     outcomes = Counter()
     first = {}
     deadline = time.monotonic() + args.seconds
-    while time.monotonic() < deadline:
+    while outcomes.total() == 0 or time.monotonic() < deadline:  # one run at least
         numbers = draw(rng, args.container)
         outcome = run(numbers, args.dim)
         outcomes[outcome] += 1

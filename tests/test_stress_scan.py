@@ -21,6 +21,9 @@ def scan():
 def test_stress_scan_stream_depends_on_the_seed_alone(scan):
     # the README quotes run 15 336 of `--container box --seed 12` as the
     # event-limit error fixed by the crest rule: the stream must stay the same
+    # (NumPy keeps its Generator streams stable in practice, without promising
+    # it: a new NumPy that changes them fails here, and the README's quote
+    # must then be redone)
     rng = np.random.default_rng(12)
     for _ in range(15_336):
         numbers = scan.draw(rng, "box")
@@ -54,3 +57,8 @@ def test_stress_scan_2d_reports_a_failure(scan, monkeypatch, capsys):
     assert scan.main(["--container", "box", "--seconds", "0.2", "--dim", "2"]) == 1
     out = capsys.readouterr().out
     assert "DepositionError: made up" in out and "first 'DepositionError" in out
+
+
+def test_stress_scan_makes_one_run_at_least(scan, capsys):
+    assert scan.main(["--container", "open", "--seconds", "0"]) == 0
+    assert capsys.readouterr().out.startswith("open (3D): 1 runs")
