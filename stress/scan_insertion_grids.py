@@ -4,8 +4,9 @@ Spheres of radius 0.5 enter on a square grid of spacing 1 (one diameter; in
 2D, disks on a row of points), the grid repeated layer after layer and
 moved by a uniform jitter of 5e-11, 1e-9 or 0: nearly every event is then
 a tie (tops, crests, four or more contacts at once, spheres touching walls
-within the contact tolerance), which is where a deposition engine breaks. Every packing is checked with
-:func:`btr.validate`; engine errors on this valid input count as failures.
+within the contact tolerance), which is where a deposition engine breaks.
+Every packing is checked with :func:`btr.validate`; engine errors on this
+valid input count as failures.
 
 Usage::
 
