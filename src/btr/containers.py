@@ -1,6 +1,8 @@
-"""Containers: where particles are deposited.
+"""Containers: where particles are deposited, described as geometry.
 
-All containers have a floor at height 0 (the last coordinate is vertical).
+A container is a set of *boundaries* (each an object with an inside side)
+and a set of periodic horizontal axes. The last coordinate is vertical; the
+floor at height 0 is one of the boundaries.
 
 * :class:`OpenFloor` -- an unbounded floor, for heaps from a point source;
 * :class:`Box` -- walls at x = 0 and x = width (and, in 3D, at y = 0 and
@@ -9,17 +11,107 @@ All containers have a floor at height 0 (the last coordinate is vertical).
   in y with period ``depth``); positions are stored in [0, width) x [0, depth).
 
 In 3D a box or periodic box without a ``depth`` is square: depth = width.
+
+Everything else in btr asks a container only through this interface
+(:meth:`Container.boundaries`, :meth:`Container.periods`,
+:meth:`Container.lateral_extent`, :meth:`Container.fit`, ...), and the
+kernels get it as a table of numbers (:meth:`Container.kernel_table`, laid
+out by :mod:`btr.backend.boundaries`). A new container is one class here
+plus, if it brings a new kind of boundary, that kind in the kernels.
+
+Example:
+    >>> import btr
+    >>> [plane.name for plane in btr.Box(10.0).boundaries(2)]
+    ['floor', 'wall x = 0', 'wall x = width']
+    >>> btr.PeriodicBox(10.0).periods(3).tolist()
+    [10.0, 10.0]
+    >>> btr.OpenFloor().lateral_extent(2) is None
+    True
 """
+import numpy as np
+
 from ._checks import positive_finite
+from .backend import boundaries as table
 from .backend import codes
 from .errors import ConfigurationError
 
+_AXIS_NAMES = "xyz"
+
+
+class Plane:
+    """An axis-aligned plane boundary.
+
+    A particle centre ``c`` is inside when ``side * (c[axis] - offset) >= 0``,
+    and a particle of radius ``R`` touches the plane when that distance is
+    ``R``.
+
+    Args:
+        axis: the coordinate the plane is normal to (0: x, 1: y, the last:
+            vertical).
+        offset: where the plane cuts that axis (length units).
+        side: +1 when the inside is ``c[axis] >= offset``, -1 when it is
+            ``c[axis] <= offset``.
+        marker: the support marker of :mod:`btr.backend.codes` that stands
+            for this boundary in ``Packing.supports``.
+        name: for messages and pictures.
+    """
+
+    kind = table.PLANE
+
+    def __init__(self, axis, offset, side, marker, name):
+        self.axis = int(axis)
+        self.offset = float(offset)
+        self.side = 1.0 if side > 0 else -1.0
+        self.marker = int(marker)
+        self.name = name
+
+    @property
+    def is_floor(self):
+        """True for the floor (the plane normal to the vertical axis at 0)."""
+        return self.marker == codes.FLOOR
+
+    def distance(self, positions):
+        """Signed distance of the centres ``positions`` (N, d) from the plane,
+        positive inside, shape (N,)."""
+        return self.side * (np.asarray(positions)[:, self.axis] - self.offset)
+
+    def normal(self, dim):
+        """The unit normal into the container, shape (dim,)."""
+        out = np.zeros(dim)
+        out[self.axis] = self.side
+        return out
+
+    def row(self):
+        """This boundary as a row of the kernels' table."""
+        out = np.zeros(table.ROW_LENGTH)
+        out[table.TYPE] = self.kind
+        out[table.MARKER] = self.marker
+        out[table.AXIS] = self.axis
+        out[table.SIDE] = self.side
+        out[table.OFFSET] = self.offset
+        return out
+
+    def __repr__(self):
+        return (f"Plane(axis={self.axis}, offset={self.offset!r}, side={self.side:+.0f}, "
+                f"name={self.name!r})")
+
+
+def _floor(dim):
+    return Plane(dim - 1, 0.0, 1.0, codes.FLOOR, "floor")
+
+
+_WALL_MARKERS = ((codes.WALL_X_LOW, codes.WALL_X_HIGH), (codes.WALL_Y_LOW, codes.WALL_Y_HIGH))
+
 
 class Container:
-    """Base class; ``kind`` names the container in files and on the CLI."""
+    """Base class of all containers.
+
+    ``kind`` names the container in files and on the command line; nothing
+    outside this module branches on it.
+    """
 
     kind = ""
-    code = -1
+    #: horizontal sizes of a box (None where the container has none)
     width = None
     depth = None
 
@@ -27,27 +119,109 @@ class Container:
         """JSON-ready description (inverse of :func:`container_from_dict`)."""
         return {"kind": self.kind}
 
+    @classmethod
+    def from_dict(cls, data):
+        """The container described by ``data`` (see :meth:`to_dict`)."""
+        return cls()
+
     def for_dim(self, dim):
         """This container as used for ``dim``-dimensional particles (a 3D box
         without a depth becomes square)."""
         return self
 
+    # geometry -----------------------------------------------------------
+    def boundaries(self, dim):
+        """All boundaries, the floor first: a tuple of :class:`Plane`."""
+        return (_floor(dim),)
+
+    def walls(self, dim):
+        """The boundaries other than the floor (the side walls)."""
+        return tuple(b for b in self.boundaries(dim) if not b.is_floor)
+
+    def periods(self, dim):
+        """The period of each horizontal axis, shape (dim - 1,); 0 for an axis
+        that is not periodic."""
+        return np.zeros(dim - 1)
+
+    @property
+    def periodic(self):
+        """True if any horizontal axis is periodic."""
+        return bool(np.any(self.periods(3) > 0))
+
+    @property
+    def bounded(self):
+        """True if the container has a finite horizontal extent (walls or
+        periods), False for an open floor."""
+        return self.lateral_extent(3) is not None
+
+    def lateral_extent(self, dim):
+        """``((lo, hi), ...)`` of the horizontal axes where centres may lie
+        (a wall's plane or one period), or None for an unbounded container."""
+        return None
+
+    def fit(self, points, radii, dim):
+        """``points`` (n,) in 2D or (n, 2) in 3D moved where a particle of
+        radius ``radii`` (n,) may enter: kept a radius inside every wall,
+        folded into every period. Returns a new array."""
+        points = np.array(points, dtype=float)
+        columns = points.reshape(points.shape[0], -1)
+        for axis, period in enumerate(self.periods(dim)):
+            if period > 0:
+                columns[:, axis] = fold(columns[:, axis], period)
+        for wall in self.walls(dim):
+            if wall.side > 0:
+                columns[:, wall.axis] = np.maximum(columns[:, wall.axis], wall.offset + radii)
+            else:
+                columns[:, wall.axis] = np.minimum(columns[:, wall.axis], wall.offset - radii)
+        return points
+
+    def inset(self, dim):
+        """For each horizontal axis, True if walls bound it (a particle keeps a
+        radius from its ends), False if it is periodic or unbounded."""
+        out = [False] * (dim - 1)
+        for wall in self.walls(dim):
+            out[wall.axis] = True
+        return tuple(out)
+
     def check_radius(self, rmax, dim=2):
         """Raise ConfigurationError if particles of radius ``rmax`` do not fit."""
 
+    # the kernels' view --------------------------------------------------
+    def kernel_table(self, dim):
+        """The boundaries as the kernels see them: float64 array (K, ROW_LENGTH)
+        laid out as in :mod:`btr.backend.boundaries`, the floor first."""
+        return np.array([b.row() for b in self.boundaries(dim)], dtype=np.float64)
+
+    def kernel_periods(self, dim):
+        """The periods as the kernels see them: float64 array (2,), (x, y),
+        0 for an axis that is not periodic (y is 0 in 2D)."""
+        out = np.zeros(2)
+        out[:dim - 1] = self.periods(dim)
+        return out
+
     def __eq__(self, other):
         return type(self) is type(other) and self.to_dict() == other.to_dict()
+
+    def __hash__(self):
+        return hash((type(self).__name__, tuple(sorted(self.to_dict().items()))))
 
     def __repr__(self):
         args = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items() if k != "kind")
         return f"{type(self).__name__}({args})"
 
 
+def fold(values, period):
+    """``values`` folded into [0, period) (np.mod of a tiny negative value can
+    round up to ``period`` itself; that maps to 0)."""
+    out = np.mod(values, period)
+    out[out >= period] = 0.0
+    return out
+
+
 class OpenFloor(Container):
     """An unbounded floor at height 0 (the paper's heap on the plane)."""
 
     kind = "open"
-    code = codes.OPEN
 
 
 class _Bounded(Container):
@@ -65,15 +239,23 @@ class _Bounded(Container):
             out["depth"] = self.depth
         return out
 
+    @classmethod
+    def from_dict(cls, data):
+        return cls(data.get("width"), data.get("depth"))
+
     def for_dim(self, dim):
         if dim == 3 and self.depth is None:
             return type(self)(self.width, self.width)
         return self
 
     def _extents(self, dim):
+        """(axis name, extent) of the horizontal axes."""
         yield "width", self.width
         if dim == 3:
             yield "depth", self.width if self.depth is None else self.depth
+
+    def lateral_extent(self, dim):
+        return tuple((0.0, float(extent)) for _, extent in self._extents(dim))
 
 
 class Box(_Bounded):
@@ -86,8 +268,16 @@ class Box(_Bounded):
     """
 
     kind = "box"
-    code = codes.BOX
     _noun = "box"
+
+    def boundaries(self, dim):
+        out = [_floor(dim)]
+        for axis, (extent_name, extent) in enumerate(self._extents(dim)):
+            low, high = _WALL_MARKERS[axis]
+            name = _AXIS_NAMES[axis]
+            out.append(Plane(axis, 0.0, 1.0, low, f"wall {name} = 0"))
+            out.append(Plane(axis, extent, -1.0, high, f"wall {name} = {extent_name}"))
+        return tuple(out)
 
     def check_radius(self, rmax, dim=2):
         for name, extent in self._extents(dim):
@@ -105,8 +295,10 @@ class PeriodicBox(_Bounded):
     """
 
     kind = "periodic"
-    code = codes.PERIODIC
     _noun = "periodic box"
+
+    def periods(self, dim):
+        return np.array([float(extent) for _, extent in self._extents(dim)])
 
     def check_radius(self, rmax, dim=2):
         for name, extent in self._extents(dim):
@@ -116,15 +308,15 @@ class PeriodicBox(_Bounded):
                     f"largest radius ({8.0 * rmax:g})")
 
 
+#: container classes by their ``kind`` (a new container registers here)
+KINDS = {cls.kind: cls for cls in (OpenFloor, Box, PeriodicBox)}
+
+
 def container_from_dict(data):
     """Container from :meth:`Container.to_dict` output."""
     if not isinstance(data, dict):
         raise ConfigurationError("container description must be a mapping")
-    kind = data.get("kind")
-    if kind == "open":
-        return OpenFloor()
-    if kind == "box":
-        return Box(data.get("width"), data.get("depth"))
-    if kind == "periodic":
-        return PeriodicBox(data.get("width"), data.get("depth"))
-    raise ConfigurationError(f"unknown container kind {kind!r}")
+    cls = KINDS.get(data.get("kind"))
+    if cls is None:
+        raise ConfigurationError(f"unknown container kind {data.get('kind')!r}")
+    return cls.from_dict(data)

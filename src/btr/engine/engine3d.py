@@ -41,7 +41,8 @@ class Engine3D(PathRecorder):
         self.positions = positions
         self.radii = radii
         self.supports = supports
-        self.kind = container.code
+        self.kind = (codes.PERIODIC if container.periodic else
+                     codes.BOX if container.walls(3) else codes.OPEN)  # until the table lands
         self.width = float(container.width) if container.width is not None else 0.0
         self.depth = float(container.depth) if container.depth is not None else 0.0
         self.rmax = float(rmax)

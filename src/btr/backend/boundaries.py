@@ -1,0 +1,56 @@
+"""The container's boundaries as the kernels see them: a table of numbers.
+
+:meth:`btr.containers.Container.kernel_table` writes one row per boundary
+(float64, shape (K, ROW_LENGTH), the floor first); the kernels loop over the
+rows and branch on the row's ``TYPE`` only. The periods travel beside it as
+a (2,) array (x, y; 0 for an axis that is not periodic).
+
+Columns of a row:
+
+* ``TYPE``: the kind of boundary, :data:`PLANE` for now;
+* ``MARKER``: the support marker of :mod:`btr.backend.codes` (exact in
+  float64);
+* ``AXIS``, ``SIDE``, ``OFFSET``: a plane normal to coordinate ``AXIS`` at
+  ``OFFSET``, the inside where ``SIDE * (c[AXIS] - OFFSET) >= 0``;
+* ``SIZE``: reserved for curved boundaries (a circle's or cylinder's radius).
+
+A new kind of boundary is a new ``TYPE`` code here and a branch in the
+helpers below (where a particle of radius R touches it, and the normal).
+"""
+from .jit import jit_inline
+
+# row layout
+TYPE = 0
+MARKER = 1
+AXIS = 2
+SIDE = 3
+OFFSET = 4
+SIZE = 5
+ROW_LENGTH = 6
+
+# boundary kinds
+PLANE = 0
+
+
+@jit_inline
+def plane_of(table, row, radius):
+    """Where a particle of ``radius`` touches the plane of ``row``:
+    ``(axis, coordinate, side)``, the centre's coordinate on ``axis`` and the
+    sign of the plane's normal (into the container)."""
+    side = table[row, SIDE]
+    return int(table[row, AXIS]), table[row, OFFSET] + side * radius, side
+
+
+@jit_inline
+def marker_of(table, row):
+    """The support marker of ``row`` (an int)."""
+    return int(table[row, MARKER])
+
+
+@jit_inline
+def find_marker(table, marker):
+    """The row of the boundary with support ``marker``, or -1."""
+    for row in range(table.shape[0]):
+        if int(table[row, MARKER]) == marker:
+            return row
+    return -1

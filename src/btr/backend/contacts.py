@@ -1,0 +1,135 @@
+"""The contact set of a moving particle, shared by the 2D and 3D kernels.
+
+After every motion a kernel collects the *complete* set of contacts at the
+new position: the buffered candidates within the contact tolerance, then
+the container's boundaries (from the table of :mod:`btr.backend.boundaries`).
+The set lives in caller-owned scratch arrays of :data:`MAX_CONTACTS` rows:
+
+* ``c_ids`` (M,) int64: the particle index, or a boundary's support marker;
+* ``c_n`` (M, 3): the unit normal from the contact to the particle's centre
+  (2D uses x and y, z is 0);
+* ``c_s`` (M,): the contact distance (sum of radii; 0 for a boundary);
+* ``c_slot`` (M,) int64: the candidate's row in the buffer (-1: a boundary).
+
+The candidate buffer ``buf`` (K, 4) holds (x, y, z, radius) of each
+candidate with ``buf_ids`` (K,) its index; 2D keeps z = 0.
+
+All helpers are inlined at the Numba IR level into the kernels' event
+loops (array writes in an out-of-line callee would cost reference counting
+on every event).
+"""
+import math
+
+from . import codes
+from .boundaries import PLANE, SIDE, TYPE, marker_of, plane_of
+from .jit import jit_inline
+from .tolerances import MAX_CONTACTS, MAX_STILL_EVENTS, OVERLAP_GUARD, TOL_CONTACT
+
+
+@jit_inline
+def collect_particles(x, y, z, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c_slot):
+    """The contacts with buffered candidates ``0 .. m-1`` at (x, y, z).
+
+    ``hit`` is the buffer slot of the candidate the motion ended on: it is
+    in contact by construction, even if rounding of the end point put it
+    beyond the tolerance. A candidate buffered twice (two cells sharing a
+    hash key) counts once.
+
+    Returns ``(status, nc, extra)``: :data:`codes.OK` and the number of
+    contacts, or :data:`codes.OVERLAP` with the overlapping particle, or
+    :data:`codes.TOO_MANY_CONTACTS`.
+    """
+    nc = 0
+    for i in range(m):
+        dx = x - buf[i, 0]
+        dy = y - buf[i, 1]
+        dz = z - buf[i, 2]
+        s = radius + buf[i, 3]
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 > (s * (1.0 + TOL_CONTACT)) ** 2 and i != hit:
+            continue
+        other = buf_ids[i]
+        duplicate = False
+        for j in range(nc):
+            if c_ids[j] == other:
+                duplicate = True
+        if duplicate:
+            continue
+        dist = math.sqrt(d2)
+        if dist - s < -OVERLAP_GUARD * s:
+            return codes.OVERLAP, nc, other
+        if nc == MAX_CONTACTS:
+            return codes.TOO_MANY_CONTACTS, nc, nc
+        inv = 1.0 / dist
+        c_slot[nc] = i
+        c_ids[nc] = other
+        c_s[nc] = s
+        c_n[nc, 0] = dx * inv
+        c_n[nc, 1] = dy * inv
+        c_n[nc, 2] = dz * inv
+        nc += 1
+    return codes.OK, nc, 0
+
+
+@jit_inline
+def collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot, nc):
+    """Append the boundaries of ``table`` that the particle at (x, y, z)
+    touches (each independently: a particle can touch the floor and a wall,
+    or both walls of a box exactly 2R wide), in the table's order.
+
+    Returns ``(status, nc)``.
+    """
+    tol = TOL_CONTACT * radius
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) != PLANE:
+            continue
+        axis, coordinate, side = plane_of(table, row, radius)
+        position = x if axis == 0 else (y if axis == 1 else z)
+        if (position - coordinate) * side > tol:
+            continue
+        if nc == MAX_CONTACTS:
+            return codes.TOO_MANY_CONTACTS, nc
+        c_ids[nc] = marker_of(table, row)
+        c_s[nc] = 0.0
+        c_n[nc, 0] = 0.0
+        c_n[nc, 1] = 0.0
+        c_n[nc, 2] = 0.0
+        c_n[nc, axis] = table[row, SIDE]
+        c_slot[nc] = -1
+        nc += 1
+    return codes.OK, nc
+
+
+@jit_inline
+def sort_contacts(c_ids, c_n, c_s, c_slot, nc):
+    """Sort the contact set by id (insertion sort, a handful of entries):
+    every choice of a decision is then independent of the scan order."""
+    for i in range(1, nc):
+        j = i
+        while j > 0 and c_ids[j - 1] > c_ids[j]:
+            c_ids[j - 1], c_ids[j] = c_ids[j], c_ids[j - 1]
+            c_slot[j - 1], c_slot[j] = c_slot[j], c_slot[j - 1]
+            c_s[j - 1], c_s[j] = c_s[j], c_s[j - 1]
+            for axis in range(3):
+                c_n[j - 1, axis], c_n[j, axis] = c_n[j, axis], c_n[j - 1, axis]
+            j -= 1
+
+
+@jit_inline
+def in_contact_set(c_ids, nc, other):
+    """True if ``other`` is in the contact set (the contact being left)."""
+    for j in range(nc):
+        if c_ids[j] == other:
+            return True
+    return False
+
+
+@jit_inline
+def count_still(still, moved, stable):
+    """The stall counter after an event: a motion of length zero is
+    legitimate now and then (a tie, a contact reached at the start); many in
+    a row mean no progress. Returns ``(still, stuck)``."""
+    if moved:
+        return 0, False
+    still += 1
+    return still, still > MAX_STILL_EVENTS and not stable
