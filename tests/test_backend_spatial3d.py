@@ -93,23 +93,25 @@ def test_spatial3d_deposit_does_not_depend_on_the_grid(case):
         supports = np.full((total, 3), codes.NONE, dtype=np.int64)
         supports[:first] = old.supports
         engine = Engine3D(container, positions, radii, supports, first, rmax, np.uint64(5))
+        grid = engine.grid
+        cell, ncx, ncy, head, top = grid.cell, grid.ncx, grid.ncy, grid.head, grid.top
         if side is not None:
-            engine.cell[:] = side
-            if engine.ncx:
-                engine.ncx = int(container.width // side)
-                engine.ncy = int(container.depth // side)
-                engine.cell[0] = container.width / engine.ncx
-                engine.cell[1] = container.depth / engine.ncy
+            cell[:] = side
+            if ncx:
+                ncx = int(container.width // side)
+                ncy = int(container.depth // side)
+                cell[0] = container.width / ncx
+                cell[1] = container.depth / ncy
         if table is not None:
-            engine.head = np.full(table, -1, dtype=np.int32)
-            engine.top = np.full(table, -1, dtype=np.int32)
+            head = np.full(table, -1, dtype=np.int32)
+            top = np.full(table, -1, dtype=np.int32)
         if buffer is not None:
             engine.buffer_capacity = buffer
-        engine.head[:] = -1
-        engine.top[:] = -1
+        head[:] = -1
+        top[:] = -1
+        engine.grid = grid._replace(head=head, top=top, cell=cell, ncx=ncx, ncy=ncy)
         for k in (range(first) if order is None else order):
-            grid_insert(k, positions, engine.head, engine.links, engine.top,
-                        engine.cell, engine.ncx, engine.ncy)
+            grid_insert(k, positions, head, grid.links, top, cell, ncx, ncy)
         engine.run(insert_xy, first, total, 10_000)
         return positions, supports, engine
 

@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from . import codes
+from .boundaries import PLANE, TYPE, plane_of
 from .jit import jit
 from .scalar import larger, smaller
 
@@ -220,8 +220,31 @@ def _axis_cells(centre_cell, n, periodic, out):
 
 
 @jit
-def _gather_caps(i, positions, radii, probe, order, cell_start, shape, lo, size, periodic,
-                 walls, width, depth, tol, caps, cells):
+def _boundary_caps(table, xi, yi, zi, rho, probe, tol, caps):
+    """The caps that the boundaries of ``table`` (the floor first) cut from
+    the probe sphere of radius ``rho`` around (xi, yi, zi): a probe centre
+    stays ``probe`` inside every plane. Returns their number, or -1 when one
+    is the whole sphere."""
+    count = 0
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) != PLANE or count < 0:
+            continue
+        axis, offset, side = plane_of(table, row, 0.0)
+        position = xi if axis == 0 else (yi if axis == 1 else zi)
+        # the distance the probe's centre may still go towards the plane
+        if side > 0.0:
+            distance = (position - offset) - probe
+        else:
+            distance = (offset - probe) - position
+        # the cap's normal points out of the container
+        count = _add_cap(caps, count, -side if axis == 0 else 0.0, -side if axis == 1 else 0.0,
+                         -side if axis == 2 else 0.0, distance / rho + tol)
+    return count
+
+
+@jit
+def _gather_caps(i, positions, radii, probe, order, cell_start, shape, lo, size, table,
+                 period_x, period_y, tol, caps, cells):
     """The caps of sphere ``i``'s probe sphere, written to ``caps``; returns
     their number, -1 when one of them is the whole sphere, -2 when ``caps``
     is too small."""
@@ -229,19 +252,15 @@ def _gather_caps(i, positions, radii, probe, order, cell_start, shape, lo, size,
     yi = positions[i, 1]
     zi = positions[i, 2]
     rho = radii[i] + probe
-    # the floor (a probe centre stays at height >= probe), then the walls
-    count = _add_cap(caps, 0, 0.0, 0.0, -1.0, (zi - probe) / rho + tol)
-    if walls:
-        for nx, ny, distance in ((-1.0, 0.0, xi - probe), (1.0, 0.0, width - probe - xi),
-                                 (0.0, -1.0, yi - probe), (0.0, 1.0, depth - probe - yi)):
-            if count >= 0:
-                count = _add_cap(caps, count, nx, ny, 0.0, distance / rho + tol)
+    count = _boundary_caps(table, xi, yi, zi, rho, probe, tol, caps)
     if count < 0:
         return -1
-    n_x = _axis_cells(_cell_of(xi, lo[0], size[0], shape[0], periodic), shape[0], periodic,
-                      cells[0])
-    n_y = _axis_cells(_cell_of(yi, lo[1], size[1], shape[1], periodic), shape[1], periodic,
-                      cells[1])
+    periodic_x = period_x > 0.0
+    periodic_y = period_y > 0.0
+    n_x = _axis_cells(_cell_of(xi, lo[0], size[0], shape[0], periodic_x), shape[0],
+                      periodic_x, cells[0])
+    n_y = _axis_cells(_cell_of(yi, lo[1], size[1], shape[1], periodic_y), shape[1],
+                      periodic_y, cells[1])
     n_z = _axis_cells(_cell_of(zi, lo[2], size[2], shape[2], False), shape[2], False,
                       cells[2])
     capacity = caps.shape[0]
@@ -256,9 +275,10 @@ def _gather_caps(i, positions, radii, probe, order, cell_start, shape, lo, size,
                     dx = positions[j, 0] - xi
                     dy = positions[j, 1] - yi
                     dz = positions[j, 2] - zi
-                    if periodic:
-                        dx -= width * math.floor(dx / width + 0.5)
-                        dy -= depth * math.floor(dy / depth + 0.5)
+                    if periodic_x:
+                        dx -= period_x * math.floor(dx / period_x + 0.5)
+                    if periodic_y:
+                        dy -= period_y * math.floor(dy / period_y + 0.5)
                     rho_j = radii[j] + probe
                     d2 = dx * dx + dy * dy + dz * dz
                     if d2 >= (rho + rho_j) * (rho + rho_j):
@@ -278,19 +298,19 @@ def _gather_caps(i, positions, radii, probe, order, cell_start, shape, lo, size,
 
 
 @jit
-def exposed_spheres(positions, radii, probe, order, cell_start, shape, lo, size, kind,
-                    width, depth, tol, out, witness, caps, arcs):
+def exposed_spheres(positions, radii, probe, order, cell_start, shape, lo, size, table,
+                    period_x, period_y, tol, out, witness, caps, arcs):
     """Set ``out[i]`` (bool, (N,)) to whether sphere ``i`` can still be touched
     by a sphere of radius ``probe``.
 
     Args:
-        positions: (N, 3) centres (a periodic box: x, y in [0, width) x [0, depth)).
+        positions: (N, 3) centres (periodic axes folded into [0, period)).
         radii: (N,) radii.
         probe: radius of the probe sphere (> 0).
         order, cell_start: the cell list (see the module docstring).
         shape: (3,) int64 cells per axis; lo, size: (3,) lower corner and cell sides.
-        kind: container code (:mod:`btr.backend.codes`): walls at x = 0, width
-            and y = 0, depth for a box; periodic x and y for a periodic box.
+        table: the container's boundaries (:mod:`btr.backend.boundaries`).
+        period_x, period_y: the periods of x and y (0: not periodic).
         tol: relative shrink of every cap (of ``h``, a cosine).
         out: (N,) bool output.
         witness: (N, 3) or (0, 3): a usable probe centre of each exposed sphere.
@@ -301,12 +321,10 @@ def exposed_spheres(positions, radii, probe, order, cell_start, shape, lo, size,
         0, or ``-(i + 1)`` when sphere ``i`` has more than K caps (the caller
         enlarges the scratch and calls again).
     """
-    periodic = kind == codes.PERIODIC
-    walls = kind == codes.BOX
     cells = np.empty((3, 3), dtype=np.int64)
     for i in range(positions.shape[0]):
         count = _gather_caps(i, positions, radii, probe, order, cell_start, shape, lo, size,
-                             periodic, walls, width, depth, tol, caps, cells)
+                             table, period_x, period_y, tol, caps, cells)
         if count == -2:
             return -(i + 1)
         out[i] = count >= 0 and _usable_point(caps, count, arcs, witness, i, positions[i],

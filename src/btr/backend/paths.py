@@ -1,6 +1,13 @@
 """Appending to the recorded paths, for both kernels (see
 :mod:`btr.engine.paths` for the arrays)."""
+from collections import namedtuple
+
 from .jit import jit
+
+#: the recorded paths as the kernels get them: points ``xyz`` (K, d),
+#: ``info`` (K, d + 1) int64 and ``count`` (3,) int64 (see
+#: :mod:`btr.engine.paths`); recording is on when ``xyz`` has rows
+PathBuffer = namedtuple("PathBuffer", "xyz info count")
 
 
 @jit

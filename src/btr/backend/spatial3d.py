@@ -28,11 +28,17 @@ Periodic axes (``ncx > 0`` or ``ncy > 0`` cells per period) fold the cell
 index; positions are stored in [0, period).
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .jit import jit, jit_inline
 from .scalar import box_gap, larger, smaller
+
+#: the grid as the kernels get it: ``head`` (T,) int32 hash table, ``links``
+#: (N, 2) int32, ``top`` (T,) int32 column levels, ``cell`` (3,) cell sides,
+#: ``ncx, ncy`` cells per period (0: the axis is not periodic)
+Grid = namedtuple("Grid", "head links top cell ncx ncy")
 
 _MIX_X = 73856093
 _MIX_Y = 19349663

@@ -8,7 +8,8 @@ change the result.
 import numpy as np
 
 from ..backend import codes, deposit3d
-from ..backend.spatial3d import grid_build
+from ..backend.paths import PathBuffer
+from ..backend.spatial3d import Grid, grid_build
 from .paths import PathRecorder
 from .status import raise_for_status
 
@@ -41,31 +42,33 @@ class Engine3D(PathRecorder):
         self.positions = positions
         self.radii = radii
         self.supports = supports
-        self.kind = (codes.PERIODIC if container.periodic else
-                     codes.BOX if container.walls(3) else codes.OPEN)  # until the table lands
-        self.width = float(container.width) if container.width is not None else 0.0
-        self.depth = float(container.depth) if container.depth is not None else 0.0
+        periods = container.kernel_periods(3)
+        self.bounds = deposit3d.Bounds(container.kernel_table(3), float(periods[0]),
+                                       float(periods[1]))
         self.rmax = float(rmax)
         self.seed = np.uint64(seed)
         side = CELL_IN_RMAX * self.rmax
-        self.cell = np.full(3, side)
-        self.ncx = self.ncy = 0
-        if self.kind == codes.PERIODIC:
-            self.ncx = max(1, int(self.width // side))
-            self.ncy = max(1, int(self.depth // side))
-            self.cell[0] = self.width / self.ncx
-            self.cell[1] = self.depth / self.ncy
+        cell = np.full(3, side)
+        # a periodic axis has a whole number of cells per period
+        cells_per_period = [0, 0]
+        for axis, period in enumerate(periods):
+            if period > 0:
+                cells_per_period[axis] = max(1, int(period // side))
+                cell[axis] = period / cells_per_period[axis]
         total = radii.shape[0]
-        self.head = np.full(_table_size(total), -1, dtype=np.int32)
-        self.top = np.full(_table_size(total), -1, dtype=np.int32)
-        self.links = np.full((total, 2), -1, dtype=np.int32)
+        self.grid = Grid(np.full(_table_size(total), -1, dtype=np.int32),
+                         np.full((total, 2), -1, dtype=np.int32),
+                         np.full(_table_size(total), -1, dtype=np.int32), cell,
+                         cells_per_period[0], cells_per_period[1])
         self.counters = np.zeros(3, dtype=np.int64)
-        self.xyzr = np.empty((total, 4))
-        self.xyzr[:n_fixed, :3] = positions[:n_fixed]
-        self.xyzr[:n_fixed, 3] = radii[:n_fixed]
+        xyzr = np.empty((total, 4))
+        xyzr[:n_fixed, :3] = positions[:n_fixed]
+        xyzr[:n_fixed, 3] = radii[:n_fixed]
+        self.spheres = deposit3d.Spheres(positions, radii, supports, xyzr)
         self.buffer_capacity = _INITIAL_BUFFER
-        grid_build(self.positions, n_fixed, self.head, self.links, self.top, self.cell,
-                   self.ncx, self.ncy)
+        grid = self.grid
+        grid_build(self.positions, n_fixed, grid.head, grid.links, grid.top, grid.cell,
+                   grid.ncx, grid.ncy)
         self.n_fixed = n_fixed
         self.record_paths(0)
 
@@ -75,11 +78,9 @@ class Engine3D(PathRecorder):
         scratch = deposit3d.scratch_arrays(self.buffer_capacity)
         while self.n_fixed < stop:
             status, particle, extra = deposit3d.deposit(
-                self.positions, self.radii, self.supports, self.xyzr, insert_xy, first_new,
-                self.n_fixed, stop, self.head, self.links, self.top, self.cell,
-                self.ncx, self.ncy, self.kind, self.width, self.depth, self.rmax,
-                self.seed, max_events, self.counters, *scratch,
-                self.path_xyz, self.path_info, self.path_count)
+                self.spheres, self.grid, self.bounds, insert_xy, first_new, self.n_fixed, stop,
+                self.rmax, self.seed, max_events, self.counters, scratch,
+                PathBuffer(self.path_xyz, self.path_info, self.path_count))
             self.n_fixed = particle
             if status == codes.OK:
                 return

@@ -8,9 +8,8 @@ the packing is asked for, by the exact coverage test of
 import numpy as np
 
 from .._checks import positive_finite
-from ..backend import codes
 from ..backend.coverage3d import exposed_spheres
-from ..containers import Box, PeriodicBox
+from ..containers import fold
 from ..errors import ConfigurationError
 
 #: relative shrink of the caps: a probe that just fits counts as touching
@@ -58,24 +57,19 @@ def touchable(positions, radii, container, probe, witness=False):
     if n == 0:
         return (flags, points) if witness else flags
     side = 2.0 * (float(radii.max()) + probe)
-    kind = codes.OPEN
-    width = depth = 0.0
-    if isinstance(container, Box):
-        kind = codes.BOX
-        width, depth = float(container.width), float(container.depth)
-    elif isinstance(container, PeriodicBox):
-        kind = codes.PERIODIC
-        width, depth = float(container.width), float(container.depth)
+    table = container.kernel_table(3)
+    periods = container.kernel_periods(3)
+    if container.periodic:
         positions = np.array(positions)
-        for axis, period in ((0, width), (1, depth)):
-            wrapped = np.mod(positions[:, axis], period)
-            wrapped[wrapped >= period] = 0.0  # np.mod of a tiny negative value
-            positions[:, axis] = wrapped
+        for axis, period in enumerate(periods[:2]):
+            if period > 0:
+                positions[:, axis] = fold(positions[:, axis], period)
     lo = positions.min(axis=0)
     extent = positions.max(axis=0) - lo
-    if kind == codes.PERIODIC:
-        lo[:2] = 0.0
-        extent[:2] = (width, depth)
+    for axis, period in enumerate(periods[:2]):
+        if period > 0:
+            lo[axis] = 0.0
+            extent[axis] = period
     # wider cells (still correct) when the particles are spread thinly
     while True:
         shape = np.maximum(1, np.floor(extent / side).astype(np.int64))
@@ -96,7 +90,8 @@ def touchable(positions, radii, container, probe, witness=False):
         caps = np.empty((capacity, 4))
         arcs = np.empty((capacity, 2))
         status = exposed_spheres(positions, radii, probe, order, cell_start, shape, lo, size,
-                                 kind, width, depth, CAP_TOLERANCE, flags, points, caps, arcs)
+                                 table, float(periods[0]), float(periods[1]), CAP_TOLERANCE,
+                                 flags, points, caps, arcs)
         if status == 0:
             break
         capacity *= 2
