@@ -1,13 +1,18 @@
 """Analyses of packings, one class per analysis (freud style): configure in
 the constructor, ``compute(packing)`` returns ``self``, results are read-only
-properties, ``plot(ax=None)`` draws the result."""
+properties (reading one before ``compute`` raises :class:`NotComputedError`),
+``plot(ax=None)`` draws the result. :func:`info` is the summary of
+``btr info``, :func:`analyze` the report of ``btr analyze``."""
+from ._base import Analysis, NotComputedError
 from .contacts import Contacts
 from .heap_shape import HeapShape
 from .packing_fraction import PackingFraction
-from .report import bulk_summary
+from .report import BULK_MARGIN_DIAMETERS, analyze, bulk_summary, plot_report
 from .segregation import Segregation, stripe_analysis
+from .summary import info
 from .surface import SurfaceHeight
 from .windows import bulk_window
 
-__all__ = ["Contacts", "HeapShape", "PackingFraction", "Segregation", "SurfaceHeight",
-           "bulk_summary", "bulk_window", "stripe_analysis"]
+__all__ = ["Analysis", "BULK_MARGIN_DIAMETERS", "Contacts", "HeapShape", "NotComputedError",
+           "PackingFraction", "Segregation", "SurfaceHeight", "analyze", "bulk_summary",
+           "bulk_window", "info", "plot_report", "stripe_analysis"]

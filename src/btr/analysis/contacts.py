@@ -1,14 +1,14 @@
 """Contact network: from geometry, and from the supports the engine recorded."""
 import numpy as np
 
-from ..backend import codes
-from ..containers import Box
 from ..neighbors import contact_pairs
+from ._base import Analysis, result
 from .windows import bulk_window
 
 
 def boundary_contacts(packing, tol=1e-7):
-    """Contacts of particles with the floor and the walls of a box.
+    """Contacts of particles with the boundaries of the container (the floor,
+    walls).
 
     A particle touches a boundary when its gap to the boundary's plane is at
     most ``tol`` times its radius.
@@ -17,34 +17,28 @@ def boundary_contacts(packing, tol=1e-7):
         ``(particle, marker, gap, normal)``: ``(M,)`` particle indices,
         ``(M,)`` support markers of :mod:`btr.backend.codes` (floor, walls),
         ``(M,)`` centre-to-plane distances and ``(M, d)`` unit vectors from
-        the centre towards the plane, in the order floor, x walls, y walls.
+        the centre towards the plane, in the order of
+        ``container.boundaries(dim)`` (the floor first).
     """
     positions = packing.positions
     radii = packing.radii
     dim = packing.dim
-    container = packing.container.for_dim(dim)
-    planes = [(dim - 1, 0.0, -1.0, codes.FLOOR)]  # (axis, coordinate, direction, marker)
-    if isinstance(container, Box):
-        planes += [(0, 0.0, -1.0, codes.WALL_X_LOW),
-                   (0, float(container.width), 1.0, codes.WALL_X_HIGH)]
-        if dim == 3:
-            planes += [(1, 0.0, -1.0, codes.WALL_Y_LOW),
-                       (1, float(container.depth), 1.0, codes.WALL_Y_HIGH)]
     found = []
-    for axis, coordinate, direction, marker in planes:
-        gap = np.abs(positions[:, axis] - coordinate)
+    for plane in packing.container.for_dim(dim).boundaries(dim):
+        gap = np.abs(positions[:, plane.axis] - plane.offset)
         touching = np.flatnonzero(np.abs(gap - radii) <= tol * radii)
+        # from the centre towards the plane: against the normal into the container
         normal = np.zeros((touching.size, dim))
-        normal[:, axis] = direction
-        found.append((touching, np.full(touching.size, marker), gap[touching], normal))
+        normal[:, plane.axis] = -plane.side
+        found.append((touching, np.full(touching.size, plane.marker), gap[touching], normal))
     return tuple(np.concatenate(parts) for parts in zip(*found))
 
 
-class Contacts:
+class Contacts(Analysis):
     """Contacts per particle (disks in 2D, spheres in 3D).
 
-    Boundary contacts are the floor and the walls of a box (x walls; in 3D
-    also the y walls).
+    Boundary contacts are those with the container's boundaries (the floor
+    and any walls, :meth:`~btr.containers.Container.boundaries`).
 
     Args:
         tol: relative gap tolerance for a geometric contact.
@@ -53,13 +47,14 @@ class Contacts:
             whose centre lies in the window.
     """
 
+    _config = ("tol", "window")
+
     def __init__(self, tol=1e-7, window=None):
         self.tol = tol
         self.window = window
-        self._counts = None
 
-    def compute(self, packing):
-        """Count contacts (particles, floor, walls); returns self."""
+    def _compute(self, packing):
+        """Count contacts (particles, floor, walls)."""
         positions = packing.positions
         radii = packing.radii
         n = packing.n
@@ -83,49 +78,49 @@ class Contacts:
             for axis in range(packing.dim):
                 lo, hi = window[2 * axis], window[2 * axis + 1]
                 self._bulk &= (positions[:, axis] >= lo) & (positions[:, axis] <= hi)
-        return self
 
-    @property
+    @result
     def pairs(self):
         """Geometric contact pairs ``(M, 2)``."""
         return self._pairs
 
-    @property
+    @result
     def counts(self):
         """Particle-particle contacts of each particle ``(N,)``."""
         return self._counts
 
-    @property
+    @result
     def counts_with_boundaries(self):
         """Contacts including the floor and walls ``(N,)``."""
         return self._with_boundaries
 
-    @property
+    @result
     def mean(self):
         """Mean particle-particle contacts over all particles."""
         return float(self._counts.mean()) if self._counts.size else float("nan")
 
-    @property
+    @result
     def mean_bulk(self):
         """Mean contacts of the particles centred in the bulk window (NaN if none)."""
         if not self._bulk.any():
             return float("nan")
         return float(self._with_boundaries[self._bulk].mean())
 
-    @property
+    @result
     def mean_support_links_bulk(self):
         """Mean degree in the recorded support network, bulk particles."""
         if not self._bulk.any():
             return float("nan")
         return float(self._support_degree[self._bulk].mean())
 
-    @property
+    @result
     def distribution(self):
         """Fraction of particles with k contacts, k = 0, 1, ... ``(K,)``."""
         return np.bincount(self._with_boundaries) / max(1, self._with_boundaries.size)
 
     def plot(self, ax=None):
         """Bar chart of the coordination distribution; returns the Axes."""
+        self._require("plot")
         if ax is None:
             from matplotlib.figure import Figure
 

@@ -4,10 +4,11 @@ import math
 import numpy as np
 
 from ..errors import ConfigurationError
+from ._base import Analysis, result
 from .surface import SurfaceHeight
 
 
-class HeapShape:
+class HeapShape(Analysis):
     """Angle of repose from the flanks of the surface profile.
 
     2D: the profile h(x) is the paper's strip method (:class:`SurfaceHeight`).
@@ -33,6 +34,8 @@ class HeapShape:
             e.g. ``(0, 0)`` for a point source at the origin.
     """
 
+    _config = ("low", "high", "strip_width", "axis")
+
     def __init__(self, low=0.2, high=0.8, strip_width=None, axis=None):
         if not 0.0 <= low < high <= 1.0:
             raise ConfigurationError(f"need 0 <= low < high <= 1, got {low}, {high}")
@@ -40,10 +43,9 @@ class HeapShape:
         self.high = high
         self.strip_width = strip_width
         self.axis = axis
-        self._result = None
 
-    def compute(self, packing):
-        """Fit both flanks (3D: the azimuthally averaged flank); returns self."""
+    def _compute(self, packing):
+        """Fit both flanks (3D: the azimuthally averaged flank)."""
         if packing.dim == 3:
             return self._compute_3d(packing)
         profile = SurfaceHeight(self.strip_width).compute(packing)
@@ -124,27 +126,27 @@ class HeapShape:
         self._dim = 3
         return self
 
-    @property
+    @result
     def height(self):
         """Height of the heap: top of the highest strip."""
         return self._result["height"]
 
-    @property
+    @result
     def base_radius(self):
         """Half the width of the heap's footprint on the floor."""
         return self._result["base_radius"]
 
-    @property
+    @result
     def angle_left_deg(self):
         """Angle of repose of the left flank (degrees)."""
         return self._result["angle_left_deg"]
 
-    @property
+    @result
     def angle_right_deg(self):
         """Angle of repose of the right flank (degrees)."""
         return self._result["angle_right_deg"]
 
-    @property
+    @result
     def angle_deg(self):
         """Mean of the two flank angles (degrees); 3D: the angle of the
         azimuthally averaged flank."""
@@ -152,19 +154,19 @@ class HeapShape:
             return self._result["angle_deg"]
         return 0.5 * (self.angle_left_deg + self.angle_right_deg)
 
-    @property
+    @result
     def apex_x(self):
         """Abscissa of the highest strip (3D: x of the heap axis)."""
         return self._result["apex_x"]
 
-    @property
+    @result
     def heap_axis(self):
         """3D: ``(x, y)`` of the heap axis used; None in 2D."""
         if self._dim != 3:
             return None
         return (self._result["apex_x"], self._result["apex_y"])
 
-    @property
+    @result
     def profile(self):
         """2D: (strip centres x, heights h(x)); 3D: (ring mid-radii r, mean
         column height h(r))."""
@@ -172,6 +174,7 @@ class HeapShape:
 
     def plot(self, ax=None):
         """Draw the profile with the fitted flanks; returns the Axes."""
+        self._require("plot")
         if ax is None:
             from matplotlib.figure import Figure
 

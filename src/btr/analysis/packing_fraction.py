@@ -1,60 +1,70 @@
 """Area fraction of disks (2D) or volume fraction of spheres (3D) in a
 window and along the height."""
+import itertools
+
 import numpy as np
 
+from ._base import Analysis, result
 from .geometry import disk_rectangle_area, sphere_box_volume, sphere_slab_volume
 from .windows import bulk_window
 
 
 def _with_periodic_images(packing):
+    """The particles and their periodic images (edges and, in 3D, corners)
+    that reach into the cell of every periodic horizontal axis.
+
+    Returns:
+        ``(positions (M, d), radii (M,))``, the particles themselves first;
+        the packing's own arrays when no axis is periodic.
+    """
     positions = np.asarray(packing.positions, dtype=float)
     radii = np.asarray(packing.radii, dtype=float)
-    if packing.container.kind != "periodic":
+    periods = packing.container.for_dim(packing.dim).periods(packing.dim)
+    if not np.any(periods > 0):
         return positions, radii
-    if packing.dim == 3:
-        return _with_periodic_images_3d(packing, positions, radii)
-    width = float(packing.container.width)
-    near_low = positions[:, 0] < radii
-    near_high = positions[:, 0] > width - radii
-    low = positions[near_low] + [width, 0.0]
-    high = positions[near_high] - [width, 0.0]
-    return (np.concatenate([positions, low, high]),
-            np.concatenate([radii, radii[near_low], radii[near_high]]))
-
-
-def _with_periodic_images_3d(packing, positions, radii):
-    """The spheres and their images in x and y (edges and corners) that
-    reach into the cell [0, width) x [0, depth)."""
-    container = packing.container.for_dim(3)
-    periods = (float(container.width), float(container.depth))
-    shifts = []  # per axis: which of -1, 0, +1 periods each sphere needs
+    everyone = np.ones(radii.size, dtype=bool)
+    # per horizontal axis: which particles need a copy shifted by 0, +1, -1 periods
+    shifts = []
     for axis, period in enumerate(periods):
         coordinate = positions[:, axis]
-        shifts.append({0: np.ones(radii.size, dtype=bool),
-                       1: coordinate < radii,              # copy at + period
-                       -1: coordinate > period - radii})   # copy at - period
+        if period > 0:
+            shifts.append({0: everyone, 1: coordinate < radii, -1: coordinate > period - radii})
+        else:
+            shifts.append({0: everyone})
     out_positions, out_radii = [], []
-    for sx, mask_x in shifts[0].items():
-        for sy, mask_y in shifts[1].items():
-            mask = mask_x & mask_y
-            image = positions[mask].copy()
-            image[:, 0] += sx * periods[0]
-            image[:, 1] += sy * periods[1]
-            out_positions.append(image)
-            out_radii.append(radii[mask])
+    for combination in itertools.product(*(axis_shifts.items() for axis_shifts in shifts)):
+        mask = everyone.copy()
+        for _, axis_mask in combination:
+            mask &= axis_mask
+        image = positions[mask].copy()
+        for axis, (shift, _) in enumerate(combination):
+            if shift:
+                image[:, axis] += shift * periods[axis]
+        out_positions.append(image)
+        out_radii.append(radii[mask])
     return np.concatenate(out_positions), np.concatenate(out_radii)
 
 
+def _lateral_cell(container, dim):
+    """``(x0, x1)`` (3D: ``(x0, x1, y0, y1)``) of the container's horizontal
+    extent, or None for an unbounded container."""
+    extent = container.for_dim(dim).lateral_extent(dim)
+    if extent is None:
+        return None
+    return tuple(float(bound) for axis_range in extent for bound in axis_range)
+
+
 def _full_periodic_section(packing, lateral):
-    """True when ``lateral`` = (x0, x1, y0, y1) is the whole periodic cell."""
-    if packing.container.kind != "periodic":
-        return False
+    """True when ``lateral`` = (x0, x1, y0, y1) is the whole cell of a
+    container periodic in both horizontal axes."""
     container = packing.container.for_dim(3)
-    cell = (0.0, float(container.width), 0.0, float(container.depth))
+    if not np.all(container.periods(3) > 0):
+        return False
+    cell = _lateral_cell(container, 3)
     return all(abs(a - b) <= 1e-12 * max(1.0, abs(b)) for a, b in zip(lateral, cell))
 
 
-class PackingFraction:
+class PackingFraction(Analysis):
     """Fraction of a window covered by the particles: the area fraction of
     disks in 2D (exact disk-rectangle areas), the volume fraction of spheres
     in 3D; periodic images included.
@@ -73,15 +83,15 @@ class PackingFraction:
             (default: one largest diameter).
     """
 
+    _config = ("window", "slab")
+
     def __init__(self, window=None, slab=None):
         self.window = window
         self.slab = slab
-        self._fraction = None
-        self._profile = None
 
-    def compute(self, packing):
+    def _compute(self, packing):
         """Fraction in the window and the profile over the window's width
-        (3D: its cross-section); returns self."""
+        (3D: its cross-section)."""
         self._used_dim = packing.dim
         if packing.dim == 3:
             return self._compute_3d(packing)
@@ -97,10 +107,11 @@ class PackingFraction:
         slab = self.slab or 2.0 * float(packing.radii.max())
         top = float((packing.positions[:, -1] + packing.radii).max())
         edges = np.arange(0.0, top + slab, slab)
+        cell = _lateral_cell(packing.container, 2)
         if window is not None:
             x0, x1 = window[0], window[1]
-        elif packing.container.width is not None:
-            x0, x1 = 0.0, float(packing.container.width)
+        elif cell is not None:
+            x0, x1 = cell
         else:
             x0 = float((packing.positions[:, 0] - packing.radii).min())
             x1 = float((packing.positions[:, 0] + packing.radii).max())
@@ -121,11 +132,11 @@ class PackingFraction:
     def _compute_3d(self, packing):
         window = self.window if self.window is not None else bulk_window(packing)
         self._used_window = window
-        container = packing.container.for_dim(3)
+        cell = _lateral_cell(packing.container, 3)
         if window is not None:
             lateral = tuple(float(v) for v in window[:4])
-        elif container.width is not None:
-            lateral = (0.0, float(container.width), 0.0, float(container.depth))
+        elif cell is not None:
+            lateral = cell
         else:
             lo = packing.positions[:, :2] - packing.radii[:, None]
             hi = packing.positions[:, :2] + packing.radii[:, None]
@@ -164,25 +175,26 @@ class PackingFraction:
         self._profile = (0.5 * (edges[:-1] + edges[1:]), profile)
         return self
 
-    @property
+    @result
     def fraction(self):
         """Area (2D) or volume (3D) fraction in the window (NaN when there is
         no bulk window)."""
         return self._fraction
 
-    @property
+    @result
     def used_window(self):
         """The window actually used (``(x0, x1, y0, y1)``, 3D ``(x0, x1, y0,
         y1, z0, z1)``) or None."""
         return self._used_window
 
-    @property
+    @result
     def profile(self):
         """(slab centre heights, fraction per slab)."""
         return self._profile
 
     def plot(self, ax=None):
         """Draw the height profile; returns the Axes."""
+        self._require("plot")
         if ax is None:
             from matplotlib.figure import Figure
 

@@ -103,6 +103,7 @@ def analyze(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
     floor's layering puts the sizes at different heights, a horizontal band
     that would count as stripes).
     """
+    # the kind only names the container in the output
     out = {"n": packing.n, "dim": packing.dim, "container": packing.container.kind}
     if packing.n == 0:
         return out
@@ -115,7 +116,7 @@ def analyze(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
     out["mean_height"] = SurfaceHeight().compute(packing).mean_height
     rmax = float(packing.radii.max())
     shape = None
-    if packing.container.kind == "open":
+    if not packing.container.bounded:  # a heap on an unbounded floor
         shape = HeapShape().compute(packing)
         out["height"] = shape.height
         out["base_radius"] = shape.base_radius
@@ -174,7 +175,7 @@ def plot_report(packing, path):
     figure = Figure(figsize=(11, 8))
     FigureCanvasAgg(figure)
     axes = figure.subplots(2, 2)
-    if packing.container.kind == "open":
+    if not packing.container.bounded:
         HeapShape().compute(packing).plot(axes[0, 0])
     else:
         SurfaceHeight().compute(packing).plot(axes[0, 0])

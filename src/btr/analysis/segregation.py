@@ -6,6 +6,7 @@ import numpy as np
 
 from .._checks import positive_finite
 from ..errors import ConfigurationError
+from ._base import Analysis, result
 
 
 #: half opening of the wedges of wave vectors compared by the anisotropy (degrees)
@@ -102,7 +103,7 @@ def stripe_analysis(field, cell, longest=None):
             "anisotropy": float(wedges[normal] / across) if across > 0 else nan}
 
 
-class Segregation:
+class Segregation(Analysis):
     """Local fraction of small particles: a map, radial and flank profiles,
     and the stripes of stratification.
 
@@ -114,6 +115,9 @@ class Segregation:
     the fraction against ``|x - x_c|`` (``x_c`` the median x of the
     particles) and the flank profile the fraction within ``layer`` below the
     surface h(x) against ``|x - apex|``.
+
+    "Open floor" below means any container that is not bounded
+    (:attr:`~btr.containers.Container.bounded` False), "box" one that is.
 
     3D (spheres, vertical axis z): the map lies in the vertical x-z plane.
     On an open floor it is the vertical section through the heap axis: the
@@ -147,6 +151,8 @@ class Segregation:
             diameters); ignored otherwise.
     """
 
+    _config = ("cell", "threshold", "region", "layer", "shuffles", "axis", "slab")
+
     def __init__(self, cell=None, threshold=None, region=None, layer=None, shuffles=5,
                  axis=None, slab=None):
         self.cell = cell
@@ -156,12 +162,9 @@ class Segregation:
         self.shuffles = shuffles
         self.axis = None if axis is None else (float(axis[0]), float(axis[1]))
         self.slab = None if slab is None else positive_finite(slab, "slab thickness")
-        self._heap_axis = None
-        self._used_slab = None
-        self._dim = None
 
-    def compute(self, packing):
-        """Compute the map, the profiles and the stripe analysis; returns self."""
+    def _compute(self, packing):
+        """Compute the map, the profiles and the stripe analysis."""
         if packing.dim == 3:
             return self._compute_3d(packing)
         if packing.dim != 2:
@@ -182,7 +185,8 @@ class Segregation:
         self._field = (x_edges, y_edges, field)
         self._null_anisotropy = self._null(x, y, weight, is_small, x_edges, y_edges, cell)
         self._small_fraction = float(weight[is_small].sum() / weight.sum())
-        centre = float(np.median(x)) if packing.container.kind == "open" else None
+        # a heap needs an unbounded floor; bounded containers have no heap axis
+        centre = None if packing.container.bounded else float(np.median(x))
         if centre is not None:
             distance = np.abs(x - centre)
             edges = np.arange(0.0, distance.max() + cell, cell)
@@ -241,7 +245,7 @@ class Segregation:
         x, y, z = packing.positions.T
         weight = (4.0 * np.pi / 3.0) * radii ** 3
         cell = self.cell or 4.0 * rmax
-        heap = packing.container.kind == "open"
+        heap = not packing.container.bounded
         if heap:
             axis = self.axis or (float(np.median(x)), float(np.median(y)))
             slab = self.slab or 4.0 * rmax
@@ -279,26 +283,26 @@ class Segregation:
         self._dim = 3
         return self
 
-    @property
+    @result
     def small_fraction(self):
         """Area (3D: volume) fraction of small particles in the whole packing."""
         return self._small_fraction
 
-    @property
+    @result
     def field(self):
         """(x edges, y edges, fraction per cell ``(nx, ny)``); 3D: (x edges,
         z edges, fraction per cell ``(nx, nz)``) in the vertical x-z plane
         (the section through the axis on an open floor, all of y in a box)."""
         return self._field
 
-    @property
+    @result
     def radial_profile(self):
         """(distance from the heap axis, small fraction) or None for boxes.
         3D: distance in the x-y plane from the axis, cylindrical shells of
         width ``cell`` over the whole height of the heap."""
         return self._radial
 
-    @property
+    @result
     def flank_profile(self):
         """(horizontal distance from the apex, small fraction within ``layer``
         of the surface), or None for boxes. 3D: distance in the x-y plane
@@ -306,23 +310,23 @@ class Segregation:
         surface h(r)."""
         return self._flank
 
-    @property
+    @result
     def heap_axis(self):
         """3D on an open floor: ``(x, y)`` of the heap axis used; else None."""
         return self._heap_axis
 
-    @property
+    @result
     def used_slab(self):
         """3D on an open floor: thickness of the slab of the section map; else None."""
         return self._used_slab
 
-    @property
+    @result
     def stripes(self):
         """Stripe orientation, spacing and contrast (see :func:`stripe_analysis`;
         3D: in the x-z plane, orientation from +x)."""
         return dict(self._stripes)
 
-    @property
+    @result
     def stratification(self):
         """The stripes, with ``null_anisotropy`` (same positions, sizes
         shuffled) and ``significance`` = anisotropy / null_anisotropy (about 1
@@ -334,6 +338,7 @@ class Segregation:
 
     def plot(self, ax=None):
         """Draw the fraction map (3D: in the x-z plane); returns the Axes."""
+        self._require("plot")
         if ax is None:
             from matplotlib.figure import Figure
 

@@ -3,12 +3,14 @@ generalisation on a grid of square cells."""
 import numpy as np
 
 from .._checks import positive_finite
+from ._base import Analysis, result
 
 
-def _range(values, extent):
-    """(lo, hi) of a horizontal axis: [0, extent] for a box, else the centres'."""
-    if extent is not None:
-        return 0.0, float(extent)
+def _range(values, bounds):
+    """(lo, hi) of a horizontal axis: the container's ``bounds`` (lo, hi) when
+    it has them, else the range of the centres ``values``."""
+    if bounds is not None:
+        return float(bounds[0]), float(bounds[1])
     lo, hi = float(values.min()), float(values.max())
     return lo, hi + 1e-12 * max(1.0, abs(hi))
 
@@ -19,34 +21,37 @@ def _cells(values, lo, hi, width):
     return count, index, lo + (np.arange(count) + 0.5) * width
 
 
-class SurfaceHeight:
+class SurfaceHeight(Analysis):
     """Cut the packing into vertical strips (2D) or square columns (3D); the
     height of a strip is the top ``z + R`` of the highest particle whose
     centre lies in it.
 
-    The strips (columns) cover [0, width] (x [0, depth] in 3D) for a box or
-    periodic box, else the range of the centres.
+    The strips (columns) cover the container's lateral extent
+    (:meth:`~btr.containers.Container.lateral_extent`: [0, width] x
+    [0, depth] for a box or periodic box), else the range of the centres.
 
     Args:
         strip_width: strip width (3D: side of the columns; length units);
             default: the largest diameter.
     """
 
+    _config = ("strip_width",)
+
     def __init__(self, strip_width=None):
         self.strip_width = None if strip_width is None else positive_finite(
             strip_width, "strip width")
-        self._x = self._y = self._heights = None
 
-    def compute(self, packing):
-        """Heights of the strips (columns) covering the packing; returns self."""
+    def _compute(self, packing):
+        """Heights of the strips (columns) covering the packing."""
         x = packing.positions[:, 0]
         top = packing.positions[:, -1] + packing.radii
         width = self.strip_width or 2.0 * float(packing.radii.max())
-        container = packing.container.for_dim(packing.dim)
-        count, index, self._x = _cells(x, *_range(x, container.width), width)
+        extent = packing.container.for_dim(packing.dim).lateral_extent(packing.dim)
+        bounds = extent if extent is not None else (None,) * (packing.dim - 1)
+        count, index, self._x = _cells(x, *_range(x, bounds[0]), width)
         if packing.dim == 3:
             y = packing.positions[:, 1]
-            count_y, index_y, self._y = _cells(y, *_range(y, container.depth), width)
+            count_y, index_y, self._y = _cells(y, *_range(y, bounds[1]), width)
             heights = np.full((count, count_y), np.nan)
             np.fmax.at(heights, (index, index_y), top)
         else:
@@ -55,36 +60,36 @@ class SurfaceHeight:
             np.fmax.at(heights, index, top)
         self._heights = heights
         self._used_width = width
-        return self
 
-    @property
+    @result
     def x(self):
         """Strip (column) centres along x, ``(S,)``."""
         return self._x
 
-    @property
+    @result
     def y(self):
         """3D: column centres along y, ``(Sy,)``; None in 2D."""
         return self._y
 
-    @property
+    @result
     def heights(self):
         """Height of each strip (NaN for an empty strip), ``(S,)``; in 3D of
         each column, ``(S, Sy)``."""
         return self._heights
 
-    @property
+    @result
     def cell(self):
         """The strip width (column side) used."""
         return self._used_width
 
-    @property
+    @result
     def mean_height(self):
         """Mean over the non-empty strips (columns), the paper's <h>."""
         return float(np.nanmean(self._heights))
 
     def plot(self, ax=None):
         """Draw h(x) (3D: a map of h(x, y)); returns the Axes."""
+        self._require("plot")
         if ax is None:
             from matplotlib.figure import Figure
 

@@ -21,20 +21,21 @@ def bulk_window(packing, margin_diameters=5.0):
 
     2D:
 
-    * box / periodic box: the full width (minus ``margin`` at walls), from
-      ``margin`` above the floor to ``margin`` below the lowest 10 % of the
-      strip heights;
-    * open floor (heap): the central 60 % of the base width (centred on the
-      median abscissa), up to half the lowest surface height over it.
+    * a bounded container (box, periodic box): the full width (minus
+      ``margin`` at walls), from ``margin`` above the floor to ``margin``
+      below the lowest 10 % of the strip heights;
+    * an unbounded floor (heap): the central 60 % of the base width
+      (centred on the median abscissa), up to half the lowest surface height
+      over it.
 
     3D (surface heights of square columns one largest diameter wide, see
     :class:`SurfaceHeight`):
 
-    * box / periodic box: the full cross-section (minus ``margin`` at the
-      walls of a box), from ``margin`` above the floor to ``margin`` below the
+    * a bounded container: the full cross-section (minus ``margin`` at
+      walls), from ``margin`` above the floor to ``margin`` below the
       lowest 10 % of the column heights in it;
-    * open floor (heap): the square inscribed in the disk of 45 % of the
-      base radius (:data:`HEAP_CORE_3D`; the base radius is the largest
+    * an unbounded floor (heap): the square inscribed in the disk of 45 %
+      of the base radius (:data:`HEAP_CORE_3D`; the base radius is the largest
       horizontal distance of a floor particle's centre from the median
       centre) around the median centre, up to half the lowest column height
       over it. A cone is lower at its square's corners than a 2D heap at
@@ -55,10 +56,10 @@ def bulk_window(packing, margin_diameters=5.0):
     heights = SurfaceHeight().compute(packing)
     strips = heights.x
     h = heights.heights
-    kind = packing.container.kind
-    if kind in ("box", "periodic"):
-        width = float(packing.container.width)
-        x0, x1 = (margin, width - margin) if kind == "box" else (0.0, width)
+    container = packing.container.for_dim(2)
+    extent = container.lateral_extent(2)
+    if extent is not None:
+        (x0, x1), = _inside_walls(extent, container.inset(2), margin)
         inside = (strips >= x0) & (strips <= x1) & np.isfinite(h)
         if not inside.any():
             return None
@@ -80,17 +81,22 @@ def bulk_window(packing, margin_diameters=5.0):
     return (float(x0), float(x1), float(y0), float(y1))
 
 
+def _inside_walls(extent, inset, margin):
+    """The horizontal ranges ``extent`` ((lo, hi) per axis) moved ``margin``
+    in from each end that a wall bounds (``inset`` per axis)."""
+    pad = [margin if walled else 0.0 for walled in inset]
+    return tuple((float(lo) + p, float(hi) - p) for (lo, hi), p in zip(extent, pad))
+
+
 def _bulk_window_3d(packing, margin_diameters):
     margin = margin_diameters * 2.0 * float(packing.radii.max())
     surface = SurfaceHeight().compute(packing)
     cx, cy = np.meshgrid(surface.x, surface.y, indexing="ij")
     h = surface.heights
     container = packing.container.for_dim(3)
-    kind = container.kind
-    if kind in ("box", "periodic"):
-        width, depth = float(container.width), float(container.depth)
-        pad = margin if kind == "box" else 0.0
-        x0, x1, y0, y1 = pad, width - pad, pad, depth - pad
+    extent = container.lateral_extent(3)
+    if extent is not None:
+        (x0, x1), (y0, y1) = _inside_walls(extent, container.inset(3), margin)
     else:
         x, y = packing.positions[:, 0], packing.positions[:, 1]
         centre = (float(np.median(x)), float(np.median(y)))
@@ -104,7 +110,7 @@ def _bulk_window_3d(packing, margin_diameters):
     inside = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1) & np.isfinite(h)
     if not inside.any():
         return None
-    if kind in ("box", "periodic"):
+    if extent is not None:
         z1 = float(np.percentile(h[inside], 10)) - margin
     else:
         z1 = 0.5 * float(h[inside].min())
