@@ -3,40 +3,29 @@ validator and the analyses."""
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .containers import PeriodicBox
-
-
-def periods(container, dim):
-    """The periods of the horizontal axes, ``(dim - 1,)`` (None entries for
-    non-periodic axes), or None when the container is not periodic.
-
-    A periodic box is periodic in x (period ``width``) and, in 3D, in y
-    (period ``depth``; ``width`` when the box has no depth).
-    """
-    if not isinstance(container, PeriodicBox):
-        return None
-    container = container.for_dim(dim)
-    if dim == 2:
-        return np.array([float(container.width)])
-    return np.array([float(container.width), float(container.depth)])
-
 
 def _tree(points, radii, container):
-    """k-d tree over the centres; periodic along x (3D: and y) for a
-    periodic box. Returns the tree and the horizontal periods (or None)."""
-    period = periods(container, points.shape[1])
-    if period is None:
+    """k-d tree over the centres ``points`` (N, d), periodic along every
+    horizontal axis the container repeats (:meth:`~btr.containers.Container.periods`).
+
+    Returns:
+        ``(tree, periods)``: the tree and the horizontal periods, shape
+        (d - 1,), 0 for an axis that is not periodic; None when none is.
+    """
+    dim = points.shape[1]
+    periods = container.for_dim(dim).periods(dim)
+    if not np.any(periods > 0):
         return cKDTree(points), None
-    lateral = period.size
+    periodic = np.append(periods > 0, False)    # the vertical axis never is
     shifted = np.array(points)
-    shifted[:, :lateral] = np.mod(shifted[:, :lateral], period)
-    shifted[:, -1] -= shifted[:, -1].min()
-    box = np.empty(points.shape[1])
-    box[:lateral] = period
-    # vertical: a "period" long enough that no pair wraps around
-    box[lateral:] = shifted[:, lateral:].max(axis=0) + 4.0 * radii.max() + 1.0
+    shifted[:, periodic] = np.mod(shifted[:, periodic], periods[periodic[:-1]])
+    shifted[:, ~periodic] -= shifted[:, ~periodic].min(axis=0)
+    box = np.empty(dim)
+    box[periodic] = periods[periodic[:-1]]
+    # other axes: a "period" long enough that no pair wraps around
+    box[~periodic] = shifted[:, ~periodic].max(axis=0) + 4.0 * radii.max() + 1.0
     shifted = np.minimum(shifted, np.nextafter(box, 0))
-    return cKDTree(shifted, boxsize=box), period
+    return cKDTree(shifted, boxsize=box), periods
 
 
 def contact_pairs(positions, radii, container, tol):
@@ -45,8 +34,8 @@ def contact_pairs(positions, radii, container, tol):
     Args:
         positions: ``(N, d)`` centres.
         radii: ``(N,)``.
-        container: the packing's container (periodic boxes use the minimum
-            image: in x in 2D, in x and y in 3D).
+        container: the packing's container (the minimum image along every
+            periodic horizontal axis, :meth:`~btr.containers.Container.periods`).
         tol: relative gap tolerance.
 
     Returns:
@@ -59,15 +48,15 @@ def contact_pairs(positions, radii, container, tol):
     empty = (np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, dim)))
     if positions.shape[0] < 2:
         return empty
-    tree, period = _tree(positions, radii, container)
+    tree, periods = _tree(positions, radii, container)
     pairs = tree.query_pairs(2.0 * radii.max() * (1.0 + tol), output_type="ndarray")
     if pairs.size == 0:
         return empty
     i, j = pairs[:, 0], pairs[:, 1]
     delta = positions[j] - positions[i]
-    if period is not None:
-        lateral = period.size
-        delta[:, :lateral] -= period * np.round(delta[:, :lateral] / period)
+    if periods is not None:
+        for axis in np.flatnonzero(periods > 0):
+            delta[:, axis] -= periods[axis] * np.round(delta[:, axis] / periods[axis])
     dist = np.linalg.norm(delta, axis=1)
     rsum = radii[i] + radii[j]
     keep = dist <= rsum * (1.0 + tol)

@@ -19,9 +19,11 @@
   of the radius sum, as in :class:`~btr.analysis.Contacts`.
 
 Positions are written in three dimensions; a 2D packing gets z = 0. The box
-is [0, width] in x for a box or periodic box (periodic for the latter), and
-in 3D [0, depth] in y as well (periodic in y for a periodic box); other
-extents are those of the particles, from the floor up. The
+is the container's lateral extent where it has one
+(:meth:`~btr.containers.Container.lateral_extent`: [0, width] in x for a
+box or periodic box, in 3D [0, depth] in y as well), periodic along the
+container's periodic axes; other extents are those of the particles, from
+the floor up. The
 ``type`` of a particle is its radius class (1, 2, ...) when there are at most
 eight distinct radii, else 1. Files are written to a temporary name and
 renamed, so an interrupted export leaves no partial file.
@@ -53,13 +55,11 @@ def _box(packing):
     lo[packing.dim - 1] = 0.0  # the floor
     periodic = np.zeros(3, dtype=bool)
     container = packing.container.for_dim(packing.dim)
-    is_periodic = container.kind == "periodic"
-    if container.width is not None:
-        lo[0], hi[0] = 0.0, float(container.width)
-        periodic[0] = is_periodic
-    if packing.dim == 3 and container.depth is not None:
-        lo[1], hi[1] = 0.0, float(container.depth)
-        periodic[1] = is_periodic
+    extent = container.lateral_extent(packing.dim)
+    if extent is not None:
+        for axis, (low, high) in enumerate(extent):
+            lo[axis], hi[axis] = float(low), float(high)
+    periodic[: packing.dim - 1] = container.periods(packing.dim) > 0
     if packing.dim == 2:
         lo[2], hi[2] = -float(radii.max()) if packing.n else -1.0, \
             float(radii.max()) if packing.n else 1.0

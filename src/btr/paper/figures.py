@@ -81,8 +81,8 @@ def figure1(path):
                      f"{events[k + 1]['rolls']} roll(s)", fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
-    assert all(kind in (PATH_START, PATH_FALL, PATH_ROLL, PATH_REST)
-               for path_ in sim.paths.values() for kind, *_ in path_)
+    path_kinds = {PATH_START, PATH_FALL, PATH_ROLL, PATH_REST}
+    assert all(step[0] in path_kinds for path_ in sim.paths.values() for step in path_)
     figure.tight_layout()
     save_figure(figure, path, 100)
     return {"particles": events}

@@ -29,6 +29,7 @@ def close_packed_bed(columns=6, rows=8, layers=3, radius=1.0):
     row_height = math.sqrt(3.0) * radius
     container = PeriodicBox(spacing * columns, row_height * rows)
     layer_height = spacing * math.sqrt(2.0 / 3.0)
+    period_x, period_y = container.periods(3)
     points = []
     for layer in range(layers):
         # A, B, C sites: the lattice shifted by a third of the cell's diagonal
@@ -36,8 +37,8 @@ def close_packed_bed(columns=6, rows=8, layers=3, radius=1.0):
         shift_y = (layer % 3) * row_height / 3.0
         for row in range(rows):
             for column in range(columns):
-                x = (column * spacing + (row % 2) * radius + shift_x) % container.width
-                y = (row * row_height + shift_y) % container.depth
+                x = (column * spacing + (row % 2) * radius + shift_x) % period_x
+                y = (row * row_height + shift_y) % period_y
                 points.append((x, y, radius + layer * layer_height))
     positions = np.array(points)
     supports = np.full(positions.shape, codes.NONE, dtype=np.int64)

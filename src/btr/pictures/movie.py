@@ -121,8 +121,9 @@ def _growth_2d(packing, stops, color_by, width_px, dpi):
     positions, radii = packing.positions, packing.radii
     x0 = float((positions[:, 0] - radii).min())
     x1 = float((positions[:, 0] + radii).max())
-    if packing.container.width is not None:
-        x0, x1 = 0.0, float(packing.container.width)
+    extent = packing.container.for_dim(2).lateral_extent(2)
+    if extent is not None:
+        x0, x1 = (float(bound) for bound in extent[0])
     y1 = float((positions[:, 1] + radii).max())
     aspect = max(0.3, min(2.0, y1 / max(x1 - x0, 1e-300)))
     figure = Figure(figsize=(width_px / dpi, width_px * aspect / dpi), dpi=dpi)

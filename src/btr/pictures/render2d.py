@@ -232,8 +232,8 @@ class _DrawableDisks:
         positions = packing.positions
         radii = packing.radii
         source = np.arange(packing.n, dtype=np.int64)
-        if packing.container.kind == "periodic" and packing.n:
-            period = packing.container.width
+        period = float(packing.container.for_dim(2).periods(2)[0])
+        if period > 0 and packing.n:
             x = positions[:, 0]
             left = np.flatnonzero(x - radii < 0.0)
             right = np.flatnonzero(x + radii > period)
@@ -383,14 +383,19 @@ def _draw_panel(ax, disks, style, window, packing):
 
     line_width = 1.0
     ax.axhline(0.0, color=LINE_COLOR, linewidth=line_width, zorder=3, label="floor")
-    container = packing.container
+    container = packing.container.for_dim(2)
     top = max(y1, 0.0)
-    if container.kind == "box":
-        for wall_x in (0.0, container.width):
-            ax.add_line(Line2D([wall_x, wall_x], [0.0, top], color=LINE_COLOR,
+    for wall in container.walls(2):
+        if wall.axis == 0:   # a side wall, from the floor up
+            ax.add_line(Line2D([wall.offset, wall.offset], [0.0, top], color=LINE_COLOR,
                                linewidth=line_width, zorder=3, label="wall"))
-    elif container.kind == "periodic":
-        for edge_x in (0.0, container.width):
+        else:                # a horizontal one, across the panel
+            ax.axhline(wall.offset, color=LINE_COLOR, linewidth=line_width, zorder=3,
+                       label="wall")
+    period = float(container.periods(2)[0])
+    if period > 0:
+        # the cell [0, period): its edges where the images begin
+        for edge_x in (0.0, period):
             ax.add_line(Line2D([edge_x, edge_x], [0.0, top], color=LINE_COLOR,
                                linewidth=line_width, linestyle="--", zorder=3,
                                label="periodic edge"))
@@ -425,7 +430,7 @@ def _typical_diameter_px(ax, window, radii):
 def _overview_window(packing):
     """(x0, x1, y0, y1) showing the whole packing (and the walls or the
     periodic cell) with a small margin, length units."""
-    container = packing.container
+    container = packing.container.for_dim(2)
     if packing.n:
         left = float(np.min(packing.positions[:, 0] - packing.radii))
         right = float(np.max(packing.positions[:, 0] + packing.radii))
@@ -433,15 +438,16 @@ def _overview_window(packing):
         rmax = float(np.max(packing.radii))
     else:
         left, right, top, rmax = -1.0, 1.0, 1.0, 0.0
-    if container.kind in ("box", "periodic"):
-        left, right = 0.0, float(container.width)
+    extent = container.lateral_extent(2)
+    if extent is not None:
+        left, right = (float(bound) for bound in extent[0])
         if not packing.n:
-            top = 0.25 * container.width
+            top = 0.25 * (right - left)
     top = max(top, 0.0)
     x_span = right - left
     y_span = max(top, rmax, 1e-12 * x_span)
     x_pad = 0.01 * x_span
-    if container.kind == "periodic":
+    if container.periods(2)[0] > 0:
         x_pad += rmax   # the images of disks crossing the cell edges
     y_pad = 0.02 * y_span + 0.002 * x_span
     return (left - x_pad, right + x_pad, -y_pad, top + y_pad)

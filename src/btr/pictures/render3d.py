@@ -376,7 +376,7 @@ class _Camera:
 
 def _scene_bounds(packing):
     """(3, 2) array: [min, max] of x, y, z of the container's drawn box."""
-    container = packing.container
+    container = packing.container.for_dim(3)
     positions, radii = packing.positions, packing.radii
     if packing.n:
         low = (positions - radii[:, None]).min(axis=0)
@@ -384,14 +384,12 @@ def _scene_bounds(packing):
     else:
         low, high = np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 1.0])
     bounds = np.stack([low, high], axis=1)
-    if container.kind in ("box", "periodic"):
-        width = float(container.width)
-        depth = float(container.depth if container.depth is not None else container.width)
-        bounds[0] = (0.0, width)
-        bounds[1] = (0.0, depth)
+    extent = container.lateral_extent(3)
+    if extent is not None:
+        bounds[:2] = extent
         if not packing.n:
-            bounds[2, 1] = 0.25 * max(width, depth)
-    else:   # open floor: a margin of a few radii around the spheres
+            bounds[2, 1] = 0.25 * float(np.ptp(bounds[:2], axis=1).max())
+    else:   # unbounded floor: a margin of a few radii around the spheres
         pad = 2.0 * float(radii.max(initial=0.5))
         bounds[:2, 0] -= pad
         bounds[:2, 1] += pad
@@ -405,7 +403,10 @@ class _Scene:
     painter's order, the floor and the back walls (or cell edges)."""
 
     def __init__(self, packing, camera):
-        self.kind = packing.container.kind
+        container = packing.container.for_dim(3)
+        periods = container.periods(3)
+        # periodic cells are drawn with dashed, unfilled edges
+        self.periodic = container.periodic
         screen, screen_radii, order = camera.project(packing.positions, packing.radii)
         self.order = order                  # packing indices, far to near
         self.screen = screen[order]         # (N, 2)
@@ -416,16 +417,21 @@ class _Scene:
         self.floor = camera.project(floor)[0]
         # the walls whose inside faces the camera are drawn behind the spheres
         self.walls = []
-        if self.kind in ("box", "periodic"):
+        self.wall_labels = []
+        if container.bounded:
+            # the faces of the lateral extent: a wall where walls bound the
+            # axis, a periodic edge where it repeats
+            inset = container.inset(3)
             eye = camera.eye if camera.view == "perspective" else camera.centre + \
                 1e9 * camera.towards_eye
-            candidates = [(eye[0] > x0, [0, 3]), (eye[0] < x1, [1, 2]),
-                          (eye[1] > y0, [0, 1]), (eye[1] < y1, [3, 2])]
-            for seen_inside, (a, b) in candidates:
-                if seen_inside:
+            candidates = [(0, eye[0] > x0, [0, 3]), (0, eye[0] < x1, [1, 2]),
+                          (1, eye[1] > y0, [0, 1]), (1, eye[1] < y1, [3, 2])]
+            for axis, seen_inside, (a, b) in candidates:
+                if seen_inside and (inset[axis] or periods[axis] > 0):
                     corners = np.array([floor[a], floor[b], floor[b] + [0, 0, z1],
                                         floor[a] + [0, 0, z1]])
                     self.walls.append(camera.project(corners)[0])
+                    self.wall_labels.append("wall" if inset[axis] else "periodic edge")
         points = [self.floor] + self.walls
         low = np.min([p.min(axis=0) for p in points], axis=0)
         high = np.max([p.max(axis=0) for p in points], axis=0)
@@ -476,9 +482,8 @@ def _slice_packing(packing, slice_y):
     container, index of each circle's sphere), or ConfigurationError when
     the plane cuts no sphere."""
     container = packing.container
-    period_y = None
-    if container.kind == "periodic":
-        period_y = float(container.depth if container.depth is not None else container.width)
+    period_y = float(container.for_dim(3).periods(3)[1])
+    period_y = period_y if period_y > 0 else None
     origin, centres, circle_radii = slice_circles(packing.positions, packing.radii, slice_y,
                                                   period_y)
     if origin.size == 0:
@@ -504,16 +509,15 @@ def _draw_view(ax, scene, style, shade):
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal", adjustable="box")
     ax.set_axis_off()
-    dashed = scene.kind == "periodic"
-    linestyle = "--" if dashed else "-"
-    fill = scene.kind != "periodic"
+    fill = not scene.periodic
     ax.add_patch(Polygon(scene.floor, closed=True, facecolor=FLOOR_COLOR if fill else "none",
-                         edgecolor=LINE_COLOR, linewidth=0.8, linestyle=linestyle, zorder=1,
-                         label="floor"))
-    for wall in scene.walls:
-        ax.add_patch(Polygon(wall, closed=True, facecolor=WALL_COLOR if fill else "none",
-                             edgecolor=LINE_COLOR, linewidth=0.6, linestyle=linestyle,
-                             zorder=1, label="periodic edge" if dashed else "wall"))
+                         edgecolor=LINE_COLOR, linewidth=0.8,
+                         linestyle="--" if scene.periodic else "-", zorder=1, label="floor"))
+    for wall, label in zip(scene.walls, scene.wall_labels):
+        edge = label == "periodic edge"
+        ax.add_patch(Polygon(wall, closed=True, facecolor="none" if edge else WALL_COLOR,
+                             edgecolor=LINE_COLOR, linewidth=0.6, linestyle="--" if edge else "-",
+                             zorder=1, label=label))
     if not len(scene.screen):
         return None
 
