@@ -320,7 +320,7 @@ def triangular_2d(rows=40, cols=50):
 
 
 def test_bulk_summary_is_what_info_reports_in_2d():
-    from btr.cli import _info
+    from btr.analysis import info as _info
 
     p = triangular_2d()
     assert btr.validate(p).ok

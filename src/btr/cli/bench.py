@@ -1,0 +1,47 @@
+"""``btr bench``: CPU time against N (the paper's Fig. 15)."""
+import json
+import sys
+
+from ._common import check_writable, count_arg, positive_arg, seed_arg
+
+
+def cmd_bench(args):
+    from .. import bench
+
+    def log(line):  # progress goes to stderr, so that --json output stays clean
+        print(line, file=sys.stderr, flush=True)
+
+    if args.png:
+        check_writable(args.png, picture=True)
+    result = bench.run_benchmark(max_n=args.max_n, min_n=args.min_n, repeats=args.repeats,
+                                 box_n=args.box_n, box_width=args.box_width, seed=args.seed,
+                                 measure_compile=not args.no_compile, log=log, dim=args.dim)
+    if args.png:
+        bench.write_plot(result, args.png)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(bench.format_table(result))
+    return 0
+
+
+def add_parsers(sub):
+    """The ``bench`` command."""
+    bench = sub.add_parser("bench", help="CPU time against N (the paper's Fig. 15)")
+    bench.add_argument("--max-n", type=count_arg, default=1_000_000, help="largest heap (default 1e6)")
+    bench.add_argument("--min-n", type=count_arg, default=1_000, help="smallest heap")
+    bench.add_argument("--repeats", type=count_arg, default=3, help="runs per size (median)")
+    bench.add_argument("--box-n", type=count_arg, default=1_000_000,
+                       help="particles rained into the box (0: skip)")
+    bench.add_argument("--box-width", type=positive_arg, default=None,
+                       help="2D: box width (default 1e4); 3D: periodic box width in "
+                            "diameters (default 100)")
+    bench.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                       help="2D heaps and box (default), or 3D heaps, periodic box and the "
+                            "reference case of 1e5 spheres in a box 50 wide")
+    bench.add_argument("--seed", type=seed_arg, default=1)
+    bench.add_argument("--png", default="bench.png", help="log-log plot (default bench.png)")
+    bench.add_argument("--no-compile", action="store_true",
+                       help="skip the cold-start compile measurement")
+    bench.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    bench.set_defaults(func=cmd_bench)
