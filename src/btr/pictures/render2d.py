@@ -1,6 +1,6 @@
 """Pictures of 2D packings: disks drawn to scale.
 
-:func:`render` draws a :class:`~btr.packing.Packing` of disks as a
+:func:`render2d` draws a :class:`~btr.packing.Packing` of disks as a
 matplotlib figure and optionally writes it to an image file.  Disks are
 drawn with one :class:`matplotlib.collections.EllipseCollection` per
 panel (diameters in data units), which keeps a picture of 10^6 disks to a
@@ -26,7 +26,7 @@ from .._checks import count, finite, positive_finite
 from ..errors import ConfigurationError
 from .files import save_figure
 
-__all__ = ["render", "disks_in_window", "COLOR_BY_MODES"]
+__all__ = ["render2d", "disks_in_window", "COLOR_BY_MODES"]
 
 #: accepted values of ``color_by``
 COLOR_BY_MODES = ("radius", "order", "none")
@@ -59,8 +59,8 @@ _LEGEND_STRIP_PT = 30.0
 _TICK_FONT_PT = 7.0
 
 
-def render(packing, path=None, *, color_by="radius", highlight_surface=False, window=None,
-           closeups=None, width_px=1600, dpi=100, title=None, ax=None):
+def render2d(packing, path=None, *, color_by="radius", highlight_surface=False, window=None,
+             closeups=None, width_px=1600, dpi=100, title=None, ax=None):
     """Draw a 2D packing, disks to scale, and optionally save the picture.
 
     Parameters
@@ -125,7 +125,7 @@ def render(packing, path=None, *, color_by="radius", highlight_surface=False, wi
         matplotlib does not know the image format of ``path``.
     """
     if packing.dim != 2:
-        raise ConfigurationError(f"render draws 2D packings, this one is {packing.dim}D")
+        raise ConfigurationError(f"render2d draws 2D packings, this one is {packing.dim}D")
     if not isinstance(color_by, str) or color_by not in COLOR_BY_MODES:
         raise ConfigurationError(
             f"unknown color_by {color_by!r}; expected one of "
