@@ -1,8 +1,12 @@
-"""Particle size distributions.
+"""Particle size distributions, and the bodies they make.
 
 Each distribution draws radii from a NumPy ``Generator``; ``rmin`` and
 ``rmax`` bound what it can draw (the engine sizes its search ranges and its
-surface test with them).
+surface test with them). A deposit asks for *bodies*
+(:meth:`SizeDistribution.sample_bodies`, a :class:`BodyBatch`): every
+distribution here makes one-particle bodies from the same draws as
+:meth:`SizeDistribution.sample`; a distribution of rigid clusters overrides
+:meth:`~SizeDistribution.sample_bodies`.
 """
 import abc
 
@@ -10,6 +14,74 @@ import numpy as np
 
 from ._checks import finite, positive_finite
 from .errors import ConfigurationError
+
+
+class BodyBatch:
+    """New bodies for one deposit: their particles, in body order.
+
+    Args:
+        radii: radius of each particle, shape ``(M,)`` (length units).
+        offsets: centre of each particle relative to the reference point of
+            its body, in the body's frame, shape ``(M, d)`` (length units;
+            zero for a one-particle body).
+        body: the body of each particle, shape ``(M,)``, numbered ``0..B-1``
+            within the batch; non-decreasing in steps of 0 or 1 (the particles
+            of a body are contiguous).
+
+    Raises:
+        ConfigurationError: the arrays do not fit together.
+    """
+
+    def __init__(self, radii, offsets, body):
+        self.radii = np.asarray(radii, dtype=np.float64)
+        self.offsets = np.asarray(offsets, dtype=np.float64)
+        self.body = np.asarray(body, dtype=np.int64)
+        m = self.radii.shape[0] if self.radii.ndim == 1 else -1
+        if m < 0 or self.body.shape != (m,) or self.offsets.ndim != 2 \
+                or self.offsets.shape[0] != m or self.offsets.shape[1] not in (2, 3):
+            raise ConfigurationError(
+                "a body batch needs radii (M,), offsets (M, d) and body (M,)")
+        if m and (self.body[0] != 0 or np.any(np.diff(self.body) < 0)
+                  or np.any(np.diff(self.body) > 1)):
+            raise ConfigurationError(
+                "body indices must start at 0 and rise in steps of 0 or 1")
+
+    @classmethod
+    def singles(cls, radii, dim):
+        """One-particle bodies of the given ``radii`` (``(n,)``) in ``dim``
+        dimensions.
+
+        Raises:
+            ConfigurationError: ``radii`` is not one-dimensional.
+        """
+        radii = np.asarray(radii, dtype=np.float64)
+        if radii.ndim != 1:
+            raise ConfigurationError("the size distribution produced invalid radii")
+        n = radii.shape[0]
+        return cls(radii, np.zeros((n, dim)), np.arange(n, dtype=np.int64))
+
+    @property
+    def n_particles(self):
+        """Number of particles ``M``."""
+        return int(self.radii.shape[0])
+
+    @property
+    def n_bodies(self):
+        """Number of bodies ``B``."""
+        return int(self.body[-1]) + 1 if self.body.size else 0
+
+    @property
+    def dim(self):
+        """2 or 3."""
+        return int(self.offsets.shape[1])
+
+    @property
+    def all_single(self):
+        """True when every body is one particle."""
+        return self.n_bodies == self.n_particles
+
+    def __repr__(self):
+        return f"<BodyBatch bodies={self.n_bodies} particles={self.n_particles}>"
 
 
 class SizeDistribution(abc.ABC):
@@ -20,6 +92,18 @@ class SizeDistribution(abc.ABC):
     @abc.abstractmethod
     def sample(self, n, rng):
         """Radii of ``n`` particles, shape ``(n,)``."""
+
+    def sample_bodies(self, n, rng, dim=2):
+        """``n`` bodies as a :class:`BodyBatch`: here one particle each, with
+        the radii of :meth:`sample` (the same draws from ``rng``, so a
+        deposit of bodies is bitwise the deposit of these radii).
+
+        Args:
+            n: number of bodies.
+            rng: a NumPy ``Generator``.
+            dim: 2 or 3 (the width of the offsets).
+        """
+        return BodyBatch.singles(self.sample(n, rng), dim)
 
     @abc.abstractmethod
     def to_dict(self):
