@@ -9,7 +9,7 @@ import abc
 import numpy as np
 
 from ._checks import finite
-from .containers import Box, PeriodicBox
+from .containers import fold
 from .errors import ConfigurationError
 
 
@@ -41,30 +41,21 @@ class Source(abc.ABC):
 
 
 def _fit(points, radii, container, dim):
-    """Points clipped into a box (a particle of radius R stays R from the
-    walls) or folded into a periodic cell; ``points`` is (n,) or (n, 2)."""
-    if not isinstance(container, (Box, PeriodicBox)):
-        return points
-    container = container.for_dim(dim)
-    extents = [container.width] if dim == 2 else [container.width, container.depth]
-    points = np.array(points, dtype=float)
-    columns = points.reshape(points.shape[0], -1)
-    for axis, extent in enumerate(extents):
-        if isinstance(container, Box):
-            columns[:, axis] = np.clip(columns[:, axis], radii, extent - radii)
-        else:
-            columns[:, axis] = np.mod(columns[:, axis], extent)
-            columns[columns[:, axis] >= extent, axis] = 0.0  # mod's round-off
-    return points
+    """:meth:`Container.fit <btr.containers.Container.fit>`, which cannot
+    reshape an empty array of points: no points stay no points."""
+    if radii.size == 0:
+        return np.array(points, dtype=float)
+    return container.fit(points, radii, dim)
 
 
 class PointSource(Source):
     """Every particle enters at the same point (the paper's heap): abscissa
     ``x`` in 2D, ``(x, y)`` in 3D.
 
-    In a :class:`~btr.containers.Box` the point is clipped to [R, width - R]
-    (and [R, depth - R]) for a particle of radius R, so a source at a wall
-    pours along it.
+    The point is fitted into the container for a particle of radius R
+    (:meth:`~btr.containers.Container.fit`): in a box it is clipped to
+    [R, width - R] (and [R, depth - R]), so a source at a wall pours along
+    it; in a periodic box it is folded into the cell.
     """
 
     kind = "point"
@@ -107,6 +98,27 @@ def _interval(span, name):
     return (lo, hi)
 
 
+def _uniform_over(u, radii, container, extent, dim):
+    """Uniform draws ``u`` in [0, 1) (``(n,)`` or ``(n, 2)``) spread over the
+    lateral extent of a bounded container: on a walled axis over
+    [lo + R, hi - R], on a periodic axis over one period (folded, since
+    ``lo + u * period`` may round up to the period's end)."""
+    out = np.empty_like(u)
+    columns = u.reshape(u.shape[0], dim - 1)
+    spread = out.reshape(u.shape[0], dim - 1)
+    inset = container.inset(dim)
+    periods = container.periods(dim)
+    for axis, (lo, hi) in enumerate(extent):
+        width = hi - lo
+        if inset[axis]:
+            spread[:, axis] = lo + radii + columns[:, axis] * (width - 2.0 * radii)
+        elif periods[axis] > 0:
+            spread[:, axis] = fold(lo + columns[:, axis] * width, periods[axis])
+        else:
+            spread[:, axis] = lo + columns[:, axis] * width
+    return out
+
+
 class UniformRain(Source):
     """Insertion points uniform over the container.
 
@@ -126,14 +138,9 @@ class UniformRain(Source):
 
     def sample(self, radii, container, rng, dim=2):
         u = rng.random(radii.shape if dim == 2 else (radii.shape[0], 2))
-        if isinstance(container, (Box, PeriodicBox)):
-            container = container.for_dim(dim)
-            extents = np.array([container.width] if dim == 2
-                               else [container.width, container.depth])
-            if isinstance(container, PeriodicBox):
-                return _fit(u * extents, radii, container, dim)
-            inset = radii if dim == 2 else radii[:, None]
-            return inset + u * (extents - 2.0 * inset)
+        extent = container.lateral_extent(dim)
+        if extent is not None:
+            return _uniform_over(u, radii, container, extent, dim)
         if self.span is None:
             raise ConfigurationError("uniform rain on an open floor needs a span (x_min, x_max)")
         if dim == 2:
@@ -186,15 +193,17 @@ class InsertionPoints(Source):
         if radii.size != self.x.shape[0]:
             raise ConfigurationError(
                 f"{self.x.shape[0]} insertion points given for {radii.size} particles")
-        if isinstance(container, Box):
-            fitted = _fit(self.x, radii, container, dim)
-            bad = np.flatnonzero(np.any((fitted != self.x).reshape(radii.size, -1), axis=1))
+        fitted = _fit(self.x, radii, container, dim)
+        walled = np.array(container.inset(dim))
+        if walled.any():
+            moved = (fitted != self.x).reshape(radii.size, -1)[:, walled]
+            bad = np.flatnonzero(np.any(moved, axis=1))
             if bad.size:
                 i = int(bad[0])
                 raise ConfigurationError(
                     f"insertion point {i} ({self.x[i]}) puts a particle of radius "
                     f"{radii[i]:g} through a wall of the box")
-        return _fit(self.x, radii, container, dim)
+        return fitted
 
     def reference_x(self):
         return float(np.median(self.x.reshape(self.x.shape[0], -1)[:, 0]))
