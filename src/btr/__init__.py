@@ -15,17 +15,20 @@ from .containers import Box, OpenFloor, PeriodicBox  # noqa: E402
 from .errors import (BTRError, ConfigurationError, DepositionError,  # noqa: E402
                      PackingFileError)
 from .packing import Packing, load  # noqa: E402
-from .sizes import (Discrete, EqualMassPerRadius, Explicit, Monodisperse,  # noqa: E402
-                    Uniform)
+from .sizes import (BodyBatch, Discrete, EqualMassPerRadius, Explicit,  # noqa: E402
+                    Monodisperse, Uniform)
 from .sources import InsertionPoints, PointSource, UniformRain  # noqa: E402
+from .engine.operations import Deposit, Operation  # noqa: E402
 from .engine.simulation import Simulation, rerun  # noqa: E402
 from .validation import validate  # noqa: E402
+from . import stability  # noqa: E402
 
 __all__ = [
     "__version__", "Box", "OpenFloor", "PeriodicBox", "BTRError", "ConfigurationError",
     "DepositionError", "PackingFileError", "Packing", "load", "Discrete",
     "EqualMassPerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
-    "PointSource", "UniformRain", "Simulation", "rerun", "validate",
+    "PointSource", "UniformRain", "Simulation", "rerun", "validate", "BodyBatch",
+    "Deposit", "Operation", "stability",
 ]
 
 

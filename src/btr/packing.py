@@ -1,17 +1,48 @@
-"""The :class:`Packing`: particles in deposition order, and its file format.
+"""The :class:`Packing`: particles in deposition order, the bodies they form,
+and its file format.
 
-File format (``.npz``, written without pickle, read with ``allow_pickle=False``):
+File format (``.npz``, written without pickle, read with ``allow_pickle=False``),
+version 2:
 
-=============  ==============  ===============================================
-array          shape / dtype   meaning
-=============  ==============  ===============================================
-``positions``  (N, d) float64  centres, vertical axis last, deposition order
-``radii``      (N,) float64    radii
-``supports``   (N, d) int64    what each particle rests on: particle indices,
-                               or negative markers (:mod:`btr.backend.codes`)
-``surface``    (N,) bool       still touchable by a further particle
-``meta``       () str          JSON: format, version, container, seed, steps
-=============  ==============  ===============================================
+=========================  =================  ====================================
+array                      shape / dtype      meaning
+=========================  =================  ====================================
+``positions``              (N, d) float64     centres, vertical axis last, in body
+                                              order
+``radii``                  (N,) float64       radii
+``supports``               (N, d) int64       what each particle rests on: particle
+                                              indices, or negative markers
+                                              (:mod:`btr.backend.codes`)
+``surface``                (N,) bool          still touchable by a further particle
+``bodies``                 (N,) int64         the body of each particle (see below)
+``body_supports``          (B, d, 2) int64    the d contacts that hold each body
+``initial_positions``,     as above, N0 rows  the particles the run started from
+``initial_radii``,                            (only when there were any; all six
+``initial_supports``,                         or none)
+``initial_surface``,
+``initial_bodies``,
+``initial_body_supports``
+``meta``                   () str             JSON: format, version, container,
+                                              seed, operations
+=========================  =================  ====================================
+
+Bodies: ``bodies`` numbers the bodies ``0..B-1`` in deposition order; it
+starts at 0 and rises in steps of 0 or 1 along the rows, so the particles of
+a body are contiguous and the bodies follow each other in order. A body is
+one particle, or a rigid cluster of several.
+
+Body supports: ``body_supports[b, k] = (particle, support)`` is the k-th of
+the d contacts that hold body b: ``particle`` a row of body b, ``support``
+the particle (of another body) or boundary marker it rests on. Unused slots
+are ``(-1, -1)`` (:data:`btr.backend.codes.NONE`); a sphere on the floor has
+``((i, -2), (-1, -1), (-1, -1))``. For a one-particle body they are the
+entries of its ``supports`` row other than -1, in order, each with the
+particle's own index beside it (:func:`body_supports_from_supports`).
+
+Version-1 files (without ``bodies``, ``body_supports`` and the initial
+arrays) still load: every particle is its own body, the body supports are
+derived from ``supports``, and the initial particles are the first
+``initial_count`` rows (what :func:`btr.rerun` then starts from).
 """
 import io
 import json
@@ -25,11 +56,88 @@ from .containers import container_from_dict
 from .errors import PackingFileError
 
 FORMAT_NAME = "btr-packing"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: the versions :func:`load` reads
+READABLE_VERSIONS = (1, 2)
+#: the arrays of the initial particles in a version-2 file, by attribute
+_INITIAL_ARRAYS = ("positions", "radii", "supports", "surface", "bodies", "body_supports")
+
+
+def body_supports_from_supports(supports, bodies, start=0):
+    """The per-body supports that the per-particle ``supports`` imply.
+
+    For each body, the entries of its particles' ``supports`` rows that are
+    not :data:`~btr.backend.codes.NONE` and not a particle of the same body,
+    in row order, each beside the row it belongs to; the first ``d`` fill
+    the body's slots, the rest of the ``d`` slots are ``(NONE, NONE)``. A
+    one-particle body ``i`` gets ``(i, s)`` for each entry ``s`` of its row
+    that is not NONE, in order.
+
+    Args:
+        supports: ``(N, d)`` int64, particle indices or markers.
+        bodies: ``(N,)`` int64 body of each particle (contiguous, in order).
+        start: derive only for the bodies from row ``start`` on (a row where
+            a body begins); support entries still refer to all N rows.
+
+    Returns:
+        ``(B - bodies[start], d, 2)`` int64 (``(B, d, 2)`` for ``start = 0``).
+    """
+    supports = np.asarray(supports, dtype=np.int64)
+    bodies = np.asarray(bodies, dtype=np.int64)
+    n, dim = supports.shape
+    first_body = int(bodies[start]) if start < n else (int(bodies[-1]) + 1 if n else 0)
+    n_bodies = (int(bodies[-1]) + 1 if n else 0) - first_body
+    out = np.full((n_bodies, dim, 2), codes.NONE, dtype=np.int64)
+    if start >= n:
+        return out
+    rows = np.repeat(np.arange(start, n), dim)
+    entries = supports[start:].ravel()
+    own = np.zeros(entries.shape, dtype=bool)
+    particle = entries >= 0
+    own[particle] = bodies[entries[particle]] == bodies[rows[particle]]
+    keep = (entries != codes.NONE) & ~own
+    rows, entries = rows[keep], entries[keep]
+    body = bodies[rows] - first_body
+    # rank of each kept entry within its body (rows are sorted, so bodies are)
+    rank = np.arange(body.size) - np.searchsorted(body, body, side="left")
+    slot = rank < dim
+    out[body[slot], rank[slot], 0] = rows[slot]
+    out[body[slot], rank[slot], 1] = entries[slot]
+    return out
+
+
+def _check_bodies(bodies, n):
+    if bodies.shape != (n,):
+        raise PackingFileError("bodies must have shape (N,)")
+    if n and (bodies[0] != 0 or np.any(np.diff(bodies) < 0) or np.any(np.diff(bodies) > 1)):
+        raise PackingFileError(
+            "bodies must start at 0 and rise in steps of 0 or 1 (each body contiguous)")
+
+
+def _check_body_supports(body_supports, bodies, n, dim):
+    n_bodies = int(bodies[-1]) + 1 if n else 0
+    if body_supports.shape != (n_bodies, dim, 2):
+        raise PackingFileError(f"body_supports must have shape (B, d, 2) = ({n_bodies}, {dim}, 2)")
+    particle, support = body_supports[..., 0], body_supports[..., 1]
+    unused = particle == codes.NONE
+    if np.any(unused != (support == codes.NONE)):
+        raise PackingFileError("body_supports: a slot is either (-1, -1) or fully used")
+    used = ~unused
+    owner = np.broadcast_to(np.arange(n_bodies)[:, None], particle.shape)
+    if np.any((particle[used] < 0) | (particle[used] >= n)) \
+            or np.any(bodies[np.clip(particle[used], 0, max(n - 1, 0))] != owner[used]):
+        raise PackingFileError("body_supports: a holding particle is not of its body")
+    rests = support[used]
+    if rests.size and (rests.max() >= n or rests.min() < codes.LOWEST_MARKER):
+        raise PackingFileError(
+            f"body_supports must rest on particle indices < N or markers -1..{codes.LOWEST_MARKER}")
+    on_particle = rests >= 0
+    if np.any(bodies[rests[on_particle]] == owner[used][on_particle]):
+        raise PackingFileError("body_supports: a body rests on one of its own particles")
 
 
 class Packing:
-    """A static packing of disks (2D) or spheres (3D).
+    """A static packing of disks (2D) or spheres (3D), made of bodies.
 
     Args:
         positions: centres, shape ``(N, d)``, vertical coordinate last.
@@ -42,9 +150,22 @@ class Packing:
             that returns it, called when the flags are first needed (3D
             packings compute them on demand, see
             :func:`btr.engine.surface3d.touchable`).
+        bodies: optional ``(N,)`` int64, the body of each particle (the
+            module docstring gives the layout); default: every particle its
+            own body, ``0..N-1``.
+        body_supports: optional ``(B, d, 2)`` int64, the contacts holding
+            each body; default: derived from ``supports``
+            (:func:`body_supports_from_supports`).
+        initial: optional Packing, the particles the run started from (in
+            the same container), kept so that :func:`btr.rerun` can start
+            from them after operations have moved particles.
+
+    Raises:
+        PackingFileError: the arrays are inconsistent.
     """
 
-    def __init__(self, positions, radii, supports, meta, surface=None):
+    def __init__(self, positions, radii, supports, meta, surface=None, bodies=None,
+                 body_supports=None, initial=None):
         self._positions = np.ascontiguousarray(positions, dtype=np.float64)
         self._radii = np.ascontiguousarray(radii, dtype=np.float64)
         self._supports = np.ascontiguousarray(supports, dtype=np.int64)
@@ -63,13 +184,28 @@ class Packing:
                                     or self._supports.min() < codes.LOWEST_MARKER):
             raise PackingFileError(
                 f"supports must be particle indices < N or markers -1..{codes.LOWEST_MARKER}")
+        if bodies is None:
+            self._bodies = np.arange(n, dtype=np.int64)
+        else:
+            self._bodies = np.ascontiguousarray(bodies, dtype=np.int64)
+            _check_bodies(self._bodies, n)
+        if body_supports is None:
+            self._body_supports = body_supports_from_supports(self._supports, self._bodies)
+        else:
+            self._body_supports = np.ascontiguousarray(body_supports, dtype=np.int64)
+            _check_body_supports(self._body_supports, self._bodies, n, self._positions.shape[1])
+        if initial is not None and (not isinstance(initial, Packing)
+                                    or initial.dim != self._positions.shape[1]):
+            raise PackingFileError("initial must be a Packing of the same dimension")
+        self._initial = initial
         if surface is None:
             surface = np.zeros(n, dtype=bool)
         self._surface = None
         self._surface_source = surface if callable(surface) else None
         if self._surface_source is None:
             self._set_surface(surface)
-        for array in (self._positions, self._radii, self._supports):
+        for array in (self._positions, self._radii, self._supports, self._bodies,
+                      self._body_supports):
             array.flags.writeable = False
         self._meta = dict(meta)
         self.container = container_from_dict(self._meta.get("container"))
@@ -91,6 +227,38 @@ class Packing:
         return self._supports
 
     @property
+    def bodies(self):
+        """The body of each particle, ``(N,)`` int64, read-only: ``0..B-1`` in
+        deposition order, each body's particles contiguous."""
+        return self._bodies
+
+    @property
+    def body_supports(self):
+        """The contacts holding each body, ``(B, d, 2)`` int64, read-only:
+        ``(particle of the body, particle or marker it rests on)``, unused
+        slots ``(-1, -1)``."""
+        return self._body_supports
+
+    @property
+    def n_bodies(self):
+        """Number of bodies ``B``."""
+        return int(self._body_supports.shape[0])
+
+    @property
+    def body_starts(self):
+        """The first row of each body and, last, N: ``(B + 1,)`` int64 (body b
+        is rows ``body_starts[b]:body_starts[b + 1]``)."""
+        change = np.flatnonzero(np.diff(self._bodies)) + 1
+        return np.concatenate([[0], change, [self.n]]).astype(np.int64) if self.n \
+            else np.zeros(1, dtype=np.int64)
+
+    @property
+    def initial(self):
+        """The particles the run started from (a Packing), or None when it
+        started from an empty container or the file predates version 2."""
+        return self._initial
+
+    @property
     def surface(self):
         """Particles still touchable at the end of the run, ``(N,)`` bool,
         read-only: by a particle of the smallest radius of the last deposit."""
@@ -108,7 +276,7 @@ class Packing:
 
     @property
     def meta(self):
-        """Metadata (a copy): container, seed, steps, versions."""
+        """Metadata (a copy): container, seed, operations, versions."""
         return json.loads(json.dumps(self._meta))
 
     @property
@@ -129,14 +297,17 @@ class Packing:
 
     # files ------------------------------------------------------------------
     def save(self, path):
-        """Write the packing to ``path`` (``.npz``) atomically: a partial file
-        never appears under the final name."""
+        """Write the packing to ``path`` (``.npz``, format version 2) atomically:
+        a partial file never appears under the final name."""
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
+        arrays = dict(positions=self._positions, radii=self._radii, supports=self._supports,
+                      surface=self.surface, bodies=self._bodies,
+                      body_supports=self._body_supports)
+        if self._initial is not None and self._initial.n:
+            for name in _INITIAL_ARRAYS:
+                arrays[f"initial_{name}"] = getattr(self._initial, name)
         with atomic_open(path) as stream:
-            np.savez_compressed(
-                stream, positions=self._positions, radii=self._radii,
-                supports=self._supports, surface=self.surface,
-                meta=np.array(json.dumps(meta)))
+            np.savez_compressed(stream, meta=np.array(json.dumps(meta)), **arrays)
 
 
 def load(path):
@@ -170,18 +341,58 @@ def load(path):
         raise PackingFileError(f"{path}: metadata is not valid JSON") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
         raise PackingFileError(f"{path} is not a btr packing file (format tag missing)")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise PackingFileError(
-            f"{path}: unsupported format version {meta.get('format_version')!r}")
-    for key, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu")):
-        if arrays[key].dtype.kind not in kinds:
+    version = meta.get("format_version")
+    if version not in READABLE_VERSIONS:
+        raise PackingFileError(f"{path}: unsupported format version {version!r}")
+    required = ["bodies", "body_supports"] if version >= 2 else []
+    missing = [k for k in required if k not in arrays]
+    if missing:
+        raise PackingFileError(f"{path}: version {version} file lacks {', '.join(missing)}")
+    for key, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu"),
+                       ("bodies", "iu"), ("body_supports", "iu")):
+        if key in arrays and arrays[key].dtype.kind not in kinds:
             raise PackingFileError(f"{path}: array {key} has the wrong type {arrays[key].dtype}")
     if not np.all(np.isfinite(arrays["positions"])) or not np.all(np.isfinite(arrays["radii"])):
         raise PackingFileError(f"{path}: positions or radii are not finite")
     try:
+        initial = _initial_from_arrays(arrays, meta) if version >= 2 else None
         return Packing(arrays["positions"], arrays["radii"], arrays["supports"], meta,
-                       surface=arrays.get("surface"))
+                       surface=arrays.get("surface"), bodies=arrays.get("bodies"),
+                       body_supports=arrays.get("body_supports"), initial=initial)
     except PackingFileError as error:
         raise PackingFileError(f"{path}: {error}") from None
     except Exception as error:  # a corrupt container description, for instance
         raise PackingFileError(f"{path}: inconsistent metadata ({error})") from None
+
+
+def _initial_from_arrays(arrays, meta):
+    """The initial particles of a version-2 file, or None if it has none (a
+    packing built in memory from another's metadata may count initial
+    particles without holding them: :func:`btr.rerun` then takes the first
+    ``initial_count`` rows, as for version 1)."""
+    present = [name for name in _INITIAL_ARRAYS if f"initial_{name}" in arrays]
+    if not present:
+        return None
+    if len(present) != len(_INITIAL_ARRAYS):
+        missing = sorted(set(_INITIAL_ARRAYS) - set(present))
+        raise PackingFileError(
+            f"incomplete initial particles (missing {', '.join('initial_' + m for m in missing)})")
+    part = {name: arrays[f"initial_{name}"] for name in _INITIAL_ARRAYS}
+    for name, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu"),
+                        ("bodies", "iu"), ("body_supports", "iu"), ("surface", "b")):
+        if part[name].dtype.kind not in kinds:
+            raise PackingFileError(
+                f"array initial_{name} has the wrong type {part[name].dtype}")
+    if part["radii"].ndim != 1 or meta.get("initial_count") != part["radii"].shape[0]:
+        raise PackingFileError(
+            f"the metadata counts {meta.get('initial_count')!r} initial particles, the "
+            f"file holds {part['radii'].shape[0] if part['radii'].ndim else '?'}")
+    if not np.all(np.isfinite(part["positions"])) or not np.all(np.isfinite(part["radii"])):
+        raise PackingFileError("initial positions or radii are not finite")
+    base_meta = {key: meta[key] for key in ("container", "dim", "seed") if key in meta}
+    try:
+        return Packing(part["positions"], part["radii"], part["supports"], base_meta,
+                       surface=part["surface"], bodies=part["bodies"],
+                       body_supports=part["body_supports"])
+    except PackingFileError as error:
+        raise PackingFileError(f"initial particles: {error}") from None

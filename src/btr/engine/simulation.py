@@ -1,37 +1,19 @@
 """The :class:`Simulation`: a container, a seed and the particles deposited
-so far; each :meth:`Simulation.deposit` call adds a batch (a heap, a layer)."""
-import math
-import warnings
-
+so far; each operation (:meth:`Simulation.apply`, e.g. a
+:meth:`Simulation.deposit` of a batch: a heap, a layer) is recorded so that
+:func:`rerun` repeats the run bit for bit."""
 import numpy as np
 
 from .. import __version__
 from .._checks import count
-from ..backend import codes
-from ..backend.deposit2d import TOL_CONTACT
+from ..backend.tolerances import TOL_CONTACT
 from ..containers import Container, OpenFloor
 from ..errors import ConfigurationError
 from ..packing import Packing
-from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
-from ..sources import PointSource, Source, UniformRain, source_from_dict
-from .engine2d import Engine2D
-from .engine3d import Engine3D
+from ..sources import PointSource, UniformRain
+from .operations import (APOLLONIAN_RATIO, DEFAULT_MAX_EVENTS, MAX_RADIUS,  # noqa: F401
+                         MIN_RADIUS, ApollonianWarning, Deposit, Operation, ParticleState)
 from .surface3d import touchable
-
-#: Rmax / Rmin above which a small sphere passes through the gap between
-#: three touching large ones
-APOLLONIAN_RATIO = 3.0 + 2.0 * math.sqrt(3.0)
-
-
-class ApollonianWarning(UserWarning):
-    """The radius ratio exceeds the Apollonian ratio (3D): the run may be slower."""
-
-
-#: default bound on the events (falls and rolls) of one particle
-DEFAULT_MAX_EVENTS = 1_000_000
-#: radii outside this range would make squared lengths under- or overflow
-MIN_RADIUS = 1e-100
-MAX_RADIUS = 1e100
 
 
 class Simulation:
@@ -43,7 +25,9 @@ class Simulation:
         seed: integer seed; the same seed and the same calls give a bitwise
             identical packing.
         packing: an existing :class:`~btr.packing.Packing` to deposit onto
-            (its particles stay where they are; its dimension is used).
+            (its particles and bodies stay where they are; its dimension is
+            used). The packings made here keep it as their
+            :attr:`~btr.packing.Packing.initial` particles.
         dim: 2 (disks, the default) or 3 (spheres).
 
     Example:
@@ -74,19 +58,18 @@ class Simulation:
             if packing.container.for_dim(dim) != container:
                 raise ConfigurationError(
                     f"the packing was made in {packing.container!r}, not {container!r}")
-            self._positions = np.array(packing.positions)
-            self._radii = np.array(packing.radii)
-            self._supports = np.array(packing.supports)
-            # 3D flags are computed on demand: not for a packing only continued
-            self._surface = np.array(packing.surface) if dim == 2 else None
+            self._state = ParticleState(
+                np.array(packing.positions), np.array(packing.radii),
+                np.array(packing.supports), np.array(packing.bodies),
+                np.array(packing.body_supports),
+                # 3D flags are computed on demand: not for a packing only continued
+                np.array(packing.surface) if dim == 2 else None)
         else:
-            self._positions = np.zeros((0, dim))
-            self._radii = np.zeros(0)
-            self._supports = np.zeros((0, dim), dtype=np.int64)
-            self._surface = np.zeros(0, dtype=bool)
-        self.initial_count = self._radii.shape[0]
-        self._probe = None  # smallest radius of the last 3D deposit
-        self._steps = []
+            self._state = ParticleState.empty(dim)
+        self._initial = packing if packing is not None and packing.n else None
+        #: number of particles the run started from
+        self.initial_count = self._state.n
+        self._operations = []
         #: recorded paths of the last deposit (empty unless it had ``record_paths``):
         #: {particle: [(kind, partner, x, y), ...]} in 2D and
         #: {particle: [(kind, support_a, support_b, x, y, z), ...]} in 3D, with
@@ -96,58 +79,110 @@ class Simulation:
     @property
     def n(self):
         """Number of particles deposited so far (including the initial ones)."""
-        return int(self._radii.shape[0])
+        return self._state.n
+
+    @property
+    def state(self):
+        """The current :class:`~btr.engine.operations.ParticleState` (for
+        operations; do not change its arrays, replace the state)."""
+        return self._state
+
+    def replace_state(self, state):
+        """Make ``state`` (a :class:`~btr.engine.operations.ParticleState`)
+        the current particles; what operations call when they are done."""
+        if not isinstance(state, ParticleState):
+            raise ConfigurationError(f"not a particle state: {state!r}")
+        self._state = state
+
+    @property
+    def operations(self):
+        """The operations applied so far, each as carried out (a list of
+        :class:`~btr.engine.operations.Operation`)."""
+        return list(self._operations)
+
+    def seed_sequence(self, stream):
+        """The NumPy ``SeedSequence`` of random stream ``stream`` (0: sizes and
+        insertion points, 1: the engine) of the next operation:
+        ``SeedSequence([seed, operation index, stream])``."""
+        return np.random.SeedSequence([self.seed, len(self._operations), stream])
 
     @property
     def packing(self):
         """The current :class:`~btr.packing.Packing` (a snapshot)."""
+        operations = [operation.to_dict() for operation in self._operations]
         meta = {
             "btr_version": __version__,
             "dim": self.dim,
             "container": self.container.to_dict(),
             "seed": self.seed,
             "initial_count": self.initial_count,
-            "steps": [dict(step) for step in self._steps],
+            "operations": operations,
+            # the deposits in the form of format version 1, for its readers
+            "steps": [{key: value for key, value in operation.items() if key != "name"}
+                      for operation in operations if operation["name"] == Deposit.name],
             "tolerance": TOL_CONTACT,
         }
-        surface = self._surface
+        state = self._state
+        surface = state.surface
         if surface is None:
-            surface = self._surface3d
-        return Packing(self._positions, self._radii, self._supports, meta, surface)
+            # bound to this state: a later operation does not change the snapshot
+            def surface():
+                return self._surface3d(state)
+        return Packing(state.positions, state.radii, state.supports, meta, surface,
+                       bodies=state.bodies, body_supports=state.body_supports,
+                       initial=self._initial)
 
-    def _surface3d(self):
-        """The surface flags of a 3D packing, computed once per state: the
-        spheres a sphere of the smallest radius of the last deposit (of all
-        spheres, before any) can still touch."""
-        if self._surface is None:
-            probe = self._probe if self._probe is not None else float(self._radii.min())
-            self._surface = touchable(self._positions, self._radii, self.container, probe)
-        return self._surface
+    def _surface3d(self, state):
+        """The surface flags of a 3D state, computed once: the spheres a
+        sphere of the smallest radius of the last deposit (of all spheres,
+        before any) can still touch."""
+        if state.surface is None:
+            probe = state.probe if state.probe is not None else float(state.radii.min())
+            state.surface = touchable(state.positions, state.radii, self.container, probe)
+        return state.surface
 
-    def _default_source(self):
-        if isinstance(self.container, OpenFloor):
+    def default_source(self):
+        """The source of a deposit given none: a point source at x = 0 (and
+        y = 0) on an unbounded floor, uniform rain in a bounded container."""
+        if not self.container.bounded:
             return PointSource(0.0)
         return UniformRain()
 
-    def _frame_origin(self, source):
+    def frame_origin(self, source):
         """The horizontal origin of the engine frame for one deposit, ``(d -
-        1,)`` (only an open floor has a free one): the source's reference
-        point.
+        1,)``: on the free axes (neither walled nor periodic, as on an open
+        floor) the source's reference point, elsewhere 0.
 
         Working relative to the source keeps round-off independent of where
         the user put the heap (a heap of small spheres at x = 10^6 would
         otherwise have contact gaps at the resolution of the coordinates).
         """
         origin = np.zeros(self.dim - 1)
-        if isinstance(self.container, OpenFloor):
-            origin[0] = float(source.reference_x())
-            if self.dim == 3:
-                origin[1] = float(source.reference_y())
+        inset = self.container.inset(self.dim)
+        periods = self.container.periods(self.dim)
+        references = (source.reference_x, source.reference_y)
+        for axis in range(self.dim - 1):
+            if not inset[axis] and not periods[axis] > 0:
+                origin[axis] = float(references[axis]())
         return origin
+
+    def apply(self, operation):
+        """Carry out ``operation`` (an :class:`~btr.engine.operations.Operation`)
+        and record it; on error the simulation stays as it was.
+
+        Returns:
+            self, so that calls chain.
+        """
+        if not isinstance(operation, Operation):
+            raise ConfigurationError(f"not an operation: {operation!r}")
+        done = operation.apply(self)
+        self._operations.append(done)
+        return self
 
     def deposit(self, n, sizes=None, source=None, progress=False,
                 max_events=DEFAULT_MAX_EVENTS, record_paths=0):
-        """Deposit ``n`` particles, one after the other.
+        """Deposit ``n`` particles, one after the other (applies a
+        :class:`~btr.engine.operations.Deposit`).
 
         Args:
             n: number of particles (>= 0).
@@ -169,144 +204,30 @@ class Simulation:
         Returns:
             self, so that calls chain.
         """
-        n = count(n, "particle count")
-        max_events = count(max_events, "max_events", minimum=1)
-        record_paths = count(record_paths, "record_paths")
-        self.paths = {}
-        sizes = Monodisperse(1.0) if sizes is None else sizes
-        source = self._default_source() if source is None else source
-        if not isinstance(sizes, SizeDistribution):
-            raise ConfigurationError(f"not a size distribution: {sizes!r}")
-        if not isinstance(source, Source):
-            raise ConfigurationError(f"not a source: {source!r}")
-        step_index = len(self._steps)
-        rng = np.random.default_rng(np.random.SeedSequence([self.seed, step_index, 0]))
-        engine_seed = np.random.SeedSequence([self.seed, step_index, 1]).generate_state(
-            1, dtype=np.uint64)[0]
-        new_radii = np.asarray(sizes.sample(n, rng), dtype=np.float64)
-        if new_radii.shape != (n,) or not np.all(np.isfinite(new_radii)) \
-                or np.any(new_radii <= 0):
-            raise ConfigurationError("the size distribution produced invalid radii")
-        if n and (new_radii.min() < MIN_RADIUS or new_radii.max() > MAX_RADIUS):
-            raise ConfigurationError(
-                f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
-                f"neither underflow nor overflow)")
-        # a copy of our own: a source may hand out its stored points (the
-        # user's array), and the engine shifts these into its frame in place
-        insert_x = np.array(source.sample(new_radii, self.container, rng, self.dim),
-                            dtype=np.float64, order="C")
-        step = {"n": n, "sizes": sizes.to_dict(), "source": source.to_dict(),
-                "max_events": max_events}
-        if n == 0:
-            self._steps.append(step)
-            return self
-        radii = np.concatenate([self._radii, new_radii])
-        rmax = float(radii.max())
-        self.container.check_radius(rmax, self.dim)
-        first = self.n
-        total = first + n
-        origin = self._frame_origin(source)
-        if self.dim == 3:
-            self._deposit3d(radii, insert_x, first, total, rmax, engine_seed, max_events,
-                            progress, record_paths, origin)
-            self._steps.append(step)
-            return self
-        origin = float(origin[0])
-        positions = np.zeros((total, 2))
-        positions[:first] = self._positions
-        positions[:first, 0] -= origin
-        insert_x -= origin
-        supports = np.full((total, 2), codes.NONE, dtype=np.int64)
-        supports[:first] = self._supports
-        engine = Engine2D(self.container, positions, radii, supports, first,
-                          float(new_radii.min()), rmax, engine_seed)
-        engine.record_paths(record_paths)
-        self._run(engine, insert_x, first, total, max_events, progress)
-        # only the new rows go back to the user's frame: the old ones stay
-        # exactly as they were (x - origin + origin may differ by one ulp)
-        positions[first:, 0] += origin
-        positions[:first] = self._positions
-        if record_paths:
-            self.paths = {particle: [(kind, partner, x + origin, y)
-                                     for kind, partner, x, y in path]
-                          for particle, path in engine.paths().items()}
-        self._positions = positions
-        self._radii = radii
-        self._supports = supports
-        self._surface = engine.in_surface
-        self._steps.append(step)
-        self.last_engine = engine
-        return self
-
-    def _deposit3d(self, radii, insert_xy, first, total, rmax, engine_seed, max_events,
-                   progress, record_paths, origin):
-        ratio = rmax / float(radii.min())
-        if ratio > APOLLONIAN_RATIO:
-            warnings.warn(
-                f"radius ratio {ratio:.3g} exceeds the Apollonian ratio 3 + 2*sqrt(3) = "
-                f"{APOLLONIAN_RATIO:.3f}: small spheres can pass between three touching "
-                f"large ones and reach deep into the packing; the run may be slower",
-                ApollonianWarning, stacklevel=3)
-        positions = np.zeros((total, 3))
-        positions[:first] = self._positions
-        positions[:first, :2] -= origin
-        insert_xy -= origin  # in place: one array of insertion points, not two
-        supports = np.full((total, 3), codes.NONE, dtype=np.int64)
-        supports[:first] = self._supports
-        engine = Engine3D(self.container, positions, radii, supports, first, rmax,
-                          engine_seed)
-        engine.record_paths(record_paths)
-        self._run(engine, insert_xy, first, total, max_events, progress)
-        # as in 2D, only the new rows go back to the user's frame
-        positions[first:, :2] += origin
-        positions[:first] = self._positions
-        if record_paths:
-            origin_x, origin_y = (float(value) for value in origin)
-            self.paths = {particle: [(kind, a, b, x + origin_x, y + origin_y, z)
-                                     for kind, a, b, x, y, z in path]
-                          for particle, path in engine.paths().items()}
-        self._positions = positions
-        self._radii = radii
-        self._supports = supports
-        # the 3D engine keeps no surface set: the flags are computed when
-        # the packing is asked for (see _surface3d)
-        self._surface = None
-        self._probe = float(radii[first:].min())
-        self.last_engine = engine
-
-    @staticmethod
-    def _run(engine, insert_x, first, total, max_events, progress):
-        if not progress:
-            engine.run(insert_x, first, total, max_events)
-            return
-        from tqdm import tqdm
-
-        chunk = max(1000, (total - first) // 200)
-        with tqdm(total=total - first, unit="particle", unit_scale=True,
-                  desc="depositing", leave=False) as bar:
-            stop = first
-            while stop < total:
-                stop = min(total, stop + chunk)
-                engine.run(insert_x, first, stop, max_events)
-                bar.update(stop - bar.n - first)
+        return self.apply(Deposit(n, sizes, source, max_events=max_events,
+                                  record_paths=record_paths, progress=progress))
 
     @classmethod
-    def from_meta(cls, meta, base=None):
-        """Repeat the run described by ``meta`` (from :attr:`Packing.meta`).
+    def from_meta(cls, meta, base=None, progress=False):
+        """Repeat the run described by ``meta`` (from :attr:`Packing.meta`):
+        its ``operations``, or for files of format version 1 its ``steps``.
 
         Args:
             meta: the metadata of a packing made by btr.
             base: the initial particles (a Packing), if the run had any.
+            progress: show a progress bar for each deposit.
         """
         from ..containers import container_from_dict
 
         try:
             sim = cls(container_from_dict(meta["container"]), seed=meta["seed"], packing=base,
                       dim=int(meta.get("dim", 2)))
-            for step in meta["steps"]:
-                sim.deposit(step["n"], sizes_from_dict(step["sizes"]),
-                            source_from_dict(step["source"]),
-                            max_events=step.get("max_events", DEFAULT_MAX_EVENTS))
+            if "operations" in meta:
+                records = list(meta["operations"])
+            else:
+                records = [dict(step, name=Deposit.name) for step in meta["steps"]]
+            for record in records:
+                sim.apply(Operation.from_dict(record, progress=progress))
         except (KeyError, TypeError, ValueError) as error:
             raise ConfigurationError(f"metadata cannot be replayed ({error})") from None
         return sim
@@ -315,8 +236,10 @@ class Simulation:
 def rerun(packing, progress=False):
     """Regenerate ``packing`` from its metadata; returns the new Packing.
 
-    The first ``initial_count`` particles (those the run started from) are
-    taken from ``packing`` itself.
+    The run starts from the packing's stored initial particles
+    (:attr:`Packing.initial <btr.packing.Packing.initial>`); a packing
+    without them (a file of format version 1) starts from its first
+    ``initial_count`` rows, where such a run left them.
     """
     meta = packing.meta
     try:
@@ -330,10 +253,19 @@ def rerun(packing, progress=False):
         initial = int(meta.get("initial_count", 0))
     except (TypeError, ValueError):
         raise ConfigurationError("metadata cannot be replayed (bad initial_count)") from None
-    if not 0 <= initial <= packing.n:
+    base = packing.initial
+    if base is not None:
+        if base.n != initial:
+            raise ConfigurationError(
+                f"metadata cannot be replayed (initial_count {initial} but {base.n} "
+                f"initial particles)")
+    elif not 0 <= initial <= packing.n:
         raise ConfigurationError("metadata cannot be replayed (bad initial_count)")
-    base = None
-    if initial:
-        base = Packing(packing.positions[:initial], packing.radii[:initial],
-                       packing.supports[:initial], meta, packing.surface[:initial])
-    return Simulation.from_meta(meta, base=base).packing
+    elif initial:
+        first_rows = slice(0, initial)
+        bodies = packing.bodies[first_rows]
+        base = Packing(packing.positions[first_rows], packing.radii[first_rows],
+                       packing.supports[first_rows], meta, packing.surface[first_rows],
+                       bodies=bodies,
+                       body_supports=packing.body_supports[:int(bodies[-1]) + 1])
+    return Simulation.from_meta(meta, base=base, progress=progress).packing

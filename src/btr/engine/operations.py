@@ -1,0 +1,347 @@
+"""Operations: the steps a :class:`~btr.engine.simulation.Simulation` records.
+
+Each step of a run is an :class:`Operation` with a name and its parameters;
+the metadata of a packing lists them (``meta["operations"]``, each
+:meth:`Operation.to_dict`), and :func:`btr.rerun` replays them with
+:meth:`Operation.from_dict`. Today there is one, :class:`Deposit`; steps
+that move particles (rotate, lift, fragment) are further subclasses, each
+registered by its ``name``.
+
+Random streams: operation number ``k`` of a run with seed ``s`` draws from
+``SeedSequence([s, k, 0])`` (sizes, insertion points) and ``[s, k, 1]`` (the
+engine), given by :meth:`Simulation.seed_sequence
+<btr.engine.simulation.Simulation.seed_sequence>`; the same seed and the
+same operations give a bitwise identical packing.
+
+Example:
+    >>> import btr
+    >>> from btr.engine.operations import Deposit, Operation
+    >>> sim = btr.Simulation(btr.Box(10.0), seed=1)
+    >>> _ = sim.apply(Deposit(20, btr.Monodisperse(0.5)))
+    >>> record = sim.packing.meta["operations"][0]
+    >>> record["name"], record["n"], record["source"]["kind"]
+    ('deposit', 20, 'rain')
+    >>> Operation.from_dict(record).to_dict() == record
+    True
+"""
+import abc
+import math
+import warnings
+
+import numpy as np
+
+from .._checks import count
+from ..backend import codes
+from ..errors import ConfigurationError
+from ..packing import body_supports_from_supports
+from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
+from ..sources import Source, source_from_dict
+from .engine2d import Engine2D
+from .engine3d import Engine3D
+
+#: Rmax / Rmin above which a small sphere passes through the gap between
+#: three touching large ones
+APOLLONIAN_RATIO = 3.0 + 2.0 * math.sqrt(3.0)
+
+
+class ApollonianWarning(UserWarning):
+    """The radius ratio exceeds the Apollonian ratio (3D): the run may be slower."""
+
+
+#: default bound on the events (falls and rolls) of one particle
+DEFAULT_MAX_EVENTS = 1_000_000
+#: radii outside this range would make squared lengths under- or overflow
+MIN_RADIUS = 1e-100
+MAX_RADIUS = 1e100
+
+
+class ParticleState:
+    """The particles of a simulation between two operations.
+
+    An operation never changes a state in place: it builds a new one and
+    hands it to :meth:`Simulation.replace_state
+    <btr.engine.simulation.Simulation.replace_state>`, so a packing taken
+    before keeps its arrays.
+
+    Attributes:
+        positions: ``(N, d)`` float64 centres, in body order.
+        radii: ``(N,)`` float64.
+        supports: ``(N, d)`` int64 per-particle supports.
+        bodies: ``(N,)`` int64 body of each particle (as
+            :attr:`btr.packing.Packing.bodies`).
+        body_supports: ``(B, d, 2)`` int64 (as
+            :attr:`btr.packing.Packing.body_supports`).
+        surface: ``(N,)`` bool, or None where it is computed on demand (3D).
+        probe: the smallest radius of the last 3D deposit (the probe of the
+            3D surface flags), or None.
+    """
+
+    def __init__(self, positions, radii, supports, bodies, body_supports, surface=None,
+                 probe=None):
+        self.positions = positions
+        self.radii = radii
+        self.supports = supports
+        self.bodies = bodies
+        self.body_supports = body_supports
+        self.surface = surface
+        self.probe = probe
+
+    @classmethod
+    def empty(cls, dim):
+        """No particles, in ``dim`` dimensions."""
+        return cls(np.zeros((0, dim)), np.zeros(0), np.zeros((0, dim), dtype=np.int64),
+                   np.zeros(0, dtype=np.int64), np.zeros((0, dim, 2), dtype=np.int64),
+                   np.zeros(0, dtype=bool))
+
+    @property
+    def n(self):
+        """Number of particles."""
+        return int(self.radii.shape[0])
+
+    @property
+    def n_bodies(self):
+        """Number of bodies."""
+        return int(self.body_supports.shape[0])
+
+
+#: operation classes by name (each subclass with a ``name`` registers here)
+OPERATIONS = {}
+
+
+class Operation(abc.ABC):
+    """One recorded step of a simulation.
+
+    Subclasses set ``name`` (the key in files), implement :meth:`to_dict`,
+    :meth:`_from_parameters` and :meth:`apply`.
+    """
+
+    name = ""
+    #: the run-time options (not recorded) that :meth:`from_dict` passes on
+    runtime_options = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.name:
+            OPERATIONS[cls.name] = cls
+
+    @abc.abstractmethod
+    def to_dict(self):
+        """JSON-ready description: ``{"name": ..., parameters...}`` (inverse of
+        :meth:`from_dict`)."""
+
+    @classmethod
+    def from_dict(cls, data, **options):
+        """The operation described by ``data`` (from :meth:`to_dict`).
+
+        Args:
+            data: a mapping with ``name`` and the operation's parameters.
+            **options: run-time options that are not recorded; those the
+                operation does not take (not in its ``runtime_options``)
+                are ignored, so a replay can offer ``progress`` to all.
+
+        Raises:
+            ConfigurationError: not a mapping, an unknown name, a name of
+                another kind of operation than ``cls``, or bad parameters.
+        """
+        if not isinstance(data, dict):
+            raise ConfigurationError("operation description must be a mapping")
+        target = OPERATIONS.get(data.get("name"))
+        if target is None:
+            raise ConfigurationError(f"unknown operation {data.get('name')!r}")
+        if not issubclass(target, cls):
+            raise ConfigurationError(f"operation {target.name!r} is not a {cls.__name__}")
+        options = {key: value for key, value in options.items()
+                   if key in target.runtime_options}
+        try:
+            return target._from_parameters(data, **options)
+        except KeyError as missing:
+            raise ConfigurationError(f"operation {target.name!r} lacks {missing}") from None
+
+    @classmethod
+    @abc.abstractmethod
+    def _from_parameters(cls, data, **options):
+        """The operation from the parameters of ``data`` (a mapping with its
+        ``name``); KeyError for a missing one."""
+
+    @abc.abstractmethod
+    def apply(self, simulation):
+        """Carry the operation out on ``simulation`` (through
+        :meth:`~btr.engine.simulation.Simulation.replace_state`).
+
+        Returns:
+            The operation as carried out, every default resolved: what the
+            metadata records and a rerun replays. On error the simulation is
+            left as it was.
+        """
+
+    def __repr__(self):
+        args = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items() if k != "name")
+        return f"{type(self).__name__}({args})"
+
+
+class Deposit(Operation):
+    """Deposit ``n`` particles, one after the other (a heap, a layer).
+
+    Args:
+        n: number of bodies (>= 0); today every body is one particle.
+        sizes: a :class:`~btr.sizes.SizeDistribution` (default radius 1).
+        source: a :class:`~btr.sources.Source`; None: the simulation's
+            default (a point source at x = 0 on an unbounded floor, uniform
+            rain in a bounded container), resolved when applied.
+        max_events: bound on the falls and rolls of one particle; a particle
+            exceeding it raises :class:`~btr.errors.DepositionError`.
+        record_paths: capacity for recording the paths of the new particles
+            (not recorded in the metadata; see
+            :meth:`Simulation.deposit <btr.engine.simulation.Simulation.deposit>`).
+        progress: show a progress bar on standard error (not recorded).
+    """
+
+    name = "deposit"
+    runtime_options = ("progress", "record_paths")
+
+    def __init__(self, n, sizes=None, source=None, max_events=DEFAULT_MAX_EVENTS,
+                 record_paths=0, progress=False):
+        self.n = count(n, "particle count")
+        self.max_events = count(max_events, "max_events", minimum=1)
+        self.record_paths = count(record_paths, "record_paths")
+        self.progress = bool(progress)
+        self.sizes = Monodisperse(1.0) if sizes is None else sizes
+        self.source = source
+        if not isinstance(self.sizes, SizeDistribution):
+            raise ConfigurationError(f"not a size distribution: {self.sizes!r}")
+        if source is not None and not isinstance(source, Source):
+            raise ConfigurationError(f"not a source: {source!r}")
+
+    def to_dict(self):
+        return {"name": self.name, "n": self.n, "sizes": self.sizes.to_dict(),
+                "source": None if self.source is None else self.source.to_dict(),
+                "max_events": self.max_events}
+
+    @classmethod
+    def _from_parameters(cls, data, **options):
+        source = data.get("source")
+        return cls(data["n"], sizes_from_dict(data["sizes"]),
+                   None if source is None else source_from_dict(source),
+                   max_events=data.get("max_events", DEFAULT_MAX_EVENTS), **options)
+
+    def apply(self, simulation):
+        simulation.paths = {}
+        source = simulation.default_source() if self.source is None else self.source
+        done = Deposit(self.n, self.sizes, source, self.max_events)
+        dim = simulation.dim
+        container = simulation.container
+        state = simulation.state
+        rng = np.random.default_rng(simulation.seed_sequence(0))
+        engine_seed = simulation.seed_sequence(1).generate_state(1, dtype=np.uint64)[0]
+        batch = self.sizes.sample_bodies(self.n, rng, dim)
+        new_radii = batch.radii
+        if batch.n_bodies != self.n or new_radii.shape != (self.n,) \
+                or not np.all(np.isfinite(new_radii)) or np.any(new_radii <= 0):
+            raise ConfigurationError("the size distribution produced invalid radii")
+        if not batch.all_single:
+            raise ConfigurationError(
+                "bodies of several particles cannot be deposited: the engines move "
+                "single particles")
+        n = self.n
+        if n and (new_radii.min() < MIN_RADIUS or new_radii.max() > MAX_RADIUS):
+            raise ConfigurationError(
+                f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
+                f"neither underflow nor overflow)")
+        # a copy of our own: a source may hand out its stored points (the
+        # user's array), and the engine shifts these into its frame in place
+        insert_x = np.array(source.sample(new_radii, container, rng, dim),
+                            dtype=np.float64, order="C")
+        if n == 0:
+            return done
+        radii = np.concatenate([state.radii, new_radii])
+        rmax = float(radii.max())
+        container.check_radius(rmax, dim)
+        first = state.n
+        total = first + n
+        origin = simulation.frame_origin(source)
+        run = _deposit3d if dim == 3 else _deposit2d
+        positions, supports, surface, probe, engine, paths = run(
+            simulation, state, radii, new_radii, insert_x, first, total, rmax, engine_seed,
+            self.max_events, self.progress, self.record_paths, origin)
+        bodies = np.concatenate([state.bodies, state.n_bodies + batch.body])
+        body_supports = np.concatenate(
+            [state.body_supports, body_supports_from_supports(supports, bodies, start=first)])
+        simulation.replace_state(ParticleState(positions, radii, supports, bodies,
+                                               body_supports, surface, probe))
+        simulation.paths = paths
+        simulation.last_engine = engine
+        return done
+
+
+def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax,
+               engine_seed, max_events, progress, record_paths, origin):
+    origin = float(origin[0])
+    positions = np.zeros((total, 2))
+    positions[:first] = state.positions
+    positions[:first, 0] -= origin
+    insert_x -= origin
+    supports = np.full((total, 2), codes.NONE, dtype=np.int64)
+    supports[:first] = state.supports
+    engine = Engine2D(simulation.container, positions, radii, supports, first,
+                      float(new_radii.min()), rmax, engine_seed)
+    engine.record_paths(record_paths)
+    _run(engine, insert_x, first, total, max_events, progress)
+    # only the new rows go back to the user's frame: the old ones stay
+    # exactly as they were (x - origin + origin may differ by one ulp)
+    positions[first:, 0] += origin
+    positions[:first] = state.positions
+    paths = {}
+    if record_paths:
+        paths = {particle: [(kind, partner, x + origin, y) for kind, partner, x, y in path]
+                 for particle, path in engine.paths().items()}
+    return positions, supports, engine.in_surface, state.probe, engine, paths
+
+
+def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rmax,
+               engine_seed, max_events, progress, record_paths, origin):
+    ratio = rmax / float(radii.min())
+    if ratio > APOLLONIAN_RATIO:
+        # user -> Simulation.deposit -> Simulation.apply -> Deposit.apply -> here
+        warnings.warn(
+            f"radius ratio {ratio:.3g} exceeds the Apollonian ratio 3 + 2*sqrt(3) = "
+            f"{APOLLONIAN_RATIO:.3f}: small spheres can pass between three touching "
+            f"large ones and reach deep into the packing; the run may be slower",
+            ApollonianWarning, stacklevel=5)
+    positions = np.zeros((total, 3))
+    positions[:first] = state.positions
+    positions[:first, :2] -= origin
+    insert_xy -= origin  # in place: one array of insertion points, not two
+    supports = np.full((total, 3), codes.NONE, dtype=np.int64)
+    supports[:first] = state.supports
+    engine = Engine3D(simulation.container, positions, radii, supports, first, rmax,
+                      engine_seed)
+    engine.record_paths(record_paths)
+    _run(engine, insert_xy, first, total, max_events, progress)
+    # as in 2D, only the new rows go back to the user's frame
+    positions[first:, :2] += origin
+    positions[:first] = state.positions
+    paths = {}
+    if record_paths:
+        origin_x, origin_y = (float(value) for value in origin)
+        paths = {particle: [(kind, a, b, x + origin_x, y + origin_y, z)
+                            for kind, a, b, x, y, z in path]
+                 for particle, path in engine.paths().items()}
+    # the 3D engine keeps no surface set: the flags are computed when the
+    # packing is asked for, with the smallest radius of this deposit
+    return positions, supports, None, float(new_radii.min()), engine, paths
+
+
+def _run(engine, insert_x, first, total, max_events, progress):
+    if not progress:
+        engine.run(insert_x, first, total, max_events)
+        return
+    from tqdm import tqdm
+
+    chunk = max(1000, (total - first) // 200)
+    with tqdm(total=total - first, unit="particle", unit_scale=True,
+              desc="depositing", leave=False) as bar:
+        stop = first
+        while stop < total:
+            stop = min(total, stop + chunk)
+            engine.run(insert_x, first, stop, max_events)
+            bar.update(stop - bar.n - first)
