@@ -115,3 +115,174 @@ def test_rerun_refuses_metadata_of_another_dimension():
     forged = btr.Packing(packing.positions, packing.radii, packing.supports, meta)
     with pytest.raises(btr.ConfigurationError, match="dim"):
         btr.rerun(forged)
+
+
+# bodies, file format 2, initial particles ----------------------------------
+
+def _write_version_1(path, packing):
+    """A file as version 1 wrote it: no bodies, no operations, no initial arrays."""
+    meta = {key: value for key, value in packing.meta.items() if key != "operations"}
+    meta.update(format="btr-packing", format_version=1)
+    np.savez_compressed(path, positions=packing.positions, radii=packing.radii,
+                        supports=packing.supports, surface=packing.surface,
+                        meta=np.array(json.dumps(meta)))
+
+
+@pytest.fixture(scope="module")
+def continued():
+    bed = btr.Simulation(btr.Box(20.0), seed=1).deposit(200, btr.Monodisperse(1.0)).packing
+    top = btr.Simulation(btr.Box(20.0), seed=5, packing=bed).deposit(
+        100, btr.Monodisperse(0.5)).packing
+    return bed, top
+
+
+def test_a_packing_of_single_particles_has_one_body_each(small_heap):
+    assert np.array_equal(small_heap.bodies, np.arange(small_heap.n))
+    assert small_heap.n_bodies == small_heap.n
+    assert np.array_equal(small_heap.body_starts, np.arange(small_heap.n + 1))
+    held = small_heap.body_supports
+    assert held.shape == (small_heap.n, 2, 2)
+    # each body's slots: the particle itself beside each entry of its supports row
+    used = held[..., 0] >= 0
+    assert np.array_equal(held[..., 0][used], np.nonzero(used)[0])
+    for i in (0, 500, 1999):
+        entries = [s for s in small_heap.supports[i] if s != -1]
+        assert held[i, :len(entries), 1].tolist() == entries
+
+
+def test_version_1_file_still_loads_and_reruns(tmp_path, small_heap):
+    path = tmp_path / "v1.npz"
+    _write_version_1(path, small_heap)
+    old = btr.load(path)
+    assert old.meta["format_version"] == 1 and "operations" not in old.meta
+    assert np.array_equal(old.bodies, np.arange(old.n))
+    assert np.array_equal(old.body_supports, small_heap.body_supports)
+    assert old.initial is None
+    again = btr.rerun(old)
+    assert np.array_equal(again.positions, small_heap.positions)
+    assert np.array_equal(again.supports, small_heap.supports)
+
+
+def test_version_1_continued_file_reruns_from_its_first_rows(tmp_path, continued):
+    _, top = continued
+    path = tmp_path / "v1.npz"
+    _write_version_1(path, top)
+    old = btr.load(path)
+    assert old.initial is None and old.meta["initial_count"] == 200
+    assert np.array_equal(btr.rerun(old).positions, top.positions)
+
+
+def test_version_2_round_trips_bodies_body_supports_and_initial_particles(tmp_path, continued):
+    bed, top = continued
+    path = tmp_path / "top.npz"
+    top.save(path)
+    with np.load(path, allow_pickle=False) as data:
+        assert {"bodies", "body_supports", "initial_positions", "initial_radii",
+                "initial_supports", "initial_surface", "initial_bodies",
+                "initial_body_supports"} <= set(data.files)
+    again = btr.load(path)
+    assert again.meta["format_version"] == 2
+    for key in ("positions", "radii", "supports", "surface", "bodies", "body_supports"):
+        assert np.array_equal(getattr(again, key), getattr(top, key)), key
+        assert np.array_equal(getattr(again.initial, key), getattr(bed, key)), key
+    assert again.meta["operations"] == top.meta["operations"]
+
+
+def test_a_packing_started_empty_stores_no_initial_arrays(tmp_path, small_heap):
+    small_heap.save(tmp_path / "p.npz")
+    with np.load(tmp_path / "p.npz", allow_pickle=False) as data:
+        assert not [name for name in data.files if name.startswith("initial_")]
+    assert btr.load(tmp_path / "p.npz").initial is None
+
+
+def test_clusters_round_trip(tmp_path):
+    # a floor disk, then a dimer resting on it and on the floor
+    positions = np.array([[0.0, 1.0], [1.9, 1.0], [2.5, 2.0]])
+    supports = np.array([[-2, -1], [-2, -1], [0, -1]])
+    bodies = np.array([0, 1, 1])
+    held = np.array([[[0, -2], [-1, -1]], [[1, -2], [2, 0]]])
+    packing = btr.Packing(positions, np.ones(3), supports, {"container": {"kind": "open"}},
+                          bodies=bodies, body_supports=held)
+    assert packing.n_bodies == 2 and packing.body_starts.tolist() == [0, 1, 3]
+    packing.save(tmp_path / "c.npz")
+    again = btr.load(tmp_path / "c.npz")
+    assert np.array_equal(again.bodies, bodies)
+    assert np.array_equal(again.body_supports, held)
+
+
+def test_body_supports_derived_for_clusters_skip_their_own_particles():
+    from btr.packing import body_supports_from_supports
+
+    supports = np.array([[-2, -1], [-2, 2], [1, 0], [2, -1]])
+    bodies = np.array([0, 1, 1, 2])
+    held = body_supports_from_supports(supports, bodies)
+    assert held.tolist() == [[[0, -2], [-1, -1]], [[1, -2], [2, 0]], [[3, 2], [-1, -1]]]
+    assert body_supports_from_supports(supports, bodies, start=1).tolist() == held[1:].tolist()
+
+
+@pytest.mark.parametrize("bodies, held, message", [
+    ([0, 2], None, "steps of 0 or 1"),
+    ([1, 1], None, "start at 0"),
+    ([0, 0, 1], None, "shape"),
+    ([0, 1], [[[0, -2], [-1, -1]], [[0, -2], [-1, -1]]], "not of its body"),
+    ([0, 1], [[[0, -2], [-1, -1]], [[1, 1], [-1, -1]]], "own particles"),
+    ([0, 1], [[[0, -2], [-1, -1]], [[1, -1], [-1, -1]]], "fully used"),
+    ([0, 1], [[[0, -2]], [[1, -2]]], "shape"),
+])
+def test_inconsistent_bodies_are_refused(bodies, held, message):
+    with pytest.raises(btr.PackingFileError, match=message):
+        btr.Packing(np.array([[0.0, 1.0], [0.0, 3.0]]), np.ones(2), np.full((2, 2), -1),
+                    {"container": {"kind": "open"}}, bodies=bodies, body_supports=held)
+
+
+def _rewrite(path, target, **change):
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    for key, value in change.items():
+        if value is None:
+            del arrays[key]
+        else:
+            arrays[key] = value
+    np.savez(target, **arrays)
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(initial_radii=None), "incomplete initial particles"),
+    (dict(initial_bodies=np.array([0, 2])), "initial particles: bodies"),
+    (dict(bodies=None), "lacks bodies"),
+    (dict(bodies=np.zeros(300)), "wrong type"),
+    (dict(initial_radii=np.ones(3)), "counts 200 initial particles"),
+])
+def test_inconsistent_version_2_files_are_refused_in_one_line(tmp_path, continued, change,
+                                                               message):
+    _, top = continued
+    top.save(tmp_path / "top.npz")
+    _rewrite(tmp_path / "top.npz", tmp_path / "bad.npz", **change)
+    with pytest.raises(btr.PackingFileError, match=message) as caught:
+        btr.load(tmp_path / "bad.npz")
+    assert "\n" not in str(caught.value)
+
+
+def test_unknown_format_version_is_refused(tmp_path, small_heap):
+    small_heap.save(tmp_path / "p.npz")
+    meta = dict(small_heap.meta, format="btr-packing", format_version=3)
+    _rewrite(tmp_path / "p.npz", tmp_path / "v3.npz", meta=np.array(json.dumps(meta)))
+    with pytest.raises(btr.PackingFileError, match="unsupported format version 3"):
+        btr.load(tmp_path / "v3.npz")
+
+
+def test_rerun_starts_from_the_stored_initial_particles_not_the_first_rows(tmp_path, continued):
+    bed, top = continued
+    # later operations move particles: the first rows of a final packing are
+    # then no longer where the run started; here they are shifted on purpose
+    moved = np.array(top.positions)
+    moved[:200, 1] += 0.25
+    shifted = btr.Packing(moved, top.radii, top.supports, top.meta, bodies=top.bodies,
+                          initial=top.initial)
+    shifted.save(tmp_path / "shifted.npz")
+    again = btr.rerun(btr.load(tmp_path / "shifted.npz"))
+    assert np.array_equal(again.positions, top.positions)
+    assert np.array_equal(again.initial.positions, bed.positions)
+    # without the stored initial particles the first rows would be used
+    legacy = btr.Packing(moved, top.radii, top.supports, top.meta)
+    assert not np.array_equal(btr.rerun(legacy).positions[:200], top.positions[:200])

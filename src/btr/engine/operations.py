@@ -235,13 +235,14 @@ class Deposit(Operation):
         engine_seed = simulation.seed_sequence(1).generate_state(1, dtype=np.uint64)[0]
         batch = self.sizes.sample_bodies(self.n, rng, dim)
         new_radii = batch.radii
-        if batch.n_bodies != self.n or new_radii.shape != (self.n,) \
-                or not np.all(np.isfinite(new_radii)) or np.any(new_radii <= 0):
+        if batch.n_bodies != self.n:
             raise ConfigurationError("the size distribution produced invalid radii")
         if not batch.all_single:
             raise ConfigurationError(
                 "bodies of several particles cannot be deposited: the engines move "
                 "single particles")
+        if not np.all(np.isfinite(new_radii)) or np.any(new_radii <= 0):
+            raise ConfigurationError("the size distribution produced invalid radii")
         n = self.n
         if n and (new_radii.min() < MIN_RADIUS or new_radii.max() > MAX_RADIUS):
             raise ConfigurationError(
