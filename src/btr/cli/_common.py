@@ -32,6 +32,7 @@ def count_arg(text):
 
 
 def real_arg(text):
+    """A finite real number."""
     try:
         value = float(text)
     except ValueError:
@@ -42,6 +43,7 @@ def real_arg(text):
 
 
 def positive_arg(text):
+    """A finite real number > 0."""
     value = real_arg(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
@@ -49,6 +51,7 @@ def positive_arg(text):
 
 
 def non_negative_arg(text):
+    """A finite real number >= 0."""
     value = real_arg(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
@@ -56,6 +59,7 @@ def non_negative_arg(text):
 
 
 def real_list_arg(text):
+    """Comma-separated finite real numbers, e.g. ``0.5,1.0``."""
     try:
         return [real_arg(part) for part in text.split(",") if part.strip()]
     except argparse.ArgumentTypeError as error:
@@ -63,6 +67,7 @@ def real_list_arg(text):
 
 
 def window_arg(text):
+    """A window ``x0,x1,y0,y1`` (four numbers)."""
     values = real_list_arg(text)
     if len(values) != 4:
         raise argparse.ArgumentTypeError(f"a window is x0,x1,y0,y1, got {text!r}")
@@ -70,6 +75,7 @@ def window_arg(text):
 
 
 def seed_arg(text):
+    """A random seed: a whole number >= 0."""
     value = count_arg(text)
     return value
 
@@ -112,6 +118,7 @@ def margin(value):
 
 
 def add_margin_option(parser):
+    """Add ``--margin`` (bulk margin in largest diameters) to ``parser``."""
     parser.add_argument("--margin", type=non_negative_arg, default=None, metavar="DIAMETERS",
                         help="margin of the bulk window from the floor, walls and surface, "
                              "in largest diameters (default 5; small 3D heaps need 2 or 3)")

@@ -6,6 +6,7 @@ from ._common import check_writable, count_arg, positive_arg, seed_arg
 
 
 def cmd_bench(args):
+    """``btr bench``: measure and print (and plot) the CPU times."""
     from .. import bench
 
     def log(line):  # progress goes to stderr, so that --json output stays clean
@@ -28,7 +29,8 @@ def cmd_bench(args):
 def add_parsers(sub):
     """The ``bench`` command."""
     bench = sub.add_parser("bench", help="CPU time against N (the paper's Fig. 15)")
-    bench.add_argument("--max-n", type=count_arg, default=1_000_000, help="largest heap (default 1e6)")
+    bench.add_argument("--max-n", type=count_arg, default=1_000_000,
+                       help="largest heap (default 1e6)")
     bench.add_argument("--min-n", type=count_arg, default=1_000, help="smallest heap")
     bench.add_argument("--repeats", type=count_arg, default=3, help="runs per size (median)")
     bench.add_argument("--box-n", type=count_arg, default=1_000_000,

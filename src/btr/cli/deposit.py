@@ -10,6 +10,7 @@ from ._common import (check_writable, count_arg, positive_arg, real_arg, real_li
 
 
 def _add_size_options(parser, default_help):
+    """Add the particle size options to ``parser``."""
     group = parser.add_argument_group("particle sizes", default_help)
     group.add_argument("--radius", type=positive_arg, help="one radius for all particles")
     group.add_argument("--rmin", type=positive_arg, help="smallest radius (eq. (1) or --uniform)")
@@ -22,6 +23,7 @@ def _add_size_options(parser, default_help):
 
 
 def _sizes(args, default):
+    """The size distribution the options ask for, else ``default``."""
     from ..sizes import Discrete, EqualMassPerRadius, Monodisperse, Uniform
 
     chosen = [name for name in ("radius", "radii") if getattr(args, name) is not None]
@@ -44,6 +46,7 @@ def _sizes(args, default):
 
 
 def _add_run_options(parser, default_output):
+    """Add the options of every deposition to ``parser``."""
     parser.add_argument("-n", "--count", type=count_arg, default=None,
                         help="number of particles (default 100000)")
     parser.add_argument("--seed", type=seed_arg, default=1, help="random seed (default 1)")
@@ -62,6 +65,7 @@ def _add_run_options(parser, default_output):
 
 
 def _run_deposition(args, container, sizes, source):
+    """Deposit, save the packing and its picture (all or nothing); exit status."""
     from ..engine.simulation import DEFAULT_MAX_EVENTS, ApollonianWarning, Simulation
     from ..packing import load
 
@@ -110,6 +114,7 @@ def _run_deposition(args, container, sizes, source):
 
 
 def cmd_heap(args):
+    """``btr heap``: a heap from a point source on an open floor."""
     from ..containers import OpenFloor
     from ..sizes import EqualMassPerRadius
     from ..sources import PointSource
@@ -120,6 +125,7 @@ def cmd_heap(args):
 
 
 def cmd_box(args):
+    """``btr box``: rain (or a point source) into a box or periodic box."""
     from ..containers import Box, PeriodicBox
     from ..sizes import Monodisperse
     from ..sources import PointSource, UniformRain

@@ -6,6 +6,7 @@ from ._common import check_writable
 
 
 def cmd_export(args):
+    """``btr export``: write the packing in another format."""
     from ..io import FORMATS, export
     from ..packing import load
 

@@ -7,6 +7,7 @@ from ._common import (EXIT_INVALID, add_margin_option, margin, positive_arg,
 
 
 def cmd_check(args):
+    """``btr check``: validate; exit 0 if valid, 1 if not."""
     from ..packing import load
     from ..validation import validate
 
@@ -19,6 +20,7 @@ def cmd_check(args):
 
 
 def cmd_info(args):
+    """``btr info``: print :func:`btr.analysis.info`."""
     from ..analysis.summary import info as summary
     from ..packing import load
 
@@ -31,6 +33,7 @@ def cmd_info(args):
 
 
 def cmd_analyze(args):
+    """``btr analyze``: print :func:`btr.analysis.analyze` (and draw it)."""
     from ..analysis.report import analyze, plot_report
     from ..packing import load
 

@@ -6,6 +6,7 @@ from .._atomic import atomic_open
 
 
 def cmd_paper(args):
+    """``btr paper``: the paper's figures and the validation table."""
     from ..paper import FIGURES
     from ..paper.table import markdown, validation_rows
 

@@ -5,6 +5,7 @@ from ._common import EXIT_INVALID, check_writable
 
 
 def cmd_rerun(args):
+    """``btr rerun``: regenerate; exit 0 if identical, 1 if not."""
     import numpy as np
 
     from ..engine.simulation import rerun
