@@ -189,11 +189,12 @@ class Packing:
         else:
             self._bodies = np.ascontiguousarray(bodies, dtype=np.int64)
             _check_bodies(self._bodies, n)
-        if body_supports is None:
-            self._body_supports = body_supports_from_supports(self._supports, self._bodies)
-        else:
+        # derived on first use when not given: most packings never need them
+        self._body_supports = None
+        if body_supports is not None:
             self._body_supports = np.ascontiguousarray(body_supports, dtype=np.int64)
             _check_body_supports(self._body_supports, self._bodies, n, self._positions.shape[1])
+            self._body_supports.flags.writeable = False
         if initial is not None and (not isinstance(initial, Packing)
                                     or initial.dim != self._positions.shape[1]):
             raise PackingFileError("initial must be a Packing of the same dimension")
@@ -204,8 +205,7 @@ class Packing:
         self._surface_source = surface if callable(surface) else None
         if self._surface_source is None:
             self._set_surface(surface)
-        for array in (self._positions, self._radii, self._supports, self._bodies,
-                      self._body_supports):
+        for array in (self._positions, self._radii, self._supports, self._bodies):
             array.flags.writeable = False
         self._meta = dict(meta)
         self.container = container_from_dict(self._meta.get("container"))
@@ -237,12 +237,16 @@ class Packing:
         """The contacts holding each body, ``(B, d, 2)`` int64, read-only:
         ``(particle of the body, particle or marker it rests on)``, unused
         slots ``(-1, -1)``."""
+        if self._body_supports is None:
+            derived = body_supports_from_supports(self._supports, self._bodies)
+            derived.flags.writeable = False
+            self._body_supports = derived
         return self._body_supports
 
     @property
     def n_bodies(self):
         """Number of bodies ``B``."""
-        return int(self._body_supports.shape[0])
+        return int(self._bodies[-1]) + 1 if self.n else 0
 
     @property
     def body_starts(self):
@@ -302,7 +306,7 @@ class Packing:
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
         arrays = dict(positions=self._positions, radii=self._radii, supports=self._supports,
                       surface=self.surface, bodies=self._bodies,
-                      body_supports=self._body_supports)
+                      body_supports=self.body_supports)
         if self._initial is not None and self._initial.n:
             for name in _INITIAL_ARRAYS:
                 arrays[f"initial_{name}"] = getattr(self._initial, name)

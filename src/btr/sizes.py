@@ -26,30 +26,34 @@ class BodyBatch:
             zero for a one-particle body).
         body: the body of each particle, shape ``(M,)``, numbered ``0..B-1``
             within the batch; non-decreasing in steps of 0 or 1 (the particles
-            of a body are contiguous).
+            of a body are contiguous). None: each particle its own body.
 
     Raises:
         ConfigurationError: the arrays do not fit together.
     """
 
-    def __init__(self, radii, offsets, body):
+    def __init__(self, radii, offsets, body=None):
         self.radii = np.asarray(radii, dtype=np.float64)
         self.offsets = np.asarray(offsets, dtype=np.float64)
-        self.body = np.asarray(body, dtype=np.int64)
+        # None: one body per particle, 0..M-1, made only when asked for (a
+        # deposit of single particles never stores it)
+        self._body = None if body is None else np.asarray(body, dtype=np.int64)
         m = self.radii.shape[0] if self.radii.ndim == 1 else -1
-        if m < 0 or self.body.shape != (m,) or self.offsets.ndim != 2 \
-                or self.offsets.shape[0] != m or self.offsets.shape[1] not in (2, 3):
+        if m < 0 or (self._body is not None and self._body.shape != (m,)) \
+                or self.offsets.ndim != 2 or self.offsets.shape[0] != m \
+                or self.offsets.shape[1] not in (2, 3):
             raise ConfigurationError(
                 "a body batch needs radii (M,), offsets (M, d) and body (M,)")
-        if m and (self.body[0] != 0 or np.any(np.diff(self.body) < 0)
-                  or np.any(np.diff(self.body) > 1)):
+        if m and self._body is not None and (
+                self._body[0] != 0 or np.any(np.diff(self._body) < 0)
+                or np.any(np.diff(self._body) > 1)):
             raise ConfigurationError(
                 "body indices must start at 0 and rise in steps of 0 or 1")
 
     @classmethod
     def singles(cls, radii, dim):
         """One-particle bodies of the given ``radii`` (``(n,)``) in ``dim``
-        dimensions.
+        dimensions (the offsets a read-only view of zeros, nothing stored).
 
         Raises:
             ConfigurationError: ``radii`` is not one-dimensional.
@@ -57,8 +61,14 @@ class BodyBatch:
         radii = np.asarray(radii, dtype=np.float64)
         if radii.ndim != 1:
             raise ConfigurationError("the size distribution produced invalid radii")
-        n = radii.shape[0]
-        return cls(radii, np.zeros((n, dim)), np.arange(n, dtype=np.int64))
+        return cls(radii, np.broadcast_to(np.zeros(dim), (radii.shape[0], dim)))
+
+    @property
+    def body(self):
+        """The body of each particle, ``(M,)`` int64."""
+        if self._body is None:
+            return np.arange(self.n_particles, dtype=np.int64)
+        return self._body
 
     @property
     def n_particles(self):
@@ -68,7 +78,9 @@ class BodyBatch:
     @property
     def n_bodies(self):
         """Number of bodies ``B``."""
-        return int(self.body[-1]) + 1 if self.body.size else 0
+        if self._body is None:
+            return self.n_particles
+        return int(self._body[-1]) + 1 if self._body.size else 0
 
     @property
     def dim(self):

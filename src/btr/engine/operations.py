@@ -68,9 +68,11 @@ class ParticleState:
         radii: ``(N,)`` float64.
         supports: ``(N, d)`` int64 per-particle supports.
         bodies: ``(N,)`` int64 body of each particle (as
-            :attr:`btr.packing.Packing.bodies`).
+            :attr:`btr.packing.Packing.bodies`), or None: every particle its
+            own body (nothing to store while all bodies are single).
         body_supports: ``(B, d, 2)`` int64 (as
-            :attr:`btr.packing.Packing.body_supports`).
+            :attr:`btr.packing.Packing.body_supports`), or None (only with
+            ``bodies`` None): derived from ``supports`` when needed.
         surface: ``(N,)`` bool, or None where it is computed on demand (3D).
         probe: the smallest radius of the last 3D deposit (the probe of the
             3D surface flags), or None.
@@ -90,8 +92,7 @@ class ParticleState:
     def empty(cls, dim):
         """No particles, in ``dim`` dimensions."""
         return cls(np.zeros((0, dim)), np.zeros(0), np.zeros((0, dim), dtype=np.int64),
-                   np.zeros(0, dtype=np.int64), np.zeros((0, dim, 2), dtype=np.int64),
-                   np.zeros(0, dtype=bool))
+                   None, None, np.zeros(0, dtype=bool))
 
     @property
     def n(self):
@@ -101,7 +102,7 @@ class ParticleState:
     @property
     def n_bodies(self):
         """Number of bodies."""
-        return int(self.body_supports.shape[0])
+        return self.n if self.bodies is None else int(self.body_supports.shape[0])
 
 
 #: operation classes by name (each subclass with a ``name`` registers here)
@@ -264,9 +265,12 @@ class Deposit(Operation):
         positions, supports, surface, probe, engine, paths = run(
             simulation, state, radii, new_radii, insert_x, first, total, rmax, engine_seed,
             self.max_events, self.progress, self.record_paths, origin)
-        bodies = np.concatenate([state.bodies, state.n_bodies + batch.body])
-        body_supports = np.concatenate(
-            [state.body_supports, body_supports_from_supports(supports, bodies, start=first)])
+        bodies = body_supports = None  # single particles: nothing to store
+        if state.bodies is not None:
+            bodies = np.concatenate([state.bodies, state.n_bodies + batch.body])
+            body_supports = np.concatenate(
+                [state.body_supports,
+                 body_supports_from_supports(supports, bodies, start=first)])
         simulation.replace_state(ParticleState(positions, radii, supports, bodies,
                                                body_supports, surface, probe))
         simulation.paths = paths

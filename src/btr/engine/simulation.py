@@ -9,7 +9,7 @@ from .._checks import count
 from ..backend.tolerances import TOL_CONTACT
 from ..containers import Container, OpenFloor
 from ..errors import ConfigurationError
-from ..packing import Packing
+from ..packing import Packing, body_supports_from_supports
 from ..sources import PointSource, UniformRain
 from .operations import (APOLLONIAN_RATIO, DEFAULT_MAX_EVENTS, MAX_RADIUS,  # noqa: F401
                          MIN_RADIUS, ApollonianWarning, Deposit, Operation, ParticleState)
@@ -58,10 +58,15 @@ class Simulation:
             if packing.container.for_dim(dim) != container:
                 raise ConfigurationError(
                     f"the packing was made in {packing.container!r}, not {container!r}")
+            bodies = body_supports = None  # single particles with derived supports
+            if packing.n_bodies != packing.n or not np.array_equal(
+                    packing.body_supports,
+                    body_supports_from_supports(packing.supports, packing.bodies)):
+                bodies = np.array(packing.bodies)
+                body_supports = np.array(packing.body_supports)
             self._state = ParticleState(
                 np.array(packing.positions), np.array(packing.radii),
-                np.array(packing.supports), np.array(packing.bodies),
-                np.array(packing.body_supports),
+                np.array(packing.supports), bodies, body_supports,
                 # 3D flags are computed on demand: not for a packing only continued
                 np.array(packing.surface) if dim == 2 else None)
         else:
