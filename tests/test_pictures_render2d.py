@@ -11,7 +11,7 @@ from matplotlib.image import imread
 from matplotlib.patches import Rectangle
 
 import btr
-from btr.pictures import render
+from btr.pictures import render2d as render
 from btr.pictures.render2d import disks_in_window
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

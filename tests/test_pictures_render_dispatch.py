@@ -65,6 +65,13 @@ def test_2d_options_on_a_3d_packing_are_refused(spheres, options, message, tmp_p
     assert not (tmp_path / "no.png").exists()
 
 
+@pytest.mark.parametrize("color_by", ["", "purple"])
+def test_unknown_colours_are_not_replaced_by_the_default(spheres, disks, color_by):
+    for packing in (spheres, disks):
+        with pytest.raises(btr.ConfigurationError, match="color_by"):
+            render(packing, color_by=color_by)
+
+
 def test_the_renderers_stay_available_and_keep_their_dimension(spheres, disks):
     with pytest.raises(btr.ConfigurationError, match="render3d draws 3D packings"):
         render3d(disks)

@@ -2,7 +2,7 @@
 report on it."""
 import json
 
-from ._common import (EXIT_INVALID, add_margin_option, margin, positive_arg,
+from ._common import (EXIT_INVALID, add_margin_option, check_writable, margin, positive_arg,
                       print_fields)
 
 

@@ -79,12 +79,12 @@ def render(packing, path=None, *, color_by=None, width_px=1600, dpi=100, title=N
         camera = {name: DEFAULT_CAMERA[name] if value is None else value
                   for name, value in (("view", view), ("elevation_deg", elevation_deg),
                                       ("azimuth_deg", azimuth_deg))}
-        return render3d(packing, path, color_by=color_by or DEFAULT_COLOR_BY[3],
+        return render3d(packing, path, color_by=DEFAULT_COLOR_BY[3] if color_by is None else color_by,
                         slice_y=slice_y, width_px=width_px, dpi=dpi,
                         shade=True if shade is None else shade, title=title,
                         max_particles=max_particles, **camera)
     if given_3d:
         raise ConfigurationError(f"{given_3d[0]} is for 3D packings")
-    return render2d(packing, path, color_by=color_by or DEFAULT_COLOR_BY[2],
+    return render2d(packing, path, color_by=DEFAULT_COLOR_BY[2] if color_by is None else color_by,
                     highlight_surface=highlight_surface, window=window, closeups=closeups,
                     width_px=width_px, dpi=dpi, title=title, ax=ax)
