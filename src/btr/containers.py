@@ -31,7 +31,7 @@ Example:
 import numpy as np
 
 from ._checks import positive_finite
-from .backend import boundaries as table
+from .backend import table
 from .backend import codes
 from .errors import ConfigurationError
 
@@ -164,7 +164,7 @@ class Container:
         radius ``radii`` (n,) may enter: kept a radius inside every wall,
         folded into every period. Returns a new array."""
         points = np.array(points, dtype=float)
-        columns = points.reshape(points.shape[0], -1)
+        columns = points.reshape(points.shape[0], dim - 1)  # a view, also for no points
         for axis, period in enumerate(self.periods(dim)):
             if period > 0:
                 columns[:, axis] = fold(columns[:, axis], period)

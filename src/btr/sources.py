@@ -40,14 +40,6 @@ class Source(abc.ABC):
         return f"{type(self).__name__}({args})"
 
 
-def _fit(points, radii, container, dim):
-    """:meth:`Container.fit <btr.containers.Container.fit>`, which cannot
-    reshape an empty array of points: no points stay no points."""
-    if radii.size == 0:
-        return np.array(points, dtype=float)
-    return container.fit(points, radii, dim)
-
-
 class PointSource(Source):
     """Every particle enters at the same point (the paper's heap): abscissa
     ``x`` in 2D, ``(x, y)`` in 3D.
@@ -71,7 +63,7 @@ class PointSource(Source):
             points = np.empty((radii.shape[0], 2))
             points[:, 0] = self.x
             points[:, 1] = self.y
-        return _fit(points, radii, container, dim)
+        return container.fit(points, radii, dim)
 
     def reference_x(self):
         return self.x
@@ -193,7 +185,7 @@ class InsertionPoints(Source):
         if radii.size != self.x.shape[0]:
             raise ConfigurationError(
                 f"{self.x.shape[0]} insertion points given for {radii.size} particles")
-        fitted = _fit(self.x, radii, container, dim)
+        fitted = container.fit(self.x, radii, dim)
         walled = np.array(container.inset(dim))
         if walled.any():
             moved = (fitted != self.x).reshape(radii.size, -1)[:, walled]

@@ -18,18 +18,7 @@ A new kind of boundary is a new ``TYPE`` code here and a branch in the
 helpers below (where a particle of radius R touches it, and the normal).
 """
 from .jit import jit_inline
-
-# row layout
-TYPE = 0
-MARKER = 1
-AXIS = 2
-SIDE = 3
-OFFSET = 4
-SIZE = 5
-ROW_LENGTH = 6
-
-# boundary kinds
-PLANE = 0
+from .table import AXIS, MARKER, OFFSET, PLANE, ROW_LENGTH, SIDE, SIZE, TYPE  # noqa: F401
 
 
 @jit_inline
