@@ -6,7 +6,9 @@ subprocess runs (the machine's noise then hits both alike).
 Each run is a fresh process with ``PYTHONPATH`` set to the tree's ``src``
 folder; it times only the deposit (``btr.bench``'s own helpers), after a
 warm-up deposit that loads the compiled kernels from Numba's cache. Prints
-every time and the medians, and the ratio new / old. ``--clock cpu`` times
+every time, the medians and the fastest runs, and the ratios new / old (on a
+shared machine whose speed jumps between levels, the fastest runs are the
+steadier measure). ``--clock cpu`` times
 the process's CPU time instead of the wall clock.
 """
 import argparse
@@ -65,8 +67,11 @@ def main():
                 events[label] = result["events"]
         old = statistics.median(times["old"])
         new = statistics.median(times["new"])
-        print(f"{case}: old {old:.3f} s, new {new:.3f} s, new/old {new / old:.3f} "
-              f"(events {events['old']} / {events['new']})")
+        fastest_old = min(times["old"])
+        fastest_new = min(times["new"])
+        print(f"{case}: medians old {old:.3f} s, new {new:.3f} s, new/old {new / old:.3f}; "
+              f"fastest old {fastest_old:.3f} s, new {fastest_new:.3f} s, new/old "
+              f"{fastest_new / fastest_old:.3f} (events {events['old']} / {events['new']})")
         print("   old: " + " ".join(f"{t:.3f}" for t in times["old"]))
         print("   new: " + " ".join(f"{t:.3f}" for t in times["new"]))
 

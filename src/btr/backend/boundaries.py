@@ -38,8 +38,10 @@ def marker_of(table, row):
 
 @jit_inline
 def find_marker(table, marker):
-    """The row of the boundary with support ``marker``, or -1."""
+    """The row of the boundary with support ``marker``, or -1 (one exit, no
+    break: see :mod:`btr.backend.contacts`)."""
+    found = -1
     for row in range(table.shape[0]):
-        if int(table[row, MARKER]) == marker:
-            return row
-    return -1
+        if found < 0 and int(table[row, MARKER]) == marker:
+            found = row
+    return found

@@ -21,7 +21,7 @@ on every event).
 import math
 
 from . import codes
-from .boundaries import PLANE, SIDE, TYPE, marker_of, plane_of
+from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
 from .jit import jit_inline
 from .tolerances import MAX_CONTACTS, MAX_STILL_EVENTS, OVERLAP_GUARD, TOL_CONTACT
 
@@ -39,36 +39,40 @@ def collect_particles(x, y, z, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c_
     contacts, or :data:`codes.OVERLAP` with the overlapping particle, or
     :data:`codes.TOO_MANY_CONTACTS`.
     """
+    # one exit and no break (here and in every helper inlined into an event
+    # loop): with an exit inside a loop, Numba keeps a reference-count pair
+    # per array argument on every event
+    status = codes.OK
+    extra = 0
     nc = 0
-    for i in range(m):
+    i = 0
+    while i < m and status == codes.OK:
         dx = x - buf[i, 0]
         dy = y - buf[i, 1]
         dz = z - buf[i, 2]
         s = radius + buf[i, 3]
         d2 = dx * dx + dy * dy + dz * dz
-        if d2 > (s * (1.0 + TOL_CONTACT)) ** 2 and i != hit:
-            continue
         other = buf_ids[i]
-        duplicate = False
-        for j in range(nc):
-            if c_ids[j] == other:
-                duplicate = True
-        if duplicate:
-            continue
-        dist = math.sqrt(d2)
-        if dist - s < -OVERLAP_GUARD * s:
-            return codes.OVERLAP, nc, other
-        if nc == MAX_CONTACTS:
-            return codes.TOO_MANY_CONTACTS, nc, nc
-        inv = 1.0 / dist
-        c_slot[nc] = i
-        c_ids[nc] = other
-        c_s[nc] = s
-        c_n[nc, 0] = dx * inv
-        c_n[nc, 1] = dy * inv
-        c_n[nc, 2] = dz * inv
-        nc += 1
-    return codes.OK, nc, 0
+        if (d2 <= (s * (1.0 + TOL_CONTACT)) ** 2 or i == hit) \
+                and not in_contact_set(c_ids, nc, other):
+            dist = math.sqrt(d2)
+            if dist - s < -OVERLAP_GUARD * s:
+                status = codes.OVERLAP
+                extra = other
+            elif nc == MAX_CONTACTS:
+                status = codes.TOO_MANY_CONTACTS
+                extra = nc
+            else:
+                inv = 1.0 / dist
+                c_slot[nc] = i
+                c_ids[nc] = other
+                c_s[nc] = s
+                c_n[nc, 0] = dx * inv
+                c_n[nc, 1] = dy * inv
+                c_n[nc, 2] = dz * inv
+                nc += 1
+        i += 1
+    return status, nc, extra
 
 
 @jit_inline
@@ -79,25 +83,30 @@ def collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot, nc):
 
     Returns ``(status, nc)``.
     """
+    status = codes.OK
     tol = TOL_CONTACT * radius
-    for row in range(table.shape[0]):
-        if int(table[row, TYPE]) != PLANE:
-            continue
-        axis, coordinate, side = plane_of(table, row, radius)
-        position = x if axis == 0 else (y if axis == 1 else z)
-        if (position - coordinate) * side > tol:
-            continue
-        if nc == MAX_CONTACTS:
-            return codes.TOO_MANY_CONTACTS, nc
-        c_ids[nc] = marker_of(table, row)
-        c_s[nc] = 0.0
-        c_n[nc, 0] = 0.0
-        c_n[nc, 1] = 0.0
-        c_n[nc, 2] = 0.0
-        c_n[nc, axis] = table[row, SIDE]
-        c_slot[nc] = -1
-        nc += 1
-    return codes.OK, nc
+    row = 0
+    while row < table.shape[0] and status == codes.OK:
+        if int(table[row, TYPE]) == PLANE:
+            # the table read in place (see btr.backend.boundaries)
+            axis = int(table[row, AXIS])
+            side = table[row, SIDE]
+            coordinate = table[row, OFFSET] + side * radius
+            position = x if axis == 0 else (y if axis == 1 else z)
+            if (position - coordinate) * side <= tol:
+                if nc == MAX_CONTACTS:
+                    status = codes.TOO_MANY_CONTACTS
+                else:
+                    c_ids[nc] = int(table[row, MARKER])
+                    c_s[nc] = 0.0
+                    c_n[nc, 0] = 0.0
+                    c_n[nc, 1] = 0.0
+                    c_n[nc, 2] = 0.0
+                    c_n[nc, axis] = side
+                    c_slot[nc] = -1
+                    nc += 1
+        row += 1
+    return status, nc
 
 
 @jit_inline
@@ -118,10 +127,11 @@ def sort_contacts(c_ids, c_n, c_s, c_slot, nc):
 @jit_inline
 def in_contact_set(c_ids, nc, other):
     """True if ``other`` is in the contact set (the contact being left)."""
+    found = False
     for j in range(nc):
         if c_ids[j] == other:
-            return True
-    return False
+            found = True
+    return found
 
 
 @jit_inline
@@ -129,7 +139,5 @@ def count_still(still, moved, stable):
     """The stall counter after an event: a motion of length zero is
     legitimate now and then (a tie, a contact reached at the start); many in
     a row mean no progress. Returns ``(still, stuck)``."""
-    if moved:
-        return 0, False
-    still += 1
+    still = 0 if moved else still + 1
     return still, still > MAX_STILL_EVENTS and not stable

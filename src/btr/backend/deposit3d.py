@@ -54,7 +54,7 @@ from collections import namedtuple
 import numpy as np
 
 from . import codes
-from .boundaries import PLANE, TYPE, find_marker, marker_of, plane_of
+from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
 from .codes import FALL, ROLL1, ROLL2, STABLE  # noqa: F401  (re-exported for tests)
 from .contacts import (collect_boundaries, collect_particles, count_still, in_contact_set,
                        sort_contacts)
@@ -136,9 +136,10 @@ def _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top, cell, ncx, n
             iz_hi = larger(iz_hi, int(level))
     if z < np.inf:
         iz_hi = smaller(iz_hi, int(math.floor((z + reach_max) / cz)))
-    for iz in range(iz_hi, -1, -1):
-        if (iz + 1) * cz + reach_max < best or status != codes.OK:
-            break  # nothing lower can be hit or touched
+    # down the levels, until nothing lower can be hit or touched (loops
+    # without break, helpers with one exit: see btr.backend.contacts)
+    iz = iz_hi
+    while iz >= 0 and status == codes.OK and (iz + 1) * cz + reach_max >= best:
         # this level's spheres within a reach of the line (branch-free, as
         # in the rolls), then the exact tests on them
         level_start = m
@@ -152,18 +153,18 @@ def _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top, cell, ncx, n
                 if iz > top[base & top_mask]:
                     continue  # above the column's highest sphere
                 k = head[(base + iz) & mask]
-                while k >= 0:
+                while k >= 0 and status == codes.OK:
                     if m == capacity:
                         status = codes.BUFFER_FULL
-                        break
-                    pz = xyzr[k, 2]
-                    reach = (radius + xyzr[k, 3]) * (1.0 + TOL_CONTACT)
-                    dx = min_image(xyzr[k, 0] - x, period_x)
-                    dy = min_image(xyzr[k, 1] - y, period_y)
-                    buf_ids[m] = k
-                    m += ((pz <= z + reach) & (pz + reach >= best)
-                          & (dx * dx + dy * dy <= reach * reach))
-                    k = links[k, 0]
+                    else:
+                        pz = xyzr[k, 2]
+                        reach = (radius + xyzr[k, 3]) * (1.0 + TOL_CONTACT)
+                        dx = min_image(xyzr[k, 0] - x, period_x)
+                        dy = min_image(xyzr[k, 1] - y, period_y)
+                        buf_ids[m] = k
+                        m += ((pz <= z + reach) & (pz + reach >= best)
+                              & (dx * dx + dy * dy <= reach * reach))
+                        k = links[k, 0]
         for i in range(level_start, m if status == codes.OK else level_start):
             k = buf_ids[i]
             pz = xyzr[k, 2]
@@ -182,19 +183,21 @@ def _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top, cell, ncx, n
                         top_z == best and hit >= 0 and k < buf_ids[hit])):
                     best = top_z
                     hit = i
+        iz -= 1
     return status, best, m, hit
 
 
 @jit_inline
-def _arc_event(circle, radius, reach_max, xyzr, head, links, top, cell, ncx, ncy, period_x,
-               period_y, buf, buf_ids, c_ids, nc, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi):
-    """The first candidate the circular motion meets before its end.
+def _arc_event(circle, radius, xyzr, period_x, period_y, buf, buf_ids, c_ids, nc, m):
+    """The first of the ``m`` candidates in ``buf_ids`` (those within their
+    reach of the arc's box) that the circular motion meets before its end.
 
     The candidates that can touch the circle stay in the buffer (moved to
-    the front); the others cannot be in contact at the end of the motion.
-    Returns ``(status, m, best_t, hit_a, hit_b, hit)``: the buffered count,
-    the progress of the first hit (the arc's end if none), its point in the
-    circle's plane and its buffer slot (-1: none).
+    the front, their centres and radii in ``buf``); the others cannot be in
+    contact at the end of the motion. Returns ``(kept, best_t, hit_a, hit_b,
+    hit)``: the buffered count, the progress of the first hit (the arc's end
+    if none), its point in the circle's plane and its buffer slot (-1:
+    none).
     """
     ox = circle.ox
     oy = circle.oy
@@ -206,13 +209,6 @@ def _arc_event(circle, radius, reach_max, xyzr, head, links, top, cell, ncx, ncy
     best_t = circle.key_end
     hit = -1
     hit_a = hit_b = 0.0
-    # 1. the ids of the spheres within their reach of the arc's box
-    m = box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max,
-                       1.0 + TOL_CONTACT, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi,
-                       ox, oy, oz, cell, ncx, ncy, period_x, period_y)
-    if m < 0:
-        return codes.BUFFER_FULL, 0, best_t, hit_a, hit_b, hit
-    # 2. the exact tests on the buffered spheres
     kept = 0
     for i in range(m):
         k = buf_ids[i]
@@ -248,7 +244,7 @@ def _arc_event(circle, radius, reach_max, xyzr, head, links, top, cell, ncx, ncy
             hit_a = point_a
             hit_b = point_b
             hit = kept - 1
-    return codes.OK, kept, best_t, hit_a, hit_b, hit
+    return kept, best_t, hit_a, hit_b, hit
 
 
 @jit_inline
@@ -258,13 +254,14 @@ def _sphere_hit(qa, qb, qe, s, rc, leaving):
     in the plane and ``qe`` off it: ``(progress, point_a, point_b)``, progress
     inf if never. ``leaving``: the sphere is a contact at the start."""
     span = math.sqrt(s * s - qe * qe)
-    if span > rc and qa * qa + qb * qb <= (span - rc) ** 2:
+    inside = span > rc and qa * qa + qb * qb <= (span - rc) ** 2
+    reached, point_a, point_b = np.inf, rc, 0.0
+    if not inside:
+        reached, point_a, point_b = arc_hit(qa, qb, span, rc, leaving, np.inf, 0.0, 0.0)
+    else:
         # the circle lies inside the contact circle in floating point:
         # internally tangent, at the start, within rounding, so the circles
         # do not cross
-        reached = np.inf
-        point_a = rc
-        point_b = 0.0
         if not leaving:
             # no contact: the motion meets it at once
             reached = 0.0
@@ -277,8 +274,7 @@ def _sphere_hit(qa, qb, qe, s, rc, leaving):
             point_a = rc * (far_a * far_a - far_b * far_b)
             point_b = rc * 2.0 * far_a * far_b
             reached = progress(point_a, point_b, rc)
-        return reached, point_a, point_b
-    return arc_hit(qa, qb, span, rc, leaving, np.inf, 0.0, 0.0)
+    return reached, point_a, point_b
 
 
 @jit_inline
@@ -290,20 +286,28 @@ def _along(axis, x, y, z):
 @jit_inline
 def _arc_boundaries(table, circle, radius, box_lo, box_hi, best_t, c_ids, nc):
     """The first boundary the circular motion reaches before progress
-    ``best_t``: ``(best_t, cos, sin, row)``, row -1 if none.
+    ``best_t``: ``(best_t, cos, sin, row, axis, coordinate)``, row -1 if
+    none, with the axis of its plane and where the centre touches it.
 
     ``box_lo, box_hi`` (tuples of 3) bound the arc; a plane out of their
     reach (with a margin for the rounding of the arc's extremes) is not
     solved for. A boundary the sphere is leaving is not met at its start;
-    the one it rolls along (support b of a groove) is not met at all.
+    the one it rolls along (support b of a groove) is not met at all. The
+    table is read in place (a helper taking it, called in a branch, would
+    cost a reference-count pair).
     """
     best_c = 0.0
     best_s = 0.0
     found = -1
+    found_axis = 0
+    found_coordinate = 0.0
     for row in range(table.shape[0]):
-        if int(table[row, TYPE]) != PLANE or marker_of(table, row) == circle.id_b:
+        marker = int(table[row, MARKER])
+        if int(table[row, TYPE]) != PLANE or marker == circle.id_b:
             continue
-        axis, coordinate, side = plane_of(table, row, radius)
+        axis = int(table[row, AXIS])
+        side = table[row, SIDE]
+        coordinate = table[row, OFFSET] + side * radius
         origin = _along(axis, circle.ox, circle.oy, circle.oz)
         if side > 0.0:
             gap = _along(axis, box_lo[0], box_lo[1], box_lo[2]) - coordinate
@@ -312,7 +316,7 @@ def _arc_boundaries(table, circle, radius, box_lo, box_hi, best_t, c_ids, nc):
         if gap > 1e-9 * (radius + math.fabs(origin) + circle.rc):
             continue  # the arc stays clear of this plane
         lo = 0.0
-        if in_contact_set(c_ids, nc, marker_of(table, row)):
+        if in_contact_set(c_ids, nc, marker):
             lo = START_PROGRESS  # leaving it: not its start point
         t, c, s = plane_root(circle.rc * _along(axis, circle.u1x, circle.u1y, circle.u1z),
                              circle.rc * _along(axis, circle.u2x, circle.u2y, circle.u2z),
@@ -322,28 +326,35 @@ def _arc_boundaries(table, circle, radius, box_lo, box_hi, best_t, c_ids, nc):
             best_c = c
             best_s = s
             found = row
-    return best_t, best_c, best_s, found
+            found_axis = axis
+            found_coordinate = coordinate
+    return best_t, best_c, best_s, found, found_axis, found_coordinate
 
 
 @jit_inline
-def _roll_event(x, y, z, circle, radius, reach_max, xyzr, head, links, top, cell, ncx, ncy,
-                table, period_x, period_y, buf, buf_ids, c_ids, nc):
-    """One circular motion: its first candidate, boundary, or its end.
-    Returns ``(status, x, y, z, m, hit)`` as :func:`_fall_event`."""
+def _arc_box(circle):
+    """The bounding box of the arc of ``circle``: ``(x_lo, x_hi, y_lo, y_hi,
+    z_lo, z_hi)``."""
     x_lo, x_hi = arc_range(circle.ox, circle.u1x, circle.u2x, circle.rc, circle.c_end,
                            circle.s_end)
     y_lo, y_hi = arc_range(circle.oy, circle.u1y, circle.u2y, circle.rc, circle.c_end,
                            circle.s_end)
     z_lo, z_hi = arc_range(circle.oz, circle.u1z, circle.u2z, circle.rc, circle.c_end,
                            circle.s_end)
-    status, m, best_t, hit_a, hit_b, hit = _arc_event(
-        circle, radius, reach_max, xyzr, head, links, top, cell, ncx, ncy, period_x, period_y,
-        buf, buf_ids, c_ids, nc, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi)
-    if status != codes.OK:
-        return status, x, y, z, m, hit
+    return x_lo, x_hi, y_lo, y_hi, z_lo, z_hi
+
+
+@jit_inline
+def _roll_event(x, y, z, circle, radius, xyzr, table, period_x, period_y, buf, buf_ids, c_ids,
+                nc, m, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi):
+    """One circular motion, given the ``m`` candidates buffered within their
+    reach of its box: its first candidate, boundary, or its end. Returns
+    ``(x, y, z, kept, hit)`` as :func:`_fall_event`."""
+    m, best_t, hit_a, hit_b, hit = _arc_event(circle, radius, xyzr, period_x, period_y, buf,
+                                              buf_ids, c_ids, nc, m)
     end = END_HIT if hit >= 0 else END_ARC
-    t, c, s, row = _arc_boundaries(table, circle, radius, (x_lo, y_lo, z_lo),
-                                   (x_hi, y_hi, z_hi), best_t, c_ids, nc)
+    t, c, s, row, axis, coordinate = _arc_boundaries(table, circle, radius, (x_lo, y_lo, z_lo),
+                                                     (x_hi, y_hi, z_hi), best_t, c_ids, nc)
     best_c = circle.c_end
     best_s = circle.s_end
     if row >= 0:
@@ -363,14 +374,13 @@ def _roll_event(x, y, z, circle, radius, reach_max, xyzr, head, links, top, cell
         z = circle.oz + ca * circle.u1z + sb * circle.u2z
         if end == END_BOUNDARY:
             # exactly on the plane
-            axis, coordinate, _ = plane_of(table, row, radius)
             if axis == 0:
                 x = coordinate
             elif axis == 1:
                 y = coordinate
             else:
                 z = coordinate
-    return codes.OK, x, y, z, m, hit
+    return x, y, z, m, hit
 
 
 @jit_inline
@@ -406,43 +416,43 @@ def _roll_circle(x, y, z, ax, ay, az, rho_a, id_a, tx, ty, tz):
 
 
 @jit_inline
-def _groove_axis(x, y, z, ax, ay, az, rho_a, slot_b, radius, buf, c_ids, c_n, c_slot, table):
-    """The axis of a groove on sphere a and support b (a sphere, or a wall):
-    ``(ex, ey, ez, along, rho_b, cosine, bz)``, the unit axis, the distance
-    of the circle's centre from a along it, b's contact distance (0 for a
-    wall), the cosine of the angle between the two contact normals at a
-    common point, and b's height."""
-    id_b = c_ids[slot_b]
+def _groove_axis(ax, ay, az, rho_a, id_b, bx, by, bz, rho_b, wall_level):
+    """The axis of a groove on sphere a (centre, contact distance ``rho_a``)
+    and support b: ``(ex, ey, ez, along, cosine)``, the unit axis, the
+    distance of the circle's centre from a along it, and the cosine of the
+    angle between the two contact normals at a common point.
+
+    Support b is a sphere (``id_b >= 0``: centre (bx, by, bz), contact
+    distance ``rho_b``) or a wall (its normal (bx, by, 0) and ``wall_level``,
+    the coordinate where the centre touches it times the normal's sign)."""
     if id_b >= 0:
-        j = c_slot[slot_b]
-        ex = buf[j, 0] - ax
-        ey = buf[j, 1] - ay
-        ez = buf[j, 2] - az
+        ex = bx - ax
+        ey = by - ay
+        ez = bz - az
         d = math.sqrt(ex * ex + ey * ey + ez * ez)
         ex /= d
         ey /= d
         ez /= d
-        rho_b = radius + buf[j, 3]
         along = 0.5 * ((rho_a - rho_b) * (rho_a + rho_b) + d * d) / d
         cosine = 0.5 * ((rho_a * rho_a + rho_b * rho_b) - d * d) / (rho_a * rho_b)
-        return ex, ey, ez, along, rho_b, cosine, buf[j, 2]
-    # the plane of the centres touching wall b
-    ex = c_n[slot_b, 0]
-    ey = c_n[slot_b, 1]
-    _, coordinate, side = plane_of(table, find_marker(table, id_b), radius)
-    along = coordinate * side - (ax * ex + ay * ey)
-    return ex, ey, 0.0, along, 0.0, along / rho_a, 0.0
+    else:
+        # the plane of the centres touching wall b
+        ex = bx
+        ey = by
+        ez = 0.0
+        along = wall_level - (ax * ex + ay * ey)
+        cosine = along / rho_a
+    return ex, ey, ez, along, cosine
 
 
 @jit_inline
-def _groove_circle(x, y, z, ax, ay, az, rho_a, id_a, slot_b, radius, tx, ty, tz, buf, c_ids,
-                   c_n, c_slot, table):
-    """The circle of a roll in the groove of sphere a and support b, from
-    (x, y, z) in the decided direction t, ending at its lowest point or where
-    a support stops pushing."""
-    ex, ey, ez, along, rho_b, cosine, bz = _groove_axis(x, y, z, ax, ay, az, rho_a, slot_b,
-                                                        radius, buf, c_ids, c_n, c_slot, table)
-    id_b = c_ids[slot_b]
+def _groove_circle(x, y, z, ax, ay, az, rho_a, id_a, id_b, bx, by, bz, rho_b, wall_level, tx,
+                   ty, tz):
+    """The circle of a roll in the groove of sphere a and support b (see
+    :func:`_groove_axis`), from (x, y, z) in the decided direction t, ending
+    at its lowest point or where a support stops pushing."""
+    ex, ey, ez, along, cosine = _groove_axis(ax, ay, az, rho_a, id_b, bx, by, bz, rho_b,
+                                             wall_level)
     ox = ax + along * ex
     oy = ay + along * ey
     oz = az + along * ez
@@ -507,135 +517,169 @@ def _groove_circle(x, y, z, ax, ay, az, rho_a, id_a, slot_b, radius, tx, ty, tz,
                   id_b)
 
 
-@jit_inline
-def _next_circle(mode, slot_a, slot_b, x, y, z, radius, tx, ty, tz, buf, c_ids, c_n, c_slot,
-                 table):
-    """The circle of the roll the decision chose, from the supports in the
-    buffer (a wall is never support a)."""
-    if c_ids[slot_a] < 0:
-        slot_a, slot_b = slot_b, slot_a
-    i = c_slot[slot_a]
-    ax = buf[i, 0]
-    ay = buf[i, 1]
-    az = buf[i, 2]
-    rho_a = radius + buf[i, 3]
-    id_a = c_ids[slot_a]
-    if mode == ROLL1:
-        return _roll_circle(x, y, z, ax, ay, az, rho_a, id_a, tx, ty, tz)
-    return _groove_circle(x, y, z, ax, ay, az, rho_a, id_a, slot_b, radius, tx, ty, tz, buf,
-                          c_ids, c_n, c_slot, table)
-
-
-@jit_inline
-def _record(xyz, info, count, n, kind, id_a, id_b, x, y, z, period_x, period_y):
-    if xyz.shape[0] > 0:
-        record_path(xyz, info, count, n, kind, id_a, id_b, wrap_x(x, period_x),
-                    wrap_x(y, period_y), z)
-
-
 @jit
-def particle_path(n, x, y, radius, rmax, xyzr, grid, bounds, seed, max_events, scratch,
-                  paths, counters):
-    """The path of sphere ``n`` (``radius``) from its insertion point (x, y)
-    to its rest, against the fixed spheres ``xyzr`` (N, 4); reads the
-    packing only.
+def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, supports, xyzr, head,
+          links, top, cell, ncx, ncy, table, period_x, period_y, seed, max_events, buf,
+          buf_ids, c_ids, c_n, c_s, c_slot, chosen, path_xyz, path_info, path_count, counters,
+          rests):
+    """The paths of spheres ``start .. stop-1`` from their insertion points
+    ``insert_xy[n - first_new]`` to their rests, each against the fixed
+    spheres ``xyzr`` (N, 4); computing a path reads the packing only.
 
-    It writes the contact set at the rest into ``scratch``, the path into
-    ``paths`` (if it records), and adds the buffered candidates to
-    ``counters[2]``.
+    With ``fix``, each sphere is then fixed (its supports, position and
+    cell) before the next one starts: sequential deposition. Without, the
+    rests go to ``rests`` (K, 6): x, y, z and the three supports, and
+    nothing is fixed: the paths of a batch against the same packing (the
+    speculation step of a parallel deposit).
 
-    Returns ``(status, extra, x, y, z, nc, events)``: status OK with the
-    rest position and the size of its contact set, else a code of
-    :mod:`btr.backend.codes` with its detail ``extra``.
+    The arguments are the arrays of the bundles of :func:`deposit`, taken
+    out once: a compiled function pays a reference-count pair per array
+    argument on every call, so the loop over spheres is here and not around
+    a call per sphere. Paths go to the path buffer (if it records);
+    ``counters`` (3,) accumulates (events, largest event count of one
+    sphere, candidates buffered).
+
+    Returns ``(status, particle, extra)``: :data:`codes.OK` with ``particle ==
+    stop``, or a code of :mod:`btr.backend.codes` for the sphere that could
+    not be finished, with its detail ``extra``.
     """
-    # the bundles' arrays taken out once: an attribute read in the event
-    # loop would cost a reference-count pair on every event
-    head, links, top, cell, ncx, ncy = grid
-    table, period_x, period_y = bounds
-    buf, buf_ids, c_ids, c_n, c_s, c_slot, _ = scratch
-    path_xyz, path_info, path_count = paths
-    reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
-    z = np.inf
-    path_count[2] = path_count[0]
-    _record(path_xyz, path_info, path_count, n, codes.PATH_START, codes.NONE, codes.NONE, x, y,
-            z, period_x, period_y)
-    nc = 0
-    mode = FALL
-    events = 0
-    draw = 0
-    still = 0
-    circle = Circle(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
-                    codes.NONE, codes.NONE)
-    while events < max_events:
-        events += 1
-        x = wrap_x(x, period_x)
-        y = wrap_x(y, period_y)
-        x_before = x
-        y_before = y
-        z_before = z
-        if mode == FALL:
-            status, z, m, hit = _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top,
-                                            cell, ncx, ncy, period_x, period_y, buf, buf_ids,
-                                            c_ids, nc)
-        else:
-            status, x, y, z, m, hit = _roll_event(x, y, z, circle, radius, reach_max, xyzr,
-                                                  head, links, top, cell, ncx, ncy, table,
-                                                  period_x, period_y, buf, buf_ids, c_ids, nc)
-        if status != codes.OK:
-            return status, m, x, y, z, 0, events
-        counters[2] += m
-        status, nc, extra = collect_particles(x, y, z, radius, buf, buf_ids, m, hit, c_ids, c_n,
-                                              c_s, c_slot)
-        if status == codes.OK:
-            status, nc = collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot, nc)
-            extra = nc
-        if status != codes.OK:
-            return status, extra, x, y, z, nc, events
-        sort_contacts(c_ids, c_n, c_s, c_slot, nc)
-        kind_done = codes.PATH_FALL
-        if mode == ROLL1:
-            kind_done = codes.PATH_ROLL
-        elif mode == ROLL2:
-            kind_done = codes.PATH_GROOVE
-        _record(path_xyz, path_info, path_count, n, kind_done,
-                codes.NONE if mode == FALL else circle.id_a,
-                codes.NONE if mode == FALL else circle.id_b, x, y, z, period_x, period_y)
-        mode, slot_a, slot_b, tx, ty, tz, used = decide(c_ids, c_n, c_s, nc, seed, n, draw)
-        draw += used
-        moved = not (x == x_before and y == y_before and z == z_before)
-        still, stuck = count_still(still, moved, mode == STABLE)
-        if stuck:
-            return codes.STUCK, events, x, y, z, nc, events
-        if mode == STABLE:
+    recording = path_xyz.shape[0] > 0
+    for n in range(start, stop):
+        radius = radii[n]
+        x = insert_xy[n - first_new, 0]
+        y = insert_xy[n - first_new, 1]
+        reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
+        z = np.inf
+        path_count[2] = path_count[0]
+        if recording:
+            record_path(path_xyz, path_info, path_count, n, codes.PATH_START, codes.NONE,
+                        codes.NONE, wrap_x(x, period_x), wrap_x(y, period_y), z)
+        nc = 0
+        mode = FALL
+        events = 0
+        draw = 0
+        still = 0
+        status = codes.OK
+        extra = 0
+        stable = False
+        circle = Circle(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+                        codes.NONE, codes.NONE)
+        # one exit (see btr.backend.contacts): the loop ends on rest or failure
+        while events < max_events and status == codes.OK and not stable:
+            events += 1
             x = wrap_x(x, period_x)
             y = wrap_x(y, period_y)
-            _record(path_xyz, path_info, path_count, n, codes.PATH_REST, codes.NONE, codes.NONE,
-                    x, y, z, period_x, period_y)
-            return codes.OK, 0, x, y, z, nc, events
-        if mode != FALL:
-            circle = _next_circle(mode, slot_a, slot_b, x, y, z, radius, tx, ty, tz, buf, c_ids,
-                                  c_n, c_slot, table)
-    return codes.MAX_EVENTS, events, x, y, z, nc, events
-
-
-@jit_inline
-def fix_sphere(n, x, y, z, nc, spheres, grid, scratch):
-    """Fix sphere ``n`` at (x, y, z) with the contact set of its rest
-    (``nc`` entries in ``scratch``): its supports, position and cell."""
-    chosen = scratch.chosen
-    choose_supports(scratch.c_ids, scratch.c_n, nc, chosen)
-    spheres.positions[n, 0] = x
-    spheres.positions[n, 1] = y
-    spheres.positions[n, 2] = z
-    spheres.supports[n, 0] = chosen[0]
-    spheres.supports[n, 1] = chosen[1]
-    spheres.supports[n, 2] = chosen[2]
-    spheres.xyzr[n, 0] = x
-    spheres.xyzr[n, 1] = y
-    spheres.xyzr[n, 2] = z
-    spheres.xyzr[n, 3] = spheres.radii[n]
-    grid_insert(n, spheres.positions, grid.head, grid.links, grid.top, grid.cell, grid.ncx,
-                grid.ncy)
+            x_before = x
+            y_before = y
+            z_before = z
+            if mode == FALL:
+                status, z, m, hit = _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top,
+                                                cell, ncx, ncy, period_x, period_y, buf, buf_ids,
+                                                c_ids, nc)
+            else:
+                x_lo, x_hi, y_lo, y_hi, z_lo, z_hi = _arc_box(circle)
+                # the ids of the spheres within their reach of the arc's box (called
+                # here, not in a helper: an inlined helper that passes its arrays on
+                # to a compiled call costs a reference-count pair per array)
+                m = box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max,
+                                   1.0 + TOL_CONTACT, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi,
+                                   circle.ox, circle.oy, circle.oz, cell, ncx, ncy, period_x,
+                                   period_y)
+                status = codes.OK if m >= 0 else codes.BUFFER_FULL
+                hit = -1
+                if status == codes.OK:
+                    x, y, z, m, hit = _roll_event(x, y, z, circle, radius, xyzr, table, period_x,
+                                                  period_y, buf, buf_ids, c_ids, nc, m, x_lo, x_hi,
+                                                  y_lo, y_hi, z_lo, z_hi)
+            extra = m
+            if status == codes.OK:
+                counters[2] += m
+                status, nc, extra = collect_particles(x, y, z, radius, buf, buf_ids, m, hit, c_ids,
+                                                      c_n, c_s, c_slot)
+            if status == codes.OK:
+                status, nc = collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot,
+                                                nc)
+                extra = nc
+            if status == codes.OK:
+                sort_contacts(c_ids, c_n, c_s, c_slot, nc)
+                kind_done = codes.PATH_FALL
+                if mode == ROLL1:
+                    kind_done = codes.PATH_ROLL
+                elif mode == ROLL2:
+                    kind_done = codes.PATH_GROOVE
+                if recording:
+                    record_path(path_xyz, path_info, path_count, n, kind_done,
+                                codes.NONE if mode == FALL else circle.id_a,
+                                codes.NONE if mode == FALL else circle.id_b, wrap_x(x, period_x),
+                                wrap_x(y, period_y), z)
+                mode, slot_a, slot_b, tx, ty, tz, used = decide(c_ids, c_n, c_s, nc, seed, n, draw)
+                draw += used
+                moved = not (x == x_before and y == y_before and z == z_before)
+                still, stuck = count_still(still, moved, mode == STABLE)
+                if stuck:
+                    status = codes.STUCK
+                    extra = events
+                elif mode == STABLE:
+                    stable = True
+                    x = wrap_x(x, period_x)
+                    y = wrap_x(y, period_y)
+                    if recording:
+                        record_path(path_xyz, path_info, path_count, n, codes.PATH_REST,
+                                    codes.NONE, codes.NONE, x, y, z)
+                elif mode != FALL:
+                    # the circle of the roll, from the supports' data in the buffer
+                    # (read here: see _arc_boundaries); a wall is never support a
+                    if c_ids[slot_a] < 0:
+                        slot_a, slot_b = slot_b, slot_a
+                    i = c_slot[slot_a]
+                    rho_a = radius + buf[i, 3]
+                    if mode == ROLL1:
+                        circle = _roll_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2], rho_a,
+                                              c_ids[slot_a], tx, ty, tz)
+                    else:
+                        id_b = c_ids[slot_b]
+                        j = c_slot[slot_b]
+                        wall_level = 0.0
+                        if id_b >= 0:
+                            bx, by, bz, rho_b = buf[j, 0], buf[j, 1], buf[j, 2], radius + buf[j, 3]
+                        else:
+                            bx, by, bz, rho_b = c_n[slot_b, 0], c_n[slot_b, 1], 0.0, 0.0
+                            for row in range(table.shape[0]):
+                                if int(table[row, MARKER]) == id_b:
+                                    side = table[row, SIDE]
+                                    wall_level = (table[row, OFFSET] + side * radius) * side
+                        circle = _groove_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2], rho_a,
+                                                c_ids[slot_a], id_b, bx, by, bz, rho_b, wall_level,
+                                                tx, ty, tz)
+        if status == codes.OK and not stable:
+            status = codes.MAX_EVENTS
+            extra = events
+        if status != codes.OK:
+            return status, n, extra
+        choose_supports(c_ids, c_n, nc, chosen)
+        if fix:
+            positions[n, 0] = x
+            positions[n, 1] = y
+            positions[n, 2] = z
+            supports[n, 0] = chosen[0]
+            supports[n, 1] = chosen[1]
+            supports[n, 2] = chosen[2]
+            xyzr[n, 0] = x
+            xyzr[n, 1] = y
+            xyzr[n, 2] = z
+            xyzr[n, 3] = radius
+            grid_insert(n, positions, head, links, top, cell, ncx, ncy)
+        else:
+            rests[n - start, 0] = x
+            rests[n - start, 1] = y
+            rests[n - start, 2] = z
+            rests[n - start, 3] = chosen[0]
+            rests[n - start, 4] = chosen[1]
+            rests[n - start, 5] = chosen[2]
+        counters[0] += events
+        if events > counters[1]:
+            counters[1] = events
+    return codes.OK, stop, 0
 
 
 @jit
@@ -653,14 +697,13 @@ def deposit(spheres, grid, bounds, insert_xy, first_new, start, stop, rmax, seed
     Returns ``(status, particle, extra)``: :data:`codes.OK` with ``particle ==
     stop``, or a code for the sphere that could not be finished.
     """
-    for n in range(start, stop):
-        status, extra, x, y, z, nc, events = particle_path(
-            n, insert_xy[n - first_new, 0], insert_xy[n - first_new, 1], spheres.radii[n],
-            rmax, spheres.xyzr, grid, bounds, seed, max_events, scratch, paths, counters)
-        if status != codes.OK:
-            return status, n, extra
-        fix_sphere(n, x, y, z, nc, spheres, grid, scratch)
-        counters[0] += events
-        if events > counters[1]:
-            counters[1] = events
-    return codes.OK, stop, 0
+    positions, radii, supports, xyzr = spheres
+    head, links, top, cell, ncx, ncy = grid
+    table, period_x, period_y = bounds
+    buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen = scratch
+    path_xyz, path_info, path_count = paths
+    return trace(start, stop, True, insert_xy, first_new, rmax, positions, radii, supports, xyzr,
+                 head, links, top, cell, ncx, ncy, table, period_x, period_y, seed, max_events,
+                 buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen, path_xyz, path_info,
+                 path_count, counters, np.empty((0, 6)))
+
