@@ -3,9 +3,13 @@ import math
 
 from hypothesis import given, settings, strategies as st
 
+import btr
 from btr.backend.coverage2d import NBINS, bin_of, boundary_mask, pair_masks
 
 WIDTH = 2 * math.pi / NBINS
+# the boundary tables of an open floor and of a box 10 wide
+OPEN = btr.OpenFloor().kernel_table(2)
+BOX = btr.Box(10.0).kernel_table(2)
 
 
 def bits(mask):
@@ -82,13 +86,13 @@ def test_tangent_circles_cover_nothing():
 
 
 def test_floor_covers_lower_half_of_a_floor_disk():
-    mask = bits(boundary_mask(5.0, 1.0, 1.0, 1.0, False, 0.0))
+    mask = bits(boundary_mask(OPEN, 5.0, 1.0, 1.0, 1.0))
     assert mask == set(range(NBINS // 2 + 1, NBINS - 1))
-    assert bits(boundary_mask(5.0, 10.0, 1.0, 1.0, False, 0.0)) == set()
+    assert bits(boundary_mask(OPEN, 5.0, 10.0, 1.0, 1.0)) == set()
 
 
 def test_walls_cover_their_side():
-    left = bits(boundary_mask(1.0, 50.0, 1.0, 1.0, True, 10.0))
+    left = bits(boundary_mask(BOX, 1.0, 50.0, 1.0, 1.0))
     assert int(math.pi // WIDTH) in left and 0 not in left
-    right = bits(boundary_mask(9.0, 50.0, 1.0, 1.0, True, 10.0))
+    right = bits(boundary_mask(BOX, 9.0, 50.0, 1.0, 1.0))
     assert 1 in right and int(math.pi // WIDTH) not in right

@@ -14,12 +14,26 @@ stays unset), so it never removes a particle that could still be touched; it
 may keep a few buried ones, which costs time, not correctness. It is exact
 for every probe radius >= ``probe``: a larger disk touching ``j`` contains a
 probe-sized disk touching ``j`` at the same point.
+
+The kernel gets the masks as one bundle, :data:`Coverage`.
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 
+from .boundaries import PLANE, TYPE, plane_of
 from .jit import jit
+
+Coverage = namedtuple("Coverage", "masks in_surface probe")
+Coverage.__doc__ = """The coverage state of the fixed disks.
+
+Attributes:
+    masks: ``(N,)`` uint64, the covered bins of each fixed disk's circle.
+    in_surface: ``(N,)`` bool, True for a disk a future one can still touch
+        (it is then in the surface columns).
+    probe: the smallest radius still to come (length units).
+"""
 
 NBINS = 64
 FULL = np.uint64(0xFFFFFFFFFFFFFFFF)
@@ -151,13 +165,21 @@ def half_plane_mask(direction, distance, rho):
 
 
 @jit
-def boundary_mask(x, y, radius, probe, walls, width):
-    """Bins of ``C_j`` made unusable by the floor and, with ``walls``, by the
-    walls at x = 0 and x = width."""
+def boundary_mask(table, x, y, radius, probe):
+    """Bins of ``C_j`` (disk ``j`` of ``radius`` at (x, y)) made unusable by
+    the boundaries of ``table`` (rows of :mod:`btr.backend.boundaries`):
+    the probe's centre must stay ``probe`` inside every plane."""
     rho = radius + probe
-    # a probe centre must stay at height >= probe
-    mask = half_plane_mask(-0.5 * math.pi, y - probe, rho)
-    if walls:
-        mask |= half_plane_mask(math.pi, x - probe, rho)
-        mask |= half_plane_mask(0.0, (width - probe) - x, rho)
+    mask = np.uint64(0)
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) != PLANE:
+            continue
+        axis, coordinate, side = plane_of(table, row, probe)
+        # the angle of the plane's outward normal (the side that is covered)
+        if axis == 0:
+            direction = math.pi if side > 0.0 else 0.0
+        else:
+            direction = -0.5 * math.pi if side > 0.0 else 0.5 * math.pi
+        position = x if axis == 0 else y
+        mask |= half_plane_mask(direction, side * (position - coordinate), rho)
     return mask

@@ -4,29 +4,50 @@ One particle at a time falls, rolls over fixed disks and is fixed where it is
 stable (paper, Secs. 2-3). Every motion is solved in closed form:
 
 * fall: the first contact of a vertical line with the contact circles
-  (radius ``R + r_i``) of the candidates, eq. (2) of the paper;
+  (radius ``R + r_i``) of the candidates, eq. (2) of the paper, or with the
+  floor;
 * roll on a partner ``p``: the centre moves on the circle of radius
   ``R + r_p`` around ``p``, downhill, until it meets another contact circle,
-  the floor line, a wall line, or the equator of ``p``, eqs. (3)-(4).
+  a boundary line (the floor, a wall), or the equator of ``p``, eqs. (3)-(4).
 
 After every motion the *complete* contact set at the new position is
-collected (all candidates within a relative gap tolerance, the floor and the
-walls), and the next motion is chosen from it by steepest descent under
-one-sided constraints: fall if no contact pushes back, else roll on the
-partner whose tangent motion is fastest without pressing into any other
-contact, else the disk is stable. Exactly balanced positions (a disk on the
-very top of another) roll left or right at random; the draw is counter-based,
-so it depends only on (seed, particle, draw number).
+collected (all candidates within a relative gap tolerance, then the
+boundaries; :mod:`btr.backend.contacts`), and the next motion is chosen from
+it by steepest descent under one-sided constraints: fall if no contact
+pushes back, else roll on the partner whose tangent motion is fastest
+without pressing into any other contact, else the disk is stable. Exactly
+balanced positions (a disk on the very top of another) roll left or right at
+random; the draw is counter-based, so it depends only on (seed, particle,
+draw number).
 
-Coordinates are the engine frame: floor at y = 0; a box spans [0, width];
-a periodic box stores x in [0, width).
+The work per particle is two steps:
+
+* :func:`trace_path` -- from the insertion point to the rest position and
+  its contact set. It reads the surface columns and the container only, and
+  writes nothing but the scratch arrays and the recorded paths;
+* :func:`fix_particle` -- the supports, the coverage masks, the hash grid and
+  the surface columns.
+
+The container comes as the boundary table of :mod:`btr.backend.boundaries`
+and the periods (:meth:`btr.containers.Container.kernel_table`,
+:meth:`~btr.containers.Container.kernel_periods`). Coordinates are the
+engine frame: floor at y = 0; a periodic box stores x in [0, period).
+
+The state travels in named bundles: :data:`PackingState`, :data:`Bounds`,
+:data:`Scratch`, :data:`Paths` here, :data:`~btr.backend.spatial2d.Columns`,
+:data:`~btr.backend.spatial2d.HashGrid` and
+:data:`~btr.backend.coverage2d.Coverage`.
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from . import codes
+from .boundaries import PLANE, SIDE, TYPE, marker_of, plane_of
 from .circles import circle_intersections
+from .codes import FALL, ROLL, STABLE
+from .contacts import count_still
 from .coverage2d import FULL, boundary_mask, pair_masks
 from .jit import jit, jit_inline
 from .paths import record_path
@@ -34,47 +55,75 @@ from .rng import uniform
 from .scalar import larger, smaller
 from .spatial2d import (column_insert, column_of, column_remove, column_span,
                         fold_column, hash_cell, hash_insert, hash_key, wrap_dx, wrap_x)
+from .tolerances import (MAX_CONTACTS, OVERLAP_GUARD, TOL_CONTACT, TOL_DIRECTION, TOL_LEVEL,
+                         TOL_START_CHORD)
 
-# relative gap below which two surfaces are in contact
-TOL_CONTACT = 1e-9
-# tolerance on products of unit vectors (direction tests)
-TOL_DIRECTION = 1e-9
-# a disk this close (relative) to the exact top of its partner is balanced:
-# it may roll off either way. Farther, only downhill: with 1e-9 here, a disk
-# between two neighbours 2.4e-9 apart across a top took the way back uphill
-# at each of them, and crossed from one to the other for ever (the 3D
-# kernel's TOL_LEVEL, which says why not smaller)
-TOL_TOP = 1e-11
-# relative overlap treated as an internal error rather than round-off
-OVERLAP_GUARD = 1e-6
-# an intersection this close (relative chord) to the start point is the contact
-# the particle is leaving, not a new one
-TOL_START = 1e-6
-MAX_CONTACTS = 64
-# this many consecutive events without displacement stop the run with an error
-MAX_STILL_EVENTS = 64
+__all__ = ["PackingState", "Bounds", "Scratch", "Paths", "make_scratch", "deposit",
+           "trace_path", "fix_particle", "register_fixed", "register_existing",
+           "TOL_CONTACT"]
 
-FALL = 0
-ROLL = 1
-STABLE = 2
+PackingState = namedtuple("PackingState", "positions radii supports")
+PackingState.__doc__ = """The particles.
+
+Attributes:
+    positions: ``(N, 2)`` float64 centres (engine frame; written when a
+        particle is fixed).
+    radii: ``(N,)`` float64 radii of all particles, existing and new.
+    supports: ``(N, 2)`` int64 (left, right) supports: particle indices or
+        markers of :mod:`btr.backend.codes`.
+"""
+
+Bounds = namedtuple("Bounds", "table periods")
+Bounds.__doc__ = """The container.
+
+Attributes:
+    table: ``(K, ROW_LENGTH)`` float64 boundary rows of
+        :mod:`btr.backend.boundaries`, the floor first.
+    periods: ``(2,)`` float64, the period of x (0: not periodic); the second
+        entry is unused in 2D.
+"""
+
+Scratch = namedtuple("Scratch", "buf buf_ids c_ids c_n c_s c_slot")
+Scratch.__doc__ = """Scratch arrays of one moving particle (:func:`make_scratch`):
+the candidate buffer ``buf`` (K, 4) (x, y, 0, radius) with ``buf_ids`` (K,),
+and the contact set ``c_ids`` (M,), ``c_n`` (M, 3), ``c_s`` (M,), ``c_slot``
+(M,) laid out as in :mod:`btr.backend.contacts`. Allocated by the caller:
+arrays allocated in the kernel would be reference-counted on every event."""
+
+Paths = namedtuple("Paths", "xy info count")
+Paths.__doc__ = """The recorded paths (:mod:`btr.engine.paths`): ``xy`` (K, 2),
+``info`` (K, 3) (particle, kind, partner), ``count`` (3,) (entries, overflow
+flag, entries before the current particle). No rows: nothing is recorded."""
 
 
+def make_scratch(capacity):
+    """The :data:`Scratch` of :func:`deposit` for surface columns of
+    ``capacity`` slots (a search spans at most 8 columns)."""
+    size = 8 * capacity + 8
+    return Scratch(np.zeros((size, 4)), np.empty(size, dtype=np.int64),
+                   np.empty(MAX_CONTACTS, dtype=np.int64), np.zeros((MAX_CONTACTS, 3)),
+                   np.zeros(MAX_CONTACTS), np.empty(MAX_CONTACTS, dtype=np.int64))
+
+
+# -- the motion decision -------------------------------------------------------
 @jit_inline
-def _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
+def _roll_is_feasible(k, dirx, c_n, nc):
     """Whether rolling on contact ``k`` in direction ``dirx`` (+1: clockwise,
-    to the right) presses into none of the other contacts."""
-    tx = dirx * c_ny[k]  # unit tangent of the roll
-    ty = -dirx * c_nx[k]
+    to the right) presses into none of the other contacts (normals ``c_n``
+    (M, 3))."""
+    tx = dirx * c_n[k, 1]  # unit tangent of the roll
+    ty = -dirx * c_n[k, 0]
     for j in range(nc):
-        if j != k and tx * c_nx[j] + ty * c_ny[j] < -TOL_DIRECTION:
+        if j != k and tx * c_n[j, 0] + ty * c_n[j, 1] < -TOL_DIRECTION:
             return False
     return True
 
 
 @jit_inline
-def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
+def _decide(c_ids, c_n, nc, seed, particle, draw):
     """Next motion from the contact set: (mode, contact slot, direction, draws used).
 
+    ``c_ids`` (M,) and ``c_n`` (M, 3) are the contact set (z unused).
     Steepest descent under one-sided constraints: fall if no contact pushes
     back; else roll on the contact whose feasible roll is fastest; else stable.
     Ties between equally fast rolls (a disk balanced on a top) are broken by
@@ -88,7 +137,7 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
     pick_dir = 0
     used = 0
     for k in range(nc):
-        if c_ny[k] > TOL_DIRECTION:
+        if c_n[k, 1] > TOL_DIRECTION:
             mode = STABLE  # a contact pushes back: roll, or stable if no roll is possible
             break
     best = -1.0
@@ -98,14 +147,14 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
         # (two passes: the count must not depend on the order of the contacts)
         for count_pass in (False, True):
             for k in range(nc):
-                if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
+                if c_ids[k] < 0 or c_n[k, 1] <= TOL_DIRECTION:
                     continue  # floor and walls are not rolled on; nor are side contacts
                 for dirx in (-1, 1):
-                    if math.fabs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
+                    if math.fabs(c_n[k, 0]) > TOL_LEVEL and (c_n[k, 0] > 0.0) != (dirx > 0):
                         continue
-                    if not _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
+                    if not _roll_is_feasible(k, dirx, c_n, nc):
                         continue
-                    speed = math.fabs(c_nx[k])
+                    speed = math.fabs(c_n[k, 0])
                     if not count_pass:
                         best = larger(best, speed)
                     elif speed >= best - TOL_DIRECTION:
@@ -122,12 +171,12 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
         for _ in range(rank + 1):
             pick_k = -1
             for k in range(nc):
-                if c_ids[k] < 0 or c_ny[k] <= TOL_DIRECTION:
+                if c_ids[k] < 0 or c_n[k, 1] <= TOL_DIRECTION:
                     continue
-                if math.fabs(c_nx[k]) < best - TOL_DIRECTION:
+                if math.fabs(c_n[k, 0]) < best - TOL_DIRECTION:
                     continue
                 for dirx in (-1, 1):
-                    if math.fabs(c_nx[k]) > TOL_TOP and (c_nx[k] > 0.0) != (dirx > 0):
+                    if math.fabs(c_n[k, 0]) > TOL_LEVEL and (c_n[k, 0] > 0.0) != (dirx > 0):
                         continue
                     after_last = c_ids[k] > last_id or (c_ids[k] == last_id and dirx > last_dir)
                     if not after_last:
@@ -135,7 +184,7 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
                     if pick_k >= 0 and (c_ids[k] > c_ids[pick_k] or (
                             c_ids[k] == c_ids[pick_k] and dirx > pick_dir)):
                         continue
-                    if not _roll_is_feasible(k, dirx, c_nx, c_ny, nc):
+                    if not _roll_is_feasible(k, dirx, c_n, nc):
                         continue
                     pick_k = k
                     pick_dir = dirx
@@ -144,8 +193,8 @@ def _decide(c_ids, c_nx, c_ny, nc, seed, particle, draw):
     return mode, pick_k, pick_dir, used
 
 
-@jit
-def _choose_supports(c_ids, c_nx, c_ny, nc):
+@jit_inline
+def _choose_supports(c_ids, c_n, nc):
     """The pair of contacts that holds the disk: (left support, right support)."""
     for k in range(nc):
         if c_ids[k] == codes.FLOOR:
@@ -154,13 +203,13 @@ def _choose_supports(c_ids, c_nx, c_ny, nc):
     left = codes.NONE
     right = codes.NONE
     for a in range(nc):
-        if c_nx[a] < -TOL_DIRECTION:
+        if c_n[a, 0] < -TOL_DIRECTION:
             continue  # partner a must be on the left (normal pointing right)
         for b in range(nc):
-            if b == a or c_nx[b] > TOL_DIRECTION:
+            if b == a or c_n[b, 0] > TOL_DIRECTION:
                 continue
             # vertical component of the cone combination of the two normals
-            value = -c_nx[b] * c_ny[a] + c_nx[a] * c_ny[b]
+            value = -c_n[b, 0] * c_n[a, 1] + c_n[a, 0] * c_n[b, 1]
             better = value > best + 1e-12
             if not better and value >= best - 1e-12:
                 better = (c_ids[a], c_ids[b]) < (left, right)
@@ -171,6 +220,165 @@ def _choose_supports(c_ids, c_nx, c_ny, nc):
     return left, right
 
 
+# -- contact collection ------------------------------------------------------------
+# Versions of btr.backend.contacts.collect_particles, collect_boundaries and
+# in_contact_set with the same signatures and results but one return and no
+# break: with an exit from inside their loops, Numba's reference-count
+# pruning leaves an incref/decref pair per array argument on every event
+# (the 2D heap of 10^5 ran 40 % slower with the shared ones). To move into
+# btr.backend.contacts, replacing the bodies there.
+@jit_inline
+def _collect_particles(x, y, z, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c_slot):
+    """As :func:`btr.backend.contacts.collect_particles`: the contacts with
+    the buffered candidates ``0 .. m-1`` at (x, y, z). Returns ``(status,
+    nc, extra)``."""
+    status = codes.OK
+    extra = 0
+    nc = 0
+    i = 0
+    while i < m and status == codes.OK:
+        dx = x - buf[i, 0]
+        dy = y - buf[i, 1]
+        dz = z - buf[i, 2]
+        s = radius + buf[i, 3]
+        d2 = dx * dx + dy * dy + dz * dz
+        other = buf_ids[i]
+        if d2 <= (s * (1.0 + TOL_CONTACT)) ** 2 or i == hit:
+            duplicate = False
+            for j in range(nc):
+                if c_ids[j] == other:
+                    duplicate = True
+            dist = math.sqrt(d2)
+            if duplicate:
+                pass
+            elif dist - s < -OVERLAP_GUARD * s:
+                status = codes.OVERLAP
+                extra = other
+            elif nc == MAX_CONTACTS:
+                status = codes.TOO_MANY_CONTACTS
+                extra = nc
+            else:
+                inv = 1.0 / dist
+                c_slot[nc] = i
+                c_ids[nc] = other
+                c_s[nc] = s
+                c_n[nc, 0] = dx * inv
+                c_n[nc, 1] = dy * inv
+                c_n[nc, 2] = dz * inv
+                nc += 1
+        i += 1
+    return status, nc, extra
+
+
+@jit_inline
+def _collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot, nc):
+    """As :func:`btr.backend.contacts.collect_boundaries`: append the
+    boundaries of ``table`` the particle touches. Returns ``(status, nc)``."""
+    status = codes.OK
+    tol = TOL_CONTACT * radius
+    row = 0
+    while row < table.shape[0] and status == codes.OK:
+        if int(table[row, TYPE]) == PLANE:
+            axis, coordinate, side = plane_of(table, row, radius)
+            position = x if axis == 0 else (y if axis == 1 else z)
+            if not (position - coordinate) * side > tol:
+                if nc == MAX_CONTACTS:
+                    status = codes.TOO_MANY_CONTACTS
+                else:
+                    c_ids[nc] = marker_of(table, row)
+                    c_s[nc] = 0.0
+                    c_n[nc, 0] = 0.0
+                    c_n[nc, 1] = 0.0
+                    c_n[nc, 2] = 0.0
+                    c_n[nc, axis] = table[row, SIDE]
+                    c_slot[nc] = -1
+                    nc += 1
+        row += 1
+    return status, nc
+
+
+@jit_inline
+def _in_contact_set(c_ids, nc, other):
+    """As :func:`btr.backend.contacts.in_contact_set`: True if ``other`` is
+    in the contact set ``c_ids[:nc]``."""
+    found = False
+    for j in range(nc):
+        if c_ids[j] == other:
+            found = True
+    return found
+
+
+# -- candidate search: the fall --------------------------------------------------
+@jit_inline
+def _fall_floor(table, radius):
+    """The highest height at which a disk of ``radius`` rests on a
+    horizontal boundary facing up (the floor), or -inf."""
+    best = -np.inf
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) != PLANE:
+            continue
+        axis, coordinate, side = plane_of(table, row, radius)
+        if axis == 1 and side > 0.0:
+            best = larger(best, coordinate)
+    return best
+
+
+@jit_inline
+def _fall_target(x, y, radius, c_ids, nc, col_data, col_ids, col_count, col_x0, col_w,
+                 table, period, rmax, buf, buf_ids):
+    """End of a vertical fall from (x, y): the first contact below.
+
+    Scans the surface columns (the arrays of
+    :data:`~btr.backend.spatial2d.Columns`) under the disk; the candidates
+    that can touch the vertical line are copied to ``buf`` (K, 4) and
+    ``buf_ids`` (K,) (for the contact set at the end point). Candidates in
+    the current contact set ``c_ids[:nc]`` (the contacts being left) are not
+    hit again. Returns (y, number of buffered candidates, buffer slot of the
+    candidate the fall ends on or -1 for a boundary).
+
+    Arrays, not bundles, as arguments: this runs on every event, and taking
+    an array out of a bundle costs a reference count each time.
+    """
+    ncol = col_count.shape[0]
+    best = _fall_floor(table, radius)
+    hit = -1
+    reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
+    m = 0
+    c_lo, c_hi = column_span(col_x0, col_w, ncol, period, x - radius - rmax, x + radius + rmax)
+    for c in range(c_lo, c_hi + 1):
+        cc = fold_column(c, ncol, period)
+        for slot in range(col_count[cc]):
+            # sorted by decreasing height: nothing further down can touch the
+            # particle once it is above them by a reach
+            cy = col_data[cc, slot, 1]
+            if cy + reach_max < best:
+                break
+            s = radius + col_data[cc, slot, 2]
+            if cy > y + s:
+                continue  # above the particle
+            dx = col_data[cc, slot, 0] - x
+            if period > 0.0:
+                dx = wrap_dx(dx, period)
+            if math.fabs(dx) > s * (1.0 + TOL_CONTACT):
+                continue
+            other = col_ids[cc, slot]
+            buf[m, 0] = x + dx
+            buf[m, 1] = cy
+            buf[m, 3] = s - radius
+            buf_ids[m] = other
+            m += 1
+            if math.fabs(dx) >= s:
+                continue
+            if _in_contact_set(c_ids, nc, other):
+                continue
+            contact_y = cy + math.sqrt(s * s - dx * dx)
+            if contact_y <= y and contact_y > best:
+                best = contact_y
+                hit = m - 1
+    return best, m, hit
+
+
+# -- candidate search: the roll ----------------------------------------------------
 @jit_inline
 def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
     """The first intersection, ahead of the start S, of the roll circle
@@ -188,7 +396,7 @@ def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
         if dirx * (sx * qy - sy * qx) > TOL_DIRECTION * rho * rho:
             continue  # behind the start
         chord = (qx - sx) ** 2 + (qy - sy) ** 2
-        if leaving and chord <= (TOL_START * rho) ** 2:
+        if leaving and chord <= (TOL_START_CHORD * rho) ** 2:
             continue  # the contact being left at the start
         if chord < best:
             best = chord
@@ -198,17 +406,50 @@ def _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
 
 
 @jit_inline
-def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
-                 col_count, col_x0, col_w, period, rmax, buf_xyr, buf_ids,
-                 c_ids, nc, walls, width):
+def _roll_plane_hit(table, row, radius, px, py, rho, sx, sy, dirx):
+    """Where the roll arc (relative to the partner at (px, py); start
+    (sx, sy), radius ``rho``, direction ``dirx``) meets the line on which
+    the disk touches the plane of ``row``: ``(chord**2, qx, qy)``, chord
+    inf if it does not (a wall behind the motion, a line beyond the arc).
+
+    A horizontal line (the floor) crosses the arc between the start's height
+    and the equator; a vertical one (a wall) the upper half circle.
+    """
+    chord = np.inf
+    qx = 0.0
+    qy = 0.0
+    axis, coordinate, side = plane_of(table, row, radius)
+    if axis == 1:
+        fy = coordinate - py
+        if 0.0 <= fy <= sy:
+            qx = dirx * math.sqrt(larger(rho * rho - fy * fy, 0.0))
+            qy = fy
+            chord = (qx - sx) ** 2 + (qy - sy) ** 2
+    elif side == -dirx:  # only the wall the disk rolls towards
+        wx = coordinate - px
+        if math.fabs(wx) <= rho:
+            wy = math.sqrt(larger(rho * rho - wx * wx, 0.0))
+            if dirx * (sx * wy - sy * wx) <= TOL_DIRECTION * rho * rho:
+                qx = wx
+                qy = wy
+                chord = (wx - sx) ** 2 + (wy - sy) ** 2
+    return chord, qx, qy
+
+
+@jit_inline
+def _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc, col_data, col_ids,
+                 col_count, col_x0, col_w, table, period, rmax, buf, buf_ids):
     """End point of a roll on the partner at (px, py): the first new contact
-    along the arc, or the partner's equator.
+    along the arc (a candidate or a boundary), or the partner's equator.
 
     Scans the surface columns under the arc; the candidates that can touch
-    the arc are copied to the buffer (for the contact set at the end point).
+    the arc are copied to ``buf`` and ``buf_ids`` (for the contact set at
+    the end point). Arguments as in :func:`_fall_target`, and the partner
+    (index, centre, ``rho`` = R + its radius) and direction ``dirx``.
     Returns (x, y, number of buffered candidates, buffer slot of the
     candidate the roll ends on or -1).
     """
+    ncol = col_count.shape[0]
     sx = x - px
     sy = y - py
     ex = dirx * rho
@@ -216,12 +457,10 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
     best = (ex - sx) ** 2 + (ey - sy) ** 2
     bx = ex
     by = ey
-    tol_behind = TOL_DIRECTION * rho * rho
     # candidates that can touch the circle of the roll are moved to the front
     # of the buffer: only they can be in contact at the end point
     kept = 0
     hit = -1  # buffer slot of the candidate the roll ends on
-    ncol = col_count.shape[0]
     if dirx > 0:
         c_lo, c_hi = column_span(col_x0, col_w, ncol, period, x - radius - rmax,
                                  px + rho + radius + rmax)
@@ -258,62 +497,160 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, col_data, col_ids,
             if d2 > (rho + reach) ** 2:
                 continue
             other = col_ids[cc, slot]
-            buf_xyr[kept, 0] = px + dx
-            buf_xyr[kept, 1] = py + dy
-            buf_xyr[kept, 2] = s - radius
+            buf[kept, 0] = px + dx
+            buf[kept, 1] = py + dy
+            buf[kept, 3] = s - radius
             buf_ids[kept] = other
             kept += 1
             if other == partner:
                 continue
-            leaving = False
-            for k in range(nc):
-                if c_ids[k] == other:
-                    leaving = True
+            leaving = _in_contact_set(c_ids, nc, other)
             previous = best
             best, bx, by = _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by)
             if best < previous:
                 hit = kept - 1
-    # floor line y = radius
-    fy = radius - py
-    if 0.0 <= fy <= sy:
-        fx = dirx * math.sqrt(larger(rho * rho - fy * fy, 0.0))
-        chord = (fx - sx) ** 2 + (fy - sy) ** 2
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) != PLANE:
+            continue
+        chord, qx, qy = _roll_plane_hit(table, row, radius, px, py, rho, sx, sy, dirx)
         if chord < best:
             best = chord
-            bx = fx
+            bx = qx
+            by = qy
             hit = -1
-            by = fy
-    if walls:
-        wx = (radius - px) if dirx < 0 else (width - radius - px)
-        if math.fabs(wx) <= rho:
-            wy = math.sqrt(larger(rho * rho - wx * wx, 0.0))
-            if dirx * (sx * wy - sy * wx) <= tol_behind:
-                chord = (wx - sx) ** 2 + (wy - sy) ** 2
-                if chord < best:
-                    best = chord
-                    bx = wx
-                    hit = -1
-                    by = wy
     return px + bx, py + by, kept, hit
 
 
+# -- the path of one particle ----------------------------------------------------------
 @jit
-def register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell, ncx,
-                   probe, walls, width, period, col_data, col_ids, col_count,
-                   col_x0, col_w, clamp):
-    """Bookkeeping for a newly fixed disk ``n``: coverage masks of ``n`` and of
-    its neighbours, the hash grid, and the surface columns.
+def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, paths):
+    """Path of particle ``n`` (``radius``) from its insertion abscissa ``x``
+    (height +inf) to the position where it is stable.
+
+    Reads the surface columns (:data:`~btr.backend.spatial2d.Columns`) and
+    the container (:data:`Bounds`) only; writes nothing but ``scratch`` (the
+    contact set at rest is left in it) and ``paths`` (one entry at the start
+    and one per event, when it has rows).
+
+    Returns ``(status, extra, x, y, nc, events, kept)``: :data:`codes.OK` or
+    the code why the particle could not be finished with its detail
+    (``extra``, see :func:`deposit`), the rest position (x folded into the
+    period), the size of the contact set, the number of events and of
+    candidates kept by the geometric filters.
+    """
+    # the bundles unpacked once per particle: taking an array out of a
+    # bundle costs a reference count, too much on every event
+    table = bounds.table
+    period = bounds.periods[0]
+    col_data = columns.data
+    col_ids = columns.ids
+    col_count = columns.count
+    col_x0 = columns.x0
+    col_w = columns.width
+    buf = scratch.buf
+    buf_ids = scratch.buf_ids
+    c_ids = scratch.c_ids
+    c_n = scratch.c_n
+    c_s = scratch.c_s
+    c_slot = scratch.c_slot
+    path_xy = paths.xy
+    path_info = paths.info
+    path_count = paths.count
+    y = np.inf
+    nc = 0
+    mode = FALL
+    partner = -1
+    px = py = partner_radius = 0.0
+    dirx = 0
+    draw = 0
+    events = 0
+    kept = 0
+    status = codes.OK
+    extra = 0
+    stable = False
+    recording = path_xy.shape[0] > 0
+    path_count[2] = path_count[0]  # the engine drops this particle's entries on growth
+    if recording:
+        record_path(path_xy, path_info, path_count, n, codes.PATH_START, -1, -1, x, y, 0.0)
+    still = 0  # consecutive events that did not move the particle
+    while events < max_events:
+        events += 1
+        x = wrap_x(x, period)
+        x_before = x
+        y_before = y
+        if mode == FALL:
+            y, m, hit = _fall_target(x, y, radius, c_ids, nc, col_data, col_ids, col_count,
+                                     col_x0, col_w, table, period, rmax, buf, buf_ids)
+        else:
+            rho = radius + partner_radius
+            px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
+            x, y, m, hit = _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc,
+                                        col_data, col_ids, col_count, col_x0, col_w, table,
+                                        period, rmax, buf, buf_ids)
+        kept += m
+        # the complete contact set at the new position: the buffered candidates
+        # (``hit`` in contact by construction), then the boundaries
+        status, nc, extra = _collect_particles(x, y, 0.0, radius, buf, buf_ids, m, hit, c_ids,
+                                               c_n, c_s, c_slot)
+        if status == codes.OK:
+            status, nc = _collect_boundaries(table, x, y, 0.0, radius, c_ids, c_n, c_s, c_slot,
+                                             nc)
+            extra = nc
+        if status != codes.OK:
+            break
+        if recording:
+            record_path(path_xy, path_info, path_count, n,
+                        codes.PATH_FALL if mode == FALL else codes.PATH_ROLL,
+                        -1 if mode == FALL else partner, -1, x, y, 0.0)
+        mode, slot, dirx, used = _decide(c_ids, c_n, nc, seed, n, draw)
+        draw += used
+        still, stuck = count_still(still, x != x_before or y != y_before, mode == STABLE)
+        if stuck:
+            status = codes.STUCK
+            extra = events
+            break
+        if mode == STABLE:
+            stable = True
+            break
+        if mode == ROLL:
+            # the partner's data from the buffer, not from positions[]: a
+            # random access into a large array on every event is a cache miss
+            partner = c_ids[slot]
+            row = c_slot[slot]
+            px = buf[row, 0]
+            py = buf[row, 1]
+            partner_radius = buf[row, 3]
+    if status == codes.OK and not stable:
+        status = codes.MAX_EVENTS
+        extra = events
+    return status, extra, wrap_x(x, period), y, nc, events, kept
+
+
+# -- fixing a particle -----------------------------------------------------------------
+@jit
+def register_fixed(n, state, coverage, grid, columns, bounds):
+    """Bookkeeping for a newly fixed disk ``n`` (its position already in
+    ``state``): coverage masks of ``n`` and of its neighbours, the hash
+    grid, and the surface columns.
 
     The caller has checked that ``n``'s column exists and has a free slot.
     """
+    positions = state.positions
+    radii = state.radii
+    masks = coverage.masks
+    in_surface = coverage.in_surface
+    probe = coverage.probe
+    head = grid.head
+    nxt = grid.next
+    ncx = grid.ncx
+    period = bounds.periods[0]
     x = positions[n, 0]
     y = positions[n, 1]
     radius = radii[n]
     rho = radius + probe
-    mask = boundary_mask(x, y, radius, probe, walls, width)
-    cx, cy = hash_cell(x, y, cell, ncx)
+    mask = boundary_mask(bounds.table, x, y, radius, probe)
+    cx, cy = hash_cell(x, y, grid.cell, ncx)
     table = head.shape[0] - 1
-    ncol = col_count.shape[0]
     if ncx > 0 and ncx < 3:
         x_lo = 0
         x_hi = ncx - 1
@@ -345,240 +682,86 @@ def register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell, ncx,
                         masks[k] = mk
                         if mk == FULL:
                             in_surface[k] = False
-                            ck = column_of(positions[k, 0], col_x0, col_w, ncol, clamp)
-                            column_remove(col_data, col_ids, col_count, ck, k)
+                            column_remove(columns, column_of(positions[k, 0], columns), k)
                 k = nxt[k]
-    hash_insert(head, nxt, n, x, y, cell, ncx)
+    hash_insert(grid, n, x, y)
     masks[n] = mask
     if mask != FULL:
         in_surface[n] = True
-        c = column_of(x, col_x0, col_w, ncol, clamp)
-        column_insert(col_data, col_ids, col_count, c, x, y, radius, n)
+        column_insert(columns, column_of(x, columns), x, y, radius, n)
     else:
         in_surface[n] = False
 
 
 @jit
-def register_existing(positions, radii, n_fixed, masks, in_surface, head, nxt,
-                      cell, ncx, probe, walls, width, period, col_data, col_ids,
-                      col_count, col_x0, col_w, clamp):
+def fix_particle(n, x, y, nc, state, coverage, grid, columns, bounds, scratch):
+    """Fix particle ``n`` at (x, y) with the contact set of ``nc`` entries
+    left in ``scratch`` by :func:`trace_path`: its position and supports,
+    then :func:`register_fixed`."""
+    left, right = _choose_supports(scratch.c_ids, scratch.c_n, nc)
+    state.positions[n, 0] = x
+    state.positions[n, 1] = y
+    state.supports[n, 0] = left
+    state.supports[n, 1] = right
+    register_fixed(n, state, coverage, grid, columns, bounds)
+
+
+@jit
+def register_existing(state, n_fixed, coverage, grid, columns, bounds):
     """Build the engine state from particles 0..n_fixed-1 already in place.
 
     Returns -1 on success, else the index of a particle whose column is out
     of range or full (the caller grows the columns and calls again).
     """
-    ncol = col_count.shape[0]
-    head[:] = -1
-    col_count[:] = 0
+    ncol = columns.count.shape[0]
+    grid.head[:] = -1
+    columns.count[:] = 0
     for n in range(n_fixed):
-        c = column_of(positions[n, 0], col_x0, col_w, ncol, clamp)
-        if c < 0 or c >= ncol or col_count[c] >= col_ids.shape[1]:
+        c = column_of(state.positions[n, 0], columns)
+        if c < 0 or c >= ncol or columns.count[c] >= columns.ids.shape[1]:
             return n
-        register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell,
-                       ncx, probe, walls, width, period, col_data, col_ids,
-                       col_count, col_x0, col_w, clamp)
+        register_fixed(n, state, coverage, grid, columns, bounds)
     return -1
 
 
-def scratch_arrays(capacity):
-    """Scratch arrays of :func:`deposit` for surface columns of ``capacity``
-    slots (a search spans at most 8 columns)."""
-    size = 8 * capacity + 8
-    return (np.empty((size, 3)), np.empty(size, dtype=np.int64),
-            np.empty(MAX_CONTACTS, dtype=np.int64), np.empty(MAX_CONTACTS),
-            np.empty(MAX_CONTACTS), np.empty(MAX_CONTACTS, dtype=np.int64))
-
-
+# -- the kernel ------------------------------------------------------------------------
 @jit
-def deposit(positions, radii, supports, insert_x, first_new, start, stop,
-            masks, in_surface, head, nxt, cell, ncx,
-            col_data, col_ids, col_count, col_x0, col_w,
-            kind, width, probe, rmax, seed, max_events, counters,
-            buf_xyr, buf_ids, c_ids, c_nx, c_ny, c_slot, path_xy, path_info, path_count):
-    """Deposit particles ``start .. stop-1`` (radii already set).
+def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, first_new,
+            start, stop, rmax, seed, max_events, counters):
+    """Deposit particles ``start .. stop-1`` (radii already set in ``state``).
 
-    ``insert_x[n - first_new]`` is the abscissa at which particle ``n`` enters.
-    ``counters`` accumulates (events, largest event count of one particle,
-    candidates kept by the geometric filters). The last six arrays are
-    scratch space from :func:`scratch_arrays` (allocated by the caller: arrays
-    allocated here would be reference-counted on every event).
-
-    Paths are recorded when ``path_xy`` (K, 2) has rows: every event appends
-    (x, y) and (particle, kind, partner) to ``path_info`` (K, 3), see the
-    ``PATH_*`` kinds and :mod:`btr.engine.paths`; ``path_count`` (3,) holds
-    the number of entries, an overflow flag and the number of entries before
-    the current particle.
+    ``insert_x[n - first_new]`` is the abscissa at which particle ``n``
+    enters; ``rmax`` the largest radius (length units); ``seed`` (uint64)
+    the seed of the tie-breaking draws; ``max_events`` the most events per
+    particle. ``counters`` (3,) int64 accumulates (events, largest event
+    count of one particle, candidates kept by the geometric filters).
+    ``scratch`` comes from :func:`make_scratch`; ``paths`` see :data:`Paths`
+    and :mod:`btr.engine.paths`.
 
     Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
     ``particle == stop``, or a code for the particle that could not be
-    finished (see :mod:`btr.backend.codes`).
+    finished (see :mod:`btr.backend.codes`) and its detail: the overlapping
+    particle, the number of contacts, the number of events, or the column
+    that is missing or full.
     """
-    walls = kind == codes.BOX
-    clamp = kind != codes.OPEN
-    period = width if kind == codes.PERIODIC else 0.0
-    ncol = col_count.shape[0]
-    cap = col_ids.shape[1]
+    ncol = columns.count.shape[0]
+    capacity = columns.ids.shape[1]
     for n in range(start, stop):
-        radius = radii[n]
-        x = insert_x[n - first_new]
-        y = np.inf
-        nc = 0
-        mode = FALL
-        partner = -1
-        px = py = partner_radius = 0.0
-        dirx = 0
-        draw = 0
-        stable = False
-        events = 0
-        recording = path_xy.shape[0] > 0
-        path_count[2] = path_count[0]  # the engine drops this particle's entries on growth
-        if recording:
-            record_path(path_xy, path_info, path_count, n, codes.PATH_START, -1, -1, x, y,
-                        0.0)
-        still = 0  # consecutive events that did not move the particle
-        while events < max_events:
-            events += 1
-            x = wrap_x(x, period)
-            x_before = x
-            y_before = y
-            if mode == FALL:
-                best = radius  # the floor
-                hit = -1  # buffer slot of the candidate the fall ends on
-                reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
-                m = 0  # candidates that can touch the vertical line go to the buffer
-                c_lo, c_hi = column_span(col_x0, col_w, ncol, period,
-                                         x - radius - rmax, x + radius + rmax)
-                for c in range(c_lo, c_hi + 1):
-                    cc = fold_column(c, ncol, period)
-                    for slot in range(col_count[cc]):
-                        # sorted by decreasing height: nothing further down can
-                        # touch the particle once it is above them by a reach
-                        cy = col_data[cc, slot, 1]
-                        if cy + reach_max < best:
-                            break
-                        s = radius + col_data[cc, slot, 2]
-                        if cy > y + s:
-                            continue  # above the particle
-                        dx = col_data[cc, slot, 0] - x
-                        if period > 0.0:
-                            dx = wrap_dx(dx, period)
-                        if math.fabs(dx) > s * (1.0 + TOL_CONTACT):
-                            continue
-                        other = col_ids[cc, slot]
-                        buf_xyr[m, 0] = x + dx
-                        buf_xyr[m, 1] = cy
-                        buf_xyr[m, 2] = s - radius
-                        buf_ids[m] = other
-                        m += 1
-                        if math.fabs(dx) >= s:
-                            continue
-                        leaving = False
-                        for k in range(nc):
-                            if c_ids[k] == other:
-                                leaving = True
-                        if leaving:
-                            continue
-                        contact_y = cy + math.sqrt(s * s - dx * dx)
-                        if contact_y <= y and contact_y > best:
-                            best = contact_y
-                            hit = m - 1
-                counters[2] += m
-                y = best
-            else:
-                rho = radius + partner_radius
-                px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
-                x, y, m, hit = _roll_target(x, y, radius, px, py, rho, dirx, partner,
-                                            col_data, col_ids, col_count, col_x0, col_w,
-                                            period, rmax, buf_xyr, buf_ids, c_ids, nc,
-                                            walls, width)
-                counters[2] += m
-            # the complete contact set at the new position (written here, not in
-            # a helper: array writes in a callee cost reference counting)
-            nc = 0
-            for i in range(m):
-                dx = x - buf_xyr[i, 0]
-                dy = y - buf_xyr[i, 1]
-                s = radius + buf_xyr[i, 2]
-                d2 = dx * dx + dy * dy
-                # the candidate the motion ended on is in contact by construction,
-                # even if rounding of the stored end point put it beyond the tolerance
-                if d2 > (s * (1.0 + TOL_CONTACT)) ** 2 and i != hit:
-                    continue
-                dist = math.sqrt(d2)
-                if dist - s < -OVERLAP_GUARD * s:
-                    return codes.OVERLAP, n, buf_ids[i]
-                if nc == MAX_CONTACTS:
-                    return codes.TOO_MANY_CONTACTS, n, nc
-                inv = 1.0 / dist
-                c_slot[nc] = i
-                c_ids[nc] = buf_ids[i]
-                c_nx[nc] = dx * inv
-                c_ny[nc] = dy * inv
-                nc += 1
-            # the floor and both walls, each independently: a disk can touch
-            # the floor and a wall, or both walls of a box exactly 2R wide
-            tol = TOL_CONTACT * radius
-            on_floor = y - radius <= tol
-            on_low = walls and x - radius <= tol
-            on_high = walls and (width - radius) - x <= tol
-            for boundary in (codes.FLOOR, codes.WALL_X_LOW, codes.WALL_X_HIGH):
-                if not (on_floor or on_low or on_high):
-                    break  # the common case: no boundary at all
-                if not ((boundary == codes.FLOOR and on_floor)
-                        or (boundary == codes.WALL_X_LOW and on_low)
-                        or (boundary == codes.WALL_X_HIGH and on_high)):
-                    continue
-                if nc == MAX_CONTACTS:
-                    return codes.TOO_MANY_CONTACTS, n, nc
-                c_ids[nc] = boundary
-                c_nx[nc] = 1.0 if boundary == codes.WALL_X_LOW else (
-                    -1.0 if boundary == codes.WALL_X_HIGH else 0.0)
-                c_ny[nc] = 1.0 if boundary == codes.FLOOR else 0.0
-                c_slot[nc] = -1
-                nc += 1
-            if recording:
-                record_path(path_xy, path_info, path_count, n,
-                            codes.PATH_FALL if mode == FALL else codes.PATH_ROLL,
-                            -1 if mode == FALL else partner, -1, x, y, 0.0)
-            mode, slot, dirx, used = _decide(c_ids, c_nx, c_ny, nc, seed, n, draw)
-            draw += used
-            # a motion of length zero is legitimate now and then (a tie, a
-            # contact reached at the start); many in a row mean no progress
-            if x == x_before and y == y_before:
-                still += 1
-                if still > MAX_STILL_EVENTS and mode != STABLE:
-                    return codes.STUCK, n, events
-            else:
-                still = 0
-            if mode == STABLE:
-                stable = True
-                break
-            if mode == ROLL:
-                # the partner's data from the buffer, not from positions[]:
-                # a random access into a large array on every event is a cache miss
-                partner = c_ids[slot]
-                px = buf_xyr[c_slot[slot], 0]
-                py = buf_xyr[c_slot[slot], 1]
-                partner_radius = buf_xyr[c_slot[slot], 2]
-        if not stable:
-            return codes.MAX_EVENTS, n, events
-        x = wrap_x(x, period)
-        c = column_of(x, col_x0, col_w, ncol, clamp)
-        if c < 0 or c >= ncol or col_count[c] >= cap:
-            if c < 0 or c >= ncol:
-                return codes.GROW_RANGE, n, c
+        status, extra, x, y, nc, events, kept = trace_path(
+            n, insert_x[n - first_new], state.radii[n], columns, bounds, rmax, seed,
+            max_events, scratch, paths)
+        counters[2] += kept
+        if status != codes.OK:
+            return status, n, extra
+        c = column_of(x, columns)
+        if c < 0 or c >= ncol:
+            return codes.GROW_RANGE, n, c
+        if columns.count[c] >= capacity:
             return codes.GROW_CAPACITY, n, c
-        if recording:
-            record_path(path_xy, path_info, path_count, n, codes.PATH_REST, -1, -1, x, y,
+        if paths.xy.shape[0] > 0:
+            record_path(paths.xy, paths.info, paths.count, n, codes.PATH_REST, -1, -1, x, y,
                         0.0)
-        left, right = _choose_supports(c_ids, c_nx, c_ny, nc)
-        positions[n, 0] = x
-        positions[n, 1] = y
-        supports[n, 0] = left
-        supports[n, 1] = right
-        register_fixed(n, positions, radii, masks, in_surface, head, nxt, cell,
-                       ncx, probe, walls, width, period, col_data, col_ids,
-                       col_count, col_x0, col_w, clamp)
+        fix_particle(n, x, y, nc, state, coverage, grid, columns, bounds, scratch)
         counters[0] += events
         if events > counters[1]:
             counters[1] = events

@@ -14,10 +14,42 @@ Two structures, with different jobs:
   to find the neighbours that decide which particles are buried.
 
 Periodic boxes store x in [0, period) and use the minimum image.
+
+Each structure travels to the kernels as one named bundle
+(:data:`Columns`, :data:`HashGrid`) rather than as separate arguments.
 """
+from collections import namedtuple
+
 import numpy as np
 
 from .jit import jit, jit_inline
+
+Columns = namedtuple("Columns", "data ids count x0 width clamp")
+Columns.__doc__ = """The surface columns.
+
+Attributes:
+    data: ``(ncol, capacity, 3)`` float64, ``(x, y, radius)`` of the surface
+        particles of each column, sorted by decreasing y.
+    ids: ``(ncol, capacity)`` int64, their particle indices.
+    count: ``(ncol,)`` int32, the number of particles in each column.
+    x0: abscissa of the left edge of column 0 (length units).
+    width: width of one column (length units, ``>= 2 Rmax``).
+    clamp: True when the columns cover the container's whole width (walls
+        or a period): an abscissa outside is put into the first or last
+        column. False on an open floor, where the engine grows the range.
+"""
+
+HashGrid = namedtuple("HashGrid", "head next cell ncx")
+HashGrid.__doc__ = """The hash grid of all fixed particles (cell lists).
+
+Attributes:
+    head: ``(T,)`` int32, T a power of two: the first particle of each slot
+        of the hash table, -1 for none.
+    next: ``(N,)`` int32: the next particle in the same slot, -1 at the end.
+    cell: side of a square cell (length units).
+    ncx: the number of cells across a period (x wraps over them), 0 without
+        a period.
+"""
 
 
 @jit_inline
@@ -39,10 +71,12 @@ def wrap_x(x, period):
 
 
 @jit_inline
-def column_of(x, col_x0, col_w, ncol, clamp):
-    """Column index of abscissa ``x``; clamped into range when ``clamp``."""
-    c = int(np.floor((x - col_x0) / col_w))
-    if clamp:
+def column_of(x, columns):
+    """Index of the column of abscissa ``x`` (may lie outside ``0 .. ncol-1``
+    unless ``columns.clamp``)."""
+    ncol = columns.count.shape[0]
+    c = int(np.floor((x - columns.x0) / columns.width))
+    if columns.clamp:
         if c < 0:
             c = 0
         elif c >= ncol:
@@ -60,7 +94,11 @@ def fold_column(c, ncol, period):
 
 @jit_inline
 def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
-    """First and last column (unwrapped) covering [x_lo, x_hi].
+    """First and last column (unwrapped) covering [x_lo, x_hi], for
+    ``ncol`` columns of width ``col_w`` from ``col_x0``.
+
+    Scalars, not the :data:`Columns` bundle: it runs on every event, and
+    taking an array out of a bundle costs a reference count.
 
     Without a period the span is clipped to the existing columns (it may be
     empty: first > last). With a period, map a column ``c`` of the span to
@@ -80,7 +118,7 @@ def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
 
 
 @jit_inline
-def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
+def column_insert(columns, c, x, y, radius, particle):
     """Insert a particle into column ``c``, keeping the column sorted by
     decreasing height; False when the column is full.
 
@@ -88,6 +126,9 @@ def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
     it: particles bordering closed pores never leave the surface set and
     pile up deep in the columns of a large heap.
     """
+    col_data = columns.data
+    col_ids = columns.ids
+    col_count = columns.count
     k = col_count[c]
     if k >= col_ids.shape[1]:
         return False
@@ -106,8 +147,11 @@ def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
 
 
 @jit_inline
-def column_remove(col_data, col_ids, col_count, c, particle):
+def column_remove(columns, c, particle):
     """Remove ``particle`` from column ``c``, keeping the order."""
+    col_data = columns.data
+    col_ids = columns.ids
+    col_count = columns.count
     k = col_count[c]
     found = False
     for s in range(k):
@@ -124,23 +168,22 @@ def column_remove(col_data, col_ids, col_count, c, particle):
 
 
 @jit
-def fill_columns(positions, radii, in_surface, n_fixed, col_data, col_ids,
-                 col_count, col_x0, col_w, clamp):
+def fill_columns(positions, radii, in_surface, n_fixed, columns):
     """(Re)build the columns from the surface flags of particles < n_fixed.
 
+    ``positions`` (N, 2), ``radii`` (N,), ``in_surface`` (N,) bool.
     Returns -1 on success, else the index of the first particle that did not
     fit (column out of range or full).
     """
-    ncol = col_count.shape[0]
-    col_count[:] = 0
+    ncol = columns.count.shape[0]
+    columns.count[:] = 0
     for i in range(n_fixed):
         if not in_surface[i]:
             continue
-        c = column_of(positions[i, 0], col_x0, col_w, ncol, clamp)
+        c = column_of(positions[i, 0], columns)
         if c < 0 or c >= ncol:
             return i
-        if not column_insert(col_data, col_ids, col_count, c, positions[i, 0],
-                             positions[i, 1], radii[i], i):
+        if not column_insert(columns, c, positions[i, 0], positions[i, 1], radii[i], i):
             return i
     return -1
 
@@ -162,9 +205,9 @@ def hash_cell(x, y, cell, ncx):
 
 
 @jit_inline
-def hash_insert(head, nxt, particle, x, y, cell, ncx):
+def hash_insert(grid, particle, x, y):
     """Insert a particle into the hash grid of all fixed particles."""
-    cx, cy = hash_cell(x, y, cell, ncx)
-    key = hash_key(cx, cy, head.shape[0] - 1)
-    nxt[particle] = head[key]
-    head[key] = particle
+    cx, cy = hash_cell(x, y, grid.cell, grid.ncx)
+    key = hash_key(cx, cy, grid.head.shape[0] - 1)
+    grid.next[particle] = grid.head[key]
+    grid.head[key] = particle

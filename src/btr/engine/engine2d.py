@@ -12,7 +12,8 @@ import numpy as np
 
 from ..backend import codes
 from ..backend import deposit2d
-from ..backend.spatial2d import fill_columns
+from ..backend.coverage2d import Coverage
+from ..backend.spatial2d import Columns, HashGrid, fill_columns
 from ..errors import ConfigurationError, DepositionError
 from .paths import PathRecorder
 from .status import raise_for_status
@@ -48,9 +49,11 @@ class Engine2D(PathRecorder):
         self.positions = positions
         self.radii = radii
         self.supports = supports
-        self.kind = (codes.PERIODIC if container.periodic else
-                     codes.BOX if container.walls(3) else codes.OPEN)  # until the table lands
-        self.width = float(container.width) if container.width is not None else 0.0
+        # the container as the kernel sees it; the engine itself needs only
+        # whether it is bounded (dense columns over its extent) and the period
+        self.bounds = deposit2d.Bounds(container.kernel_table(2), container.kernel_periods(2))
+        self.bounded = bool(container.bounded)
+        self.period = float(container.periods(2)[0])
         self.probe = float(probe)
         self.rmax = float(rmax)
         self.seed = np.uint64(seed)
@@ -61,9 +64,9 @@ class Engine2D(PathRecorder):
         self.next = np.full(total, -1, dtype=np.int32)
         self.cell = 2.0 * (self.rmax + self.probe)
         self.ncx = 0
-        if self.kind == codes.PERIODIC:
-            self.ncx = max(1, int(self.width // self.cell))
-            self.cell = self.width / self.ncx
+        if self.period > 0.0:
+            self.ncx = max(1, int(self.period // self.cell))
+            self.cell = self.period / self.ncx
         self.counters = np.zeros(3, dtype=np.int64)
         self.record_paths(0)
         self.n_fixed = 0
@@ -73,7 +76,7 @@ class Engine2D(PathRecorder):
     # columns ----------------------------------------------------------------
     def _setup_columns(self, n_fixed):
         col_w = COLUMN_WIDTH_IN_RMAX * self.rmax
-        if self.kind == codes.OPEN:
+        if not self.bounded:
             if n_fixed:
                 lo = float(self.positions[:n_fixed, 0].min())
                 hi = float(self.positions[:n_fixed, 0].max())
@@ -83,9 +86,11 @@ class Engine2D(PathRecorder):
             self.col_x0 = lo - margin
             ncol = int(math.ceil((hi - lo + 2 * margin) / col_w)) + 1
         else:
-            ncol = max(1, int(self.width // col_w))
-            col_w = self.width / ncol
-            self.col_x0 = 0.0
+            # dense columns over where centres may lie (walls, or one period)
+            (lo, hi), = self.container.lateral_extent(2)
+            ncol = max(1, int((hi - lo) // col_w))
+            col_w = (hi - lo) / ncol
+            self.col_x0 = float(lo)
         self.col_w = col_w
         self._allocate_columns(ncol, _INITIAL_CAPACITY)
 
@@ -102,14 +107,19 @@ class Engine2D(PathRecorder):
         self.col_ids = np.full((ncol, capacity), -1, dtype=np.int64)
         self.col_count = np.zeros(ncol, dtype=np.int32)
 
-    def _clamp(self):
-        return self.kind != codes.OPEN
+    def _columns(self):
+        """The columns as the kernel's bundle (rebuilt after every growth)."""
+        return Columns(self.col_data, self.col_ids, self.col_count, float(self.col_x0),
+                       float(self.col_w), self.bounded)
+
+    def _state(self):
+        return (deposit2d.PackingState(self.positions, self.radii, self.supports),
+                Coverage(self.masks, self.in_surface, self.probe),
+                HashGrid(self.head, self.next, float(self.cell), int(self.ncx)))
 
     def _refill(self):
-        failed = fill_columns(self.positions, self.radii, self.in_surface, self.n_fixed,
-                              self.col_data, self.col_ids, self.col_count, self.col_x0,
-                              self.col_w, self._clamp())
-        return failed
+        return fill_columns(self.positions, self.radii, self.in_surface, self.n_fixed,
+                            self._columns())
 
     def _grow_range(self, x_needed):
         ncol = self.col_count.shape[0]
@@ -138,18 +148,16 @@ class Engine2D(PathRecorder):
         open floor's range if it lies outside, else add slots."""
         x = self.positions[particle, 0]
         c = int(math.floor((x - self.col_x0) / self.col_w))
-        if self.kind == codes.OPEN and not 0 <= c < self.col_count.shape[0]:
+        if not self.bounded and not 0 <= c < self.col_count.shape[0]:
             self._grow_range(x)
         else:
             self._grow_capacity()
 
     def _register_existing(self, n_fixed):
         while True:
-            failed = deposit2d.register_existing(
-                self.positions, self.radii, n_fixed, self.masks, self.in_surface,
-                self.head, self.next, self.cell, self.ncx, self.probe,
-                self.kind == codes.BOX, self.width, self._period(), self.col_data,
-                self.col_ids, self.col_count, self.col_x0, self.col_w, self._clamp())
+            state, coverage, grid = self._state()
+            failed = deposit2d.register_existing(state, n_fixed, coverage, grid,
+                                                 self._columns(), self.bounds)
             if failed < 0:
                 break
             self.masks[:] = 0
@@ -157,22 +165,17 @@ class Engine2D(PathRecorder):
             self._grow_for(failed)
         self.n_fixed = n_fixed
 
-    def _period(self):
-        return self.width if self.kind == codes.PERIODIC else 0.0
-
     # deposition -------------------------------------------------------------
     def run(self, insert_x, first_new, stop, max_events):
         """Deposit particles ``n_fixed .. stop-1``; ``insert_x[n - first_new]``
         is where particle ``n`` enters (engine frame)."""
+        state, coverage, grid = self._state()
+        paths = deposit2d.Paths(self.path_xyz, self.path_info, self.path_count)
         while self.n_fixed < stop:
             status, particle, extra = deposit2d.deposit(
-                self.positions, self.radii, self.supports, insert_x, first_new,
-                self.n_fixed, stop, self.masks, self.in_surface, self.head, self.next,
-                self.cell, self.ncx, self.col_data, self.col_ids, self.col_count,
-                self.col_x0, self.col_w, self.kind, self.width, self.probe, self.rmax,
-                self.seed, max_events, self.counters,
-                *deposit2d.scratch_arrays(self.col_ids.shape[1]),
-                self.path_xyz, self.path_info, self.path_count)
+                state, coverage, grid, self._columns(), self.bounds,
+                deposit2d.make_scratch(self.col_ids.shape[1]), paths, insert_x, first_new,
+                self.n_fixed, stop, self.rmax, self.seed, int(max_events), self.counters)
             self.n_fixed = particle
             if status == codes.OK:
                 return
