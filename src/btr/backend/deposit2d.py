@@ -222,16 +222,21 @@ def _choose_supports(c_ids, c_n, nc):
 
 # -- contact collection ------------------------------------------------------------
 # Versions of btr.backend.contacts.collect_particles, collect_boundaries and
-# in_contact_set with the same signatures and results but one return and no
-# break: with an exit from inside their loops, Numba's reference-count
-# pruning leaves an incref/decref pair per array argument on every event
-# (the 2D heap of 10^5 ran 40 % slower with the shared ones). To move into
-# btr.backend.contacts, replacing the bodies there.
+# in_contact_set with one return and no break: with an exit from inside
+# their loops, Numba's reference-count pruning leaves an incref/decref pair
+# per array argument on every event (the 2D heap of 10^5 ran 40 % slower
+# with the shared ones). _collect_boundaries and _in_contact_set have the
+# shared signatures and results, to replace the bodies in
+# btr.backend.contacts.
 @jit_inline
-def _collect_particles(x, y, z, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c_slot):
-    """As :func:`btr.backend.contacts.collect_particles`: the contacts with
-    the buffered candidates ``0 .. m-1`` at (x, y, z). Returns ``(status,
-    nc, extra)``."""
+def _collect_particles(x, y, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c_slot):
+    """The contacts with the buffered candidates ``0 .. m-1`` at (x, y), as
+    :func:`btr.backend.contacts.collect_particles` with z = 0 and without
+    its test for candidates buffered twice (a 2D search visits each surface
+    column, and so each candidate, at most once). ``hit`` is the buffer slot
+    of the candidate the motion ended on: in contact by construction, even
+    if rounding of the end point put it beyond the tolerance. Returns
+    ``(status, nc, extra)``."""
     status = codes.OK
     extra = 0
     nc = 0
@@ -239,32 +244,24 @@ def _collect_particles(x, y, z, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c
     while i < m and status == codes.OK:
         dx = x - buf[i, 0]
         dy = y - buf[i, 1]
-        dz = z - buf[i, 2]
         s = radius + buf[i, 3]
-        d2 = dx * dx + dy * dy + dz * dz
-        other = buf_ids[i]
+        d2 = dx * dx + dy * dy
         if d2 <= (s * (1.0 + TOL_CONTACT)) ** 2 or i == hit:
-            duplicate = False
-            for j in range(nc):
-                if c_ids[j] == other:
-                    duplicate = True
             dist = math.sqrt(d2)
-            if duplicate:
-                pass
-            elif dist - s < -OVERLAP_GUARD * s:
+            if dist - s < -OVERLAP_GUARD * s:
                 status = codes.OVERLAP
-                extra = other
+                extra = buf_ids[i]
             elif nc == MAX_CONTACTS:
                 status = codes.TOO_MANY_CONTACTS
                 extra = nc
             else:
                 inv = 1.0 / dist
                 c_slot[nc] = i
-                c_ids[nc] = other
+                c_ids[nc] = buf_ids[i]
                 c_s[nc] = s
                 c_n[nc, 0] = dx * inv
                 c_n[nc, 1] = dy * inv
-                c_n[nc, 2] = dz * inv
+                c_n[nc, 2] = 0.0
                 nc += 1
         i += 1
     return status, nc, extra
@@ -298,6 +295,33 @@ def _collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot, nc):
 
 
 @jit_inline
+def _clear_box(table, radius):
+    """The box ``(x_lo, x_hi, y_lo, y_hi)`` where a disk of ``radius`` is
+    beyond the contact tolerance of no plane if ``x - x_lo``, ``x_hi - x``,
+    ... all exceed it: the strictest plane of each side. A boundary that is
+    not a plane makes the box empty (always ask the table). Once per
+    particle, so that most events skip the table."""
+    x_lo = -np.inf
+    x_hi = np.inf
+    y_lo = -np.inf
+    y_hi = np.inf
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) != PLANE:
+            x_lo = np.inf
+            continue
+        axis, coordinate, side = plane_of(table, row, radius)
+        if axis == 0 and side > 0.0:
+            x_lo = larger(x_lo, coordinate)
+        elif axis == 0:
+            x_hi = smaller(x_hi, coordinate)
+        elif side > 0.0:
+            y_lo = larger(y_lo, coordinate)
+        else:
+            y_hi = smaller(y_hi, coordinate)
+    return x_lo, x_hi, y_lo, y_hi
+
+
+@jit_inline
 def _in_contact_set(c_ids, nc, other):
     """As :func:`btr.backend.contacts.in_contact_set`: True if ``other`` is
     in the contact set ``c_ids[:nc]``."""
@@ -324,8 +348,8 @@ def _fall_floor(table, radius):
 
 
 @jit_inline
-def _fall_target(x, y, radius, c_ids, nc, col_data, col_ids, col_count, col_x0, col_w,
-                 table, period, rmax, buf, buf_ids):
+def _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids, col_count, col_x0,
+                 col_w, period, rmax, buf, buf_ids):
     """End of a vertical fall from (x, y): the first contact below.
 
     Scans the surface columns (the arrays of
@@ -333,14 +357,15 @@ def _fall_target(x, y, radius, c_ids, nc, col_data, col_ids, col_count, col_x0, 
     that can touch the vertical line are copied to ``buf`` (K, 4) and
     ``buf_ids`` (K,) (for the contact set at the end point). Candidates in
     the current contact set ``c_ids[:nc]`` (the contacts being left) are not
-    hit again. Returns (y, number of buffered candidates, buffer slot of the
-    candidate the fall ends on or -1 for a boundary).
+    hit again. ``floor_y`` is where the boundaries stop the fall
+    (:func:`_fall_floor`). Returns (y, number of buffered candidates, buffer
+    slot of the candidate the fall ends on or -1 for a boundary).
 
     Arrays, not bundles, as arguments: this runs on every event, and taking
     an array out of a bundle costs a reference count each time.
     """
     ncol = col_count.shape[0]
-    best = _fall_floor(table, radius)
+    best = floor_y
     hit = -1
     reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
     m = 0
@@ -522,7 +547,7 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc, col_data, 
 
 
 # -- the path of one particle ----------------------------------------------------------
-@jit
+@jit_inline
 def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, paths):
     """Path of particle ``n`` (``radius``) from its insertion abscissa ``x``
     (height +inf) to the position where it is stable.
@@ -556,6 +581,10 @@ def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, p
     path_xy = paths.xy
     path_info = paths.info
     path_count = paths.count
+    # the same for every event of this particle
+    floor_y = _fall_floor(table, radius)
+    x_lo, x_hi, y_lo, y_hi = _clear_box(table, radius)
+    tol = TOL_CONTACT * radius  # as in _collect_boundaries
     y = np.inf
     nc = 0
     mode = FALL
@@ -579,8 +608,8 @@ def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, p
         x_before = x
         y_before = y
         if mode == FALL:
-            y, m, hit = _fall_target(x, y, radius, c_ids, nc, col_data, col_ids, col_count,
-                                     col_x0, col_w, table, period, rmax, buf, buf_ids)
+            y, m, hit = _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids,
+                                     col_count, col_x0, col_w, period, rmax, buf, buf_ids)
         else:
             rho = radius + partner_radius
             px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
@@ -590,9 +619,10 @@ def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, p
         kept += m
         # the complete contact set at the new position: the buffered candidates
         # (``hit`` in contact by construction), then the boundaries
-        status, nc, extra = _collect_particles(x, y, 0.0, radius, buf, buf_ids, m, hit, c_ids,
-                                               c_n, c_s, c_slot)
-        if status == codes.OK:
+        status, nc, extra = _collect_particles(x, y, radius, buf, buf_ids, m, hit, c_ids, c_n,
+                                               c_s, c_slot)
+        clear = (x - x_lo > tol and x_hi - x > tol and y - y_lo > tol and y_hi - y > tol)
+        if status == codes.OK and not clear:
             status, nc = _collect_boundaries(table, x, y, 0.0, radius, c_ids, c_n, c_s, c_slot,
                                              nc)
             extra = nc
