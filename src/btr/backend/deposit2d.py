@@ -25,8 +25,9 @@ The work per particle is two steps:
 * :func:`trace_path` -- from the insertion point to the rest position and
   its contact set. It reads the surface columns and the container only, and
   writes nothing but the scratch arrays and the recorded paths;
-* :func:`fix_particle` -- the supports, the coverage masks, the hash grid and
-  the surface columns.
+* fixing it (in :func:`deposit`): the position and supports, then
+  :func:`register_fixed` -- the coverage masks, the hash grid and the
+  surface columns.
 
 The container comes as the boundary table of :mod:`btr.backend.boundaries`
 and the periods (:meth:`btr.containers.Container.kernel_table`,
@@ -59,8 +60,7 @@ from .tolerances import (MAX_CONTACTS, OVERLAP_GUARD, TOL_CONTACT, TOL_DIRECTION
                          TOL_START_CHORD)
 
 __all__ = ["PackingState", "Bounds", "Scratch", "Paths", "make_scratch", "deposit",
-           "trace_path", "fix_particle", "register_fixed", "register_existing",
-           "TOL_CONTACT"]
+           "trace_path", "register_fixed", "register_existing", "TOL_CONTACT"]
 
 PackingState = namedtuple("PackingState", "positions radii supports")
 PackingState.__doc__ = """The particles.
@@ -548,39 +548,31 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc, col_data, 
 
 # -- the path of one particle ----------------------------------------------------------
 @jit_inline
-def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, paths):
+def trace_path(n, x, radius, col_data, col_ids, col_count, col_x0, col_w, table, period,
+               rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot, path_xy,
+               path_info, path_count):
     """Path of particle ``n`` (``radius``) from its insertion abscissa ``x``
     (height +inf) to the position where it is stable.
 
-    Reads the surface columns (:data:`~btr.backend.spatial2d.Columns`) and
-    the container (:data:`Bounds`) only; writes nothing but ``scratch`` (the
-    contact set at rest is left in it) and ``paths`` (one entry at the start
-    and one per event, when it has rows).
+    Reads the surface columns (the arrays of
+    :data:`~btr.backend.spatial2d.Columns`) and the container (``table``,
+    ``period``: :data:`Bounds`) only; writes nothing but the scratch arrays
+    (:data:`Scratch`; the contact set at rest is left in them) and the
+    paths (:data:`Paths`; one entry at the start and one per event, when
+    ``path_xy`` has rows). ``seed`` (uint64) seeds the tie-breaking draws,
+    ``max_events`` bounds the events.
 
     Returns ``(status, extra, x, y, nc, events, kept)``: :data:`codes.OK` or
     the code why the particle could not be finished with its detail
     (``extra``, see :func:`deposit`), the rest position (x folded into the
     period), the size of the contact set, the number of events and of
     candidates kept by the geometric filters.
+
+    Arrays, not bundles, and no exit from inside the loop: this is inlined
+    into :func:`deposit`, and either would cost atomic reference counts per
+    particle (taking an array out of a bundle; an incref/decref pair per
+    array argument that Numba's pruning leaves with several exits).
     """
-    # the bundles unpacked once per particle: taking an array out of a
-    # bundle costs a reference count, too much on every event
-    table = bounds.table
-    period = bounds.periods[0]
-    col_data = columns.data
-    col_ids = columns.ids
-    col_count = columns.count
-    col_x0 = columns.x0
-    col_w = columns.width
-    buf = scratch.buf
-    buf_ids = scratch.buf_ids
-    c_ids = scratch.c_ids
-    c_n = scratch.c_n
-    c_s = scratch.c_s
-    c_slot = scratch.c_slot
-    path_xy = paths.xy
-    path_info = paths.info
-    path_count = paths.count
     # the same for every event of this particle
     floor_y = _fall_floor(table, radius)
     x_lo, x_hi, y_lo, y_hi = _clear_box(table, radius)
@@ -597,12 +589,13 @@ def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, p
     status = codes.OK
     extra = 0
     stable = False
+    finished = False
     recording = path_xy.shape[0] > 0
     path_count[2] = path_count[0]  # the engine drops this particle's entries on growth
     if recording:
         record_path(path_xy, path_info, path_count, n, codes.PATH_START, -1, -1, x, y, 0.0)
     still = 0  # consecutive events that did not move the particle
-    while events < max_events:
+    while events < max_events and not finished:
         events += 1
         x = wrap_x(x, period)
         x_before = x
@@ -627,7 +620,8 @@ def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, p
                                              nc)
             extra = nc
         if status != codes.OK:
-            break
+            finished = True
+            continue
         if recording:
             record_path(path_xy, path_info, path_count, n,
                         codes.PATH_FALL if mode == FALL else codes.PATH_ROLL,
@@ -638,11 +632,11 @@ def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, p
         if stuck:
             status = codes.STUCK
             extra = events
-            break
-        if mode == STABLE:
+            finished = True
+        elif mode == STABLE:
             stable = True
-            break
-        if mode == ROLL:
+            finished = True
+        elif mode == ROLL:
             # the partner's data from the buffer, not from positions[]: a
             # random access into a large array on every event is a cache miss
             partner = c_ids[slot]
@@ -658,29 +652,26 @@ def trace_path(n, x, radius, columns, bounds, rmax, seed, max_events, scratch, p
 
 # -- fixing a particle -----------------------------------------------------------------
 @jit
-def register_fixed(n, state, coverage, grid, columns, bounds):
+def register_fixed(n, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
+                   col_data, col_ids, col_count, col_x0, col_w, clamp, table, period):
     """Bookkeeping for a newly fixed disk ``n`` (its position already in
-    ``state``): coverage masks of ``n`` and of its neighbours, the hash
-    grid, and the surface columns.
+    ``positions``): coverage masks of ``n`` and of its neighbours, the hash
+    grid, and the surface columns (the arrays of the bundles
+    :data:`~btr.backend.coverage2d.Coverage`,
+    :data:`~btr.backend.spatial2d.HashGrid`,
+    :data:`~btr.backend.spatial2d.Columns` and :data:`Bounds`; arrays, as it
+    runs per particle).
 
     The caller has checked that ``n``'s column exists and has a free slot.
     """
-    positions = state.positions
-    radii = state.radii
-    masks = coverage.masks
-    in_surface = coverage.in_surface
-    probe = coverage.probe
-    head = grid.head
-    nxt = grid.next
-    ncx = grid.ncx
-    period = bounds.periods[0]
     x = positions[n, 0]
     y = positions[n, 1]
     radius = radii[n]
     rho = radius + probe
-    mask = boundary_mask(bounds.table, x, y, radius, probe)
-    cx, cy = hash_cell(x, y, grid.cell, ncx)
-    table = head.shape[0] - 1
+    ncol = col_count.shape[0]
+    mask = boundary_mask(table, x, y, radius, probe)
+    cx, cy = hash_cell(x, y, cell, ncx)
+    key_mask = head.shape[0] - 1
     if ncx > 0 and ncx < 3:
         x_lo = 0
         x_hi = ncx - 1
@@ -695,7 +686,7 @@ def register_fixed(n, state, coverage, grid, columns, bounds):
             # two of the nine cells may share a slot of the table: their
             # chain is then visited twice, which changes nothing (the masks
             # are or-ed; a buried particle is removed only once)
-            k = head[hash_key(kx, iy, table)]
+            k = head[hash_key(kx, iy, key_mask)]
             while k >= 0:
                 dx = wrap_dx(positions[k, 0] - x, period)
                 dy = positions[k, 1] - y
@@ -712,45 +703,40 @@ def register_fixed(n, state, coverage, grid, columns, bounds):
                         masks[k] = mk
                         if mk == FULL:
                             in_surface[k] = False
-                            column_remove(columns, column_of(positions[k, 0], columns), k)
+                            ck = column_of(positions[k, 0], col_x0, col_w, ncol, clamp)
+                            column_remove(col_data, col_ids, col_count, ck, k)
                 k = nxt[k]
-    hash_insert(grid, n, x, y)
+    hash_insert(head, nxt, n, x, y, cell, ncx)
     masks[n] = mask
     if mask != FULL:
         in_surface[n] = True
-        column_insert(columns, column_of(x, columns), x, y, radius, n)
+        c = column_of(x, col_x0, col_w, ncol, clamp)
+        column_insert(col_data, col_ids, col_count, c, x, y, radius, n)
     else:
         in_surface[n] = False
 
 
 @jit
-def fix_particle(n, x, y, nc, state, coverage, grid, columns, bounds, scratch):
-    """Fix particle ``n`` at (x, y) with the contact set of ``nc`` entries
-    left in ``scratch`` by :func:`trace_path`: its position and supports,
-    then :func:`register_fixed`."""
-    left, right = _choose_supports(scratch.c_ids, scratch.c_n, nc)
-    state.positions[n, 0] = x
-    state.positions[n, 1] = y
-    state.supports[n, 0] = left
-    state.supports[n, 1] = right
-    register_fixed(n, state, coverage, grid, columns, bounds)
-
-
-@jit
 def register_existing(state, n_fixed, coverage, grid, columns, bounds):
-    """Build the engine state from particles 0..n_fixed-1 already in place.
+    """Build the engine state from particles 0..n_fixed-1 already in place
+    (the bundles as in :func:`deposit`).
 
     Returns -1 on success, else the index of a particle whose column is out
     of range or full (the caller grows the columns and calls again).
     """
-    ncol = columns.count.shape[0]
+    positions = state.positions
+    col_count = columns.count
+    ncol = col_count.shape[0]
     grid.head[:] = -1
-    columns.count[:] = 0
+    col_count[:] = 0
     for n in range(n_fixed):
-        c = column_of(state.positions[n, 0], columns)
-        if c < 0 or c >= ncol or columns.count[c] >= columns.ids.shape[1]:
+        c = column_of(positions[n, 0], columns.x0, columns.width, ncol, columns.clamp)
+        if c < 0 or c >= ncol or col_count[c] >= columns.ids.shape[1]:
             return n
-        register_fixed(n, state, coverage, grid, columns, bounds)
+        register_fixed(n, positions, state.radii, coverage.masks, coverage.in_surface,
+                       coverage.probe, grid.head, grid.next, grid.cell, grid.ncx, columns.data,
+                       columns.ids, col_count, columns.x0, columns.width, columns.clamp,
+                       bounds.table, bounds.periods[0])
     return -1
 
 
@@ -759,6 +745,10 @@ def register_existing(state, n_fixed, coverage, grid, columns, bounds):
 def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, first_new,
             start, stop, rmax, seed, max_events, counters):
     """Deposit particles ``start .. stop-1`` (radii already set in ``state``).
+
+    For each particle, :func:`trace_path` from the insertion point to rest,
+    then (when its column exists and has room) the fixing: position and
+    supports (:func:`_choose_supports`), then :func:`register_fixed`.
 
     ``insert_x[n - first_new]`` is the abscissa at which particle ``n``
     enters; ``rmax`` the largest radius (length units); ``seed`` (uint64)
@@ -774,25 +764,72 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
     particle, the number of contacts, the number of events, or the column
     that is missing or full.
     """
-    ncol = columns.count.shape[0]
-    capacity = columns.ids.shape[1]
-    for n in range(start, stop):
-        status, extra, x, y, nc, events, kept = trace_path(
-            n, insert_x[n - first_new], state.radii[n], columns, bounds, rmax, seed,
-            max_events, scratch, paths)
+    # the bundles unpacked once per call: taking an array out of a bundle
+    # costs an atomic reference count, too much per particle
+    positions = state.positions
+    radii = state.radii
+    supports = state.supports
+    masks = coverage.masks
+    in_surface = coverage.in_surface
+    probe = coverage.probe
+    head = grid.head
+    nxt = grid.next
+    cell = grid.cell
+    ncx = grid.ncx
+    col_data = columns.data
+    col_ids = columns.ids
+    col_count = columns.count
+    col_x0 = columns.x0
+    col_w = columns.width
+    clamp = columns.clamp
+    table = bounds.table
+    period = bounds.periods[0]
+    buf = scratch.buf
+    buf_ids = scratch.buf_ids
+    c_ids = scratch.c_ids
+    c_n = scratch.c_n
+    c_s = scratch.c_s
+    c_slot = scratch.c_slot
+    path_xy = paths.xy
+    path_info = paths.info
+    path_count = paths.count
+    ncol = col_count.shape[0]
+    capacity = col_ids.shape[1]
+    status = codes.OK
+    particle = stop
+    extra = 0
+    n = start
+    # no exit from inside the loop (see trace_path)
+    while n < stop and status == codes.OK:
+        s, e, x, y, nc, events, kept = trace_path(
+            n, insert_x[n - first_new], radii[n], col_data, col_ids, col_count, col_x0, col_w,
+            table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot,
+            path_xy, path_info, path_count)
         counters[2] += kept
-        if status != codes.OK:
-            return status, n, extra
-        c = column_of(x, columns)
-        if c < 0 or c >= ncol:
-            return codes.GROW_RANGE, n, c
-        if columns.count[c] >= capacity:
-            return codes.GROW_CAPACITY, n, c
-        if paths.xy.shape[0] > 0:
-            record_path(paths.xy, paths.info, paths.count, n, codes.PATH_REST, -1, -1, x, y,
-                        0.0)
-        fix_particle(n, x, y, nc, state, coverage, grid, columns, bounds, scratch)
+        c = column_of(x, col_x0, col_w, ncol, clamp)
+        if s == codes.OK and (c < 0 or c >= ncol):
+            s = codes.GROW_RANGE
+            e = c
+        elif s == codes.OK and col_count[c] >= capacity:
+            s = codes.GROW_CAPACITY
+            e = c
+        if s != codes.OK:
+            status = s
+            particle = n
+            extra = e
+            continue
+        if path_xy.shape[0] > 0:
+            record_path(path_xy, path_info, path_count, n, codes.PATH_REST, -1, -1, x, y, 0.0)
+        # fixing the particle
+        left, right = _choose_supports(c_ids, c_n, nc)
+        positions[n, 0] = x
+        positions[n, 1] = y
+        supports[n, 0] = left
+        supports[n, 1] = right
+        register_fixed(n, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
+                       col_data, col_ids, col_count, col_x0, col_w, clamp, table, period)
         counters[0] += events
         if events > counters[1]:
             counters[1] = events
-    return codes.OK, stop, 0
+        n += 1
+    return status, particle, extra

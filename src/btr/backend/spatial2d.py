@@ -15,8 +15,10 @@ Two structures, with different jobs:
 
 Periodic boxes store x in [0, period) and use the minimum image.
 
-Each structure travels to the kernels as one named bundle
-(:data:`Columns`, :data:`HashGrid`) rather than as separate arguments.
+Each structure travels from the engine to the kernel as one named bundle
+(:data:`Columns`, :data:`HashGrid`); the kernel unpacks them once per call,
+and the helpers here, which run per particle or per event, take the arrays
+(taking an array out of a bundle costs an atomic reference count).
 """
 from collections import namedtuple
 
@@ -71,12 +73,11 @@ def wrap_x(x, period):
 
 
 @jit_inline
-def column_of(x, columns):
-    """Index of the column of abscissa ``x`` (may lie outside ``0 .. ncol-1``
-    unless ``columns.clamp``)."""
-    ncol = columns.count.shape[0]
-    c = int(np.floor((x - columns.x0) / columns.width))
-    if columns.clamp:
+def column_of(x, col_x0, col_w, ncol, clamp):
+    """Index of the column of abscissa ``x`` among ``ncol`` columns of width
+    ``col_w`` from ``col_x0``; clamped into range when ``clamp``."""
+    c = int(np.floor((x - col_x0) / col_w))
+    if clamp:
         if c < 0:
             c = 0
         elif c >= ncol:
@@ -118,7 +119,7 @@ def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
 
 
 @jit_inline
-def column_insert(columns, c, x, y, radius, particle):
+def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
     """Insert a particle into column ``c``, keeping the column sorted by
     decreasing height; False when the column is full.
 
@@ -126,9 +127,6 @@ def column_insert(columns, c, x, y, radius, particle):
     it: particles bordering closed pores never leave the surface set and
     pile up deep in the columns of a large heap.
     """
-    col_data = columns.data
-    col_ids = columns.ids
-    col_count = columns.count
     k = col_count[c]
     if k >= col_ids.shape[1]:
         return False
@@ -147,11 +145,8 @@ def column_insert(columns, c, x, y, radius, particle):
 
 
 @jit_inline
-def column_remove(columns, c, particle):
+def column_remove(col_data, col_ids, col_count, c, particle):
     """Remove ``particle`` from column ``c``, keeping the order."""
-    col_data = columns.data
-    col_ids = columns.ids
-    col_count = columns.count
     k = col_count[c]
     found = False
     for s in range(k):
@@ -175,15 +170,19 @@ def fill_columns(positions, radii, in_surface, n_fixed, columns):
     Returns -1 on success, else the index of the first particle that did not
     fit (column out of range or full).
     """
-    ncol = columns.count.shape[0]
-    columns.count[:] = 0
+    col_data = columns.data
+    col_ids = columns.ids
+    col_count = columns.count
+    ncol = col_count.shape[0]
+    col_count[:] = 0
     for i in range(n_fixed):
         if not in_surface[i]:
             continue
-        c = column_of(positions[i, 0], columns)
+        c = column_of(positions[i, 0], columns.x0, columns.width, ncol, columns.clamp)
         if c < 0 or c >= ncol:
             return i
-        if not column_insert(columns, c, positions[i, 0], positions[i, 1], radii[i], i):
+        if not column_insert(col_data, col_ids, col_count, c, positions[i, 0],
+                             positions[i, 1], radii[i], i):
             return i
     return -1
 
@@ -205,9 +204,10 @@ def hash_cell(x, y, cell, ncx):
 
 
 @jit_inline
-def hash_insert(grid, particle, x, y):
-    """Insert a particle into the hash grid of all fixed particles."""
-    cx, cy = hash_cell(x, y, grid.cell, grid.ncx)
-    key = hash_key(cx, cy, grid.head.shape[0] - 1)
-    grid.next[particle] = grid.head[key]
-    grid.head[key] = particle
+def hash_insert(head, nxt, particle, x, y, cell, ncx):
+    """Insert a particle into the hash grid of all fixed particles (the
+    arrays of :data:`HashGrid`)."""
+    cx, cy = hash_cell(x, y, cell, ncx)
+    key = hash_key(cx, cy, head.shape[0] - 1)
+    nxt[particle] = head[key]
+    head[key] = particle
