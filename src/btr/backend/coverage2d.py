@@ -23,7 +23,7 @@ from collections import namedtuple
 import numpy as np
 
 from .boundaries import PLANE, TYPE, plane_of
-from .jit import jit, jit_inline
+from .jit import jit
 
 Coverage = namedtuple("Coverage", "masks in_surface probe")
 Coverage.__doc__ = """The coverage state of the fixed disks.
@@ -164,13 +164,11 @@ def half_plane_mask(direction, distance, rho):
     return bin_mask(direction - alpha + MARGIN, direction + alpha - MARGIN)
 
 
-@jit_inline
+@jit
 def boundary_mask(table, x, y, radius, probe):
     """Bins of ``C_j`` (disk ``j`` of ``radius`` at (x, y)) made unusable by
     the boundaries of ``table`` (rows of :mod:`btr.backend.boundaries`):
-    the probe's centre must stay ``probe`` inside every plane. Inlined into
-    the per-particle bookkeeping (a call with an array argument costs
-    reference counting)."""
+    the probe's centre must stay ``probe`` inside every plane."""
     rho = radius + probe
     mask = np.uint64(0)
     for row in range(table.shape[0]):

@@ -195,19 +195,14 @@ def _decide(c_ids, c_n, nc, seed, particle, draw):
 
 @jit_inline
 def _choose_supports(c_ids, c_n, nc):
-    """The pair of contacts that holds the disk: (left support, right support).
-
-    One return (it is inlined: see :func:`_decide`)."""
-    on_floor = False
+    """The pair of contacts that holds the disk: (left support, right support)."""
     for k in range(nc):
         if c_ids[k] == codes.FLOOR:
-            on_floor = True
+            return codes.FLOOR, codes.NONE
     best = -np.inf
     left = codes.NONE
     right = codes.NONE
-    if on_floor:
-        left = codes.FLOOR
-    for a in range(0 if on_floor else nc):
+    for a in range(nc):
         if c_n[a, 0] < -TOL_DIRECTION:
             continue  # partner a must be on the left (normal pointing right)
         for b in range(nc):
