@@ -113,6 +113,7 @@ class Engine2D(PathRecorder):
                        float(self.col_w), self.bounded)
 
     def _state(self):
+        """The kernel's bundles of the particles, their coverage and the hash grid."""
         return (deposit2d.PackingState(self.positions, self.radii, self.supports),
                 Coverage(self.masks, self.in_surface, self.probe),
                 HashGrid(self.head, self.next, float(self.cell), int(self.ncx)))
