@@ -14,11 +14,6 @@ WALL_Y_HIGH = -6
 #: the most negative marker
 LOWEST_MARKER = WALL_Y_HIGH
 
-# container kinds (being replaced by the boundary table of btr.backend.boundaries)
-OPEN = 0
-BOX = 1
-PERIODIC = 2
-
 # the motion the decision of either kernel chooses next
 FALL = 0
 ROLL = 1   # 2D: roll on one partner; 3D: roll on one support sphere

@@ -22,12 +22,14 @@ draw number).
 
 The work per particle is two steps:
 
-* :func:`trace_path` -- from the insertion point to the rest position and
-  its contact set. It reads the surface columns and the container only, and
-  writes nothing but the scratch arrays and the recorded paths;
-* fixing it (in :func:`deposit`): the position and supports, then
-  :func:`register_fixed` -- the coverage masks, the hash grid and the
-  surface columns.
+* the path, from the insertion point to the rest position and its contact
+  set: it reads the surface columns and the container only, and writes
+  nothing but the scratch arrays and the recorded paths;
+* fixing it: the position and supports, then :func:`register_fixed` -- the
+  coverage masks, the hash grid and the surface columns.
+
+:func:`trace` does both for a range of particles (or, with ``fix=False``,
+only the first for each, against the same packing).
 
 The container comes as the boundary table of :mod:`btr.backend.boundaries`
 and the periods (:meth:`btr.containers.Container.kernel_table`,
@@ -45,10 +47,10 @@ from collections import namedtuple
 import numpy as np
 
 from . import codes
-from .boundaries import PLANE, SIDE, TYPE, marker_of, plane_of
+from .boundaries import PLANE, TYPE, plane_of
 from .circles import circle_intersections
 from .codes import FALL, ROLL, STABLE
-from .contacts import count_still
+from .contacts import collect_boundaries, count_still, in_contact_set
 from .coverage2d import FULL, boundary_mask, pair_masks
 from .jit import jit, jit_inline
 from .paths import record_path
@@ -60,7 +62,7 @@ from .tolerances import (MAX_CONTACTS, OVERLAP_GUARD, TOL_CONTACT, TOL_DIRECTION
                          TOL_START_CHORD)
 
 __all__ = ["PackingState", "Bounds", "Scratch", "Paths", "make_scratch", "deposit",
-           "trace_path", "register_fixed", "register_existing", "TOL_CONTACT"]
+           "trace", "register_fixed", "register_existing", "TOL_CONTACT"]
 
 PackingState = namedtuple("PackingState", "positions radii supports")
 PackingState.__doc__ = """The particles.
@@ -221,13 +223,10 @@ def _choose_supports(c_ids, c_n, nc):
 
 
 # -- contact collection ------------------------------------------------------------
-# Versions of btr.backend.contacts.collect_particles, collect_boundaries and
-# in_contact_set with one return and no break: with an exit from inside
-# their loops, Numba's reference-count pruning leaves an incref/decref pair
-# per array argument on every event (the 2D heap of 10^5 ran 40 % slower
-# with the shared ones). _collect_boundaries and _in_contact_set have the
-# shared signatures and results, to replace the bodies in
-# btr.backend.contacts.
+# The boundaries and the contact being left come from btr.backend.contacts.
+# The particles' contacts have a 2D version of their own: no z, and no test
+# for candidates buffered twice (a 2D search visits each surface column,
+# and so each candidate, at most once), on the per-event path.
 @jit_inline
 def _collect_particles(x, y, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c_slot):
     """The contacts with the buffered candidates ``0 .. m-1`` at (x, y), as
@@ -268,33 +267,6 @@ def _collect_particles(x, y, radius, buf, buf_ids, m, hit, c_ids, c_n, c_s, c_sl
 
 
 @jit_inline
-def _collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot, nc):
-    """As :func:`btr.backend.contacts.collect_boundaries`: append the
-    boundaries of ``table`` the particle touches. Returns ``(status, nc)``."""
-    status = codes.OK
-    tol = TOL_CONTACT * radius
-    row = 0
-    while row < table.shape[0] and status == codes.OK:
-        if int(table[row, TYPE]) == PLANE:
-            axis, coordinate, side = plane_of(table, row, radius)
-            position = x if axis == 0 else (y if axis == 1 else z)
-            if not (position - coordinate) * side > tol:
-                if nc == MAX_CONTACTS:
-                    status = codes.TOO_MANY_CONTACTS
-                else:
-                    c_ids[nc] = marker_of(table, row)
-                    c_s[nc] = 0.0
-                    c_n[nc, 0] = 0.0
-                    c_n[nc, 1] = 0.0
-                    c_n[nc, 2] = 0.0
-                    c_n[nc, axis] = table[row, SIDE]
-                    c_slot[nc] = -1
-                    nc += 1
-        row += 1
-    return status, nc
-
-
-@jit_inline
 def _clear_box(table, radius):
     """The box ``(x_lo, x_hi, y_lo, y_hi)`` where a disk of ``radius`` is
     beyond the contact tolerance of no plane if ``x - x_lo``, ``x_hi - x``,
@@ -321,18 +293,6 @@ def _clear_box(table, radius):
     return x_lo, x_hi, y_lo, y_hi
 
 
-@jit_inline
-def _in_contact_set(c_ids, nc, other):
-    """As :func:`btr.backend.contacts.in_contact_set`: True if ``other`` is
-    in the contact set ``c_ids[:nc]``."""
-    found = False
-    for j in range(nc):
-        if c_ids[j] == other:
-            found = True
-    return found
-
-
-# -- candidate search: the fall --------------------------------------------------
 @jit_inline
 def _fall_floor(table, radius):
     """The highest height at which a disk of ``radius`` rests on a
@@ -394,7 +354,7 @@ def _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids, col_count,
             m += 1
             if math.fabs(dx) >= s:
                 continue
-            if _in_contact_set(c_ids, nc, other):
+            if in_contact_set(c_ids, nc, other):
                 continue
             contact_y = cy + math.sqrt(s * s - dx * dx)
             if contact_y <= y and contact_y > best:
@@ -529,7 +489,7 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc, col_data, 
             kept += 1
             if other == partner:
                 continue
-            leaving = _in_contact_set(c_ids, nc, other)
+            leaving = in_contact_set(c_ids, nc, other)
             previous = best
             best, bx, by = _roll_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by)
             if best < previous:
@@ -547,107 +507,144 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc, col_data, 
 
 
 # -- the path of one particle ----------------------------------------------------------
-@jit_inline
-def trace_path(n, x, radius, col_data, col_ids, col_count, col_x0, col_w, table, period,
-               rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot, path_xy,
-               path_info, path_count):
-    """Path of particle ``n`` (``radius``) from its insertion abscissa ``x``
-    (height +inf) to the position where it is stable.
+@jit
+def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, masks, in_surface,
+          probe, head, nxt, cell, ncx, col_data, col_ids, col_count, col_x0, col_w, clamp,
+          table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot, path_xy,
+          path_info, path_count, counters, rests):
+    """The paths of particles ``start .. stop-1`` from their insertion
+    abscissae ``insert_x[n - first_new]`` (height +inf) to rest; computing a
+    path reads the surface columns and the container only.
 
-    Reads the surface columns (the arrays of
-    :data:`~btr.backend.spatial2d.Columns`) and the container (``table``,
-    ``period``: :data:`Bounds`) only; writes nothing but the scratch arrays
-    (:data:`Scratch`; the contact set at rest is left in them) and the
-    paths (:data:`Paths`; one entry at the start and one per event, when
-    ``path_xy`` has rows). ``seed`` (uint64) seeds the tie-breaking draws,
-    ``max_events`` bounds the events.
+    With ``fix``, each particle is then fixed (position, supports,
+    :func:`register_fixed`) before the next one starts: sequential
+    deposition. Without, the rests go to ``rests`` (K, 4): x, y and the two
+    supports, and nothing is fixed: the paths of a batch against the same
+    packing (the speculation step of a parallel deposit).
 
-    Returns ``(status, extra, x, y, nc, events, kept)``: :data:`codes.OK` or
-    the code why the particle could not be finished with its detail
-    (``extra``, see :func:`deposit`), the rest position (x folded into the
-    period), the size of the contact set, the number of events and of
-    candidates kept by the geometric filters.
+    The arguments are the arrays of the bundles of :func:`deposit`, taken
+    out once, and the loop over particles is here: a compiled function pays
+    an atomic reference-count pair per array argument on every call (and an
+    inlined one per array it re-binds), too much per particle. No exit from
+    inside the event loop, for the same reason.
 
-    Arrays, not bundles, and no exit from inside the loop: this is inlined
-    into :func:`deposit`, and either would cost atomic reference counts per
-    particle (taking an array out of a bundle; an incref/decref pair per
-    array argument that Numba's pruning leaves with several exits).
+    Returns ``(status, particle, extra)`` as :func:`deposit`.
     """
-    # the same for every event of this particle
-    floor_y = _fall_floor(table, radius)
-    x_lo, x_hi, y_lo, y_hi = _clear_box(table, radius)
-    tol = TOL_CONTACT * radius  # as in _collect_boundaries
-    y = np.inf
-    nc = 0
-    mode = FALL
-    partner = -1
-    px = py = partner_radius = 0.0
-    dirx = 0
-    draw = 0
-    events = 0
-    kept = 0
-    status = codes.OK
-    extra = 0
-    stable = False
-    finished = False
     recording = path_xy.shape[0] > 0
-    path_count[2] = path_count[0]  # the engine drops this particle's entries on growth
-    if recording:
-        record_path(path_xy, path_info, path_count, n, codes.PATH_START, -1, -1, x, y, 0.0)
-    still = 0  # consecutive events that did not move the particle
-    while events < max_events and not finished:
-        events += 1
+    ncol = col_count.shape[0]
+    capacity = col_ids.shape[1]
+    status = codes.OK
+    particle = stop
+    extra = 0
+    n = start
+    while n < stop and status == codes.OK:
+        radius = radii[n]
+        x = insert_x[n - first_new]
+        # the same for every event of this particle
+        floor_y = _fall_floor(table, radius)
+        x_lo, x_hi, y_lo, y_hi = _clear_box(table, radius)
+        tol = TOL_CONTACT * radius  # as in _collect_boundaries
+        y = np.inf
+        nc = 0
+        mode = FALL
+        partner = -1
+        px = py = partner_radius = 0.0
+        dirx = 0
+        draw = 0
+        events = 0
+        kept = 0
+        status = codes.OK
+        extra = 0
+        stable = False
+        finished = False
+        path_count[2] = path_count[0]  # the engine drops this particle's entries on growth
+        if recording:
+            record_path(path_xy, path_info, path_count, n, codes.PATH_START, -1, -1, x, y, 0.0)
+        still = 0  # consecutive events that did not move the particle
+        while events < max_events and not finished:
+            events += 1
+            x = wrap_x(x, period)
+            x_before = x
+            y_before = y
+            if mode == FALL:
+                y, m, hit = _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids,
+                                         col_count, col_x0, col_w, period, rmax, buf, buf_ids)
+            else:
+                rho = radius + partner_radius
+                px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
+                x, y, m, hit = _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc,
+                                            col_data, col_ids, col_count, col_x0, col_w, table,
+                                            period, rmax, buf, buf_ids)
+            kept += m
+            # the complete contact set at the new position: the buffered candidates
+            # (``hit`` in contact by construction), then the boundaries
+            status, nc, extra = _collect_particles(x, y, radius, buf, buf_ids, m, hit, c_ids, c_n,
+                                                   c_s, c_slot)
+            clear = (x - x_lo > tol and x_hi - x > tol and y - y_lo > tol and y_hi - y > tol)
+            if status == codes.OK and not clear:
+                status, nc = collect_boundaries(table, x, y, 0.0, radius, c_ids, c_n, c_s, c_slot,
+                                                 nc)
+                extra = nc
+            if status != codes.OK:
+                finished = True
+                continue
+            if recording:
+                record_path(path_xy, path_info, path_count, n,
+                            codes.PATH_FALL if mode == FALL else codes.PATH_ROLL,
+                            -1 if mode == FALL else partner, -1, x, y, 0.0)
+            mode, slot, dirx, used = _decide(c_ids, c_n, nc, seed, n, draw)
+            draw += used
+            still, stuck = count_still(still, x != x_before or y != y_before, mode == STABLE)
+            if stuck:
+                status = codes.STUCK
+                extra = events
+                finished = True
+            elif mode == STABLE:
+                stable = True
+                finished = True
+            elif mode == ROLL:
+                # the partner's data from the buffer, not from positions[]: a
+                # random access into a large array on every event is a cache miss
+                partner = c_ids[slot]
+                row = c_slot[slot]
+                px = buf[row, 0]
+                py = buf[row, 1]
+                partner_radius = buf[row, 3]
+        if status == codes.OK and not stable:
+            status = codes.MAX_EVENTS
+            extra = events
         x = wrap_x(x, period)
-        x_before = x
-        y_before = y
-        if mode == FALL:
-            y, m, hit = _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids,
-                                     col_count, col_x0, col_w, period, rmax, buf, buf_ids)
-        else:
-            rho = radius + partner_radius
-            px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
-            x, y, m, hit = _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc,
-                                        col_data, col_ids, col_count, col_x0, col_w, table,
-                                        period, rmax, buf, buf_ids)
-        kept += m
-        # the complete contact set at the new position: the buffered candidates
-        # (``hit`` in contact by construction), then the boundaries
-        status, nc, extra = _collect_particles(x, y, radius, buf, buf_ids, m, hit, c_ids, c_n,
-                                               c_s, c_slot)
-        clear = (x - x_lo > tol and x_hi - x > tol and y - y_lo > tol and y_hi - y > tol)
-        if status == codes.OK and not clear:
-            status, nc = _collect_boundaries(table, x, y, 0.0, radius, c_ids, c_n, c_s, c_slot,
-                                             nc)
-            extra = nc
+        counters[2] += kept
+        c = column_of(x, col_x0, col_w, ncol, clamp)
+        if status == codes.OK and fix and (c < 0 or c >= ncol):
+            status = codes.GROW_RANGE
+            extra = c
+        elif status == codes.OK and fix and col_count[c] >= capacity:
+            status = codes.GROW_CAPACITY
+            extra = c
         if status != codes.OK:
-            finished = True
+            particle = n
             continue
         if recording:
-            record_path(path_xy, path_info, path_count, n,
-                        codes.PATH_FALL if mode == FALL else codes.PATH_ROLL,
-                        -1 if mode == FALL else partner, -1, x, y, 0.0)
-        mode, slot, dirx, used = _decide(c_ids, c_n, nc, seed, n, draw)
-        draw += used
-        still, stuck = count_still(still, x != x_before or y != y_before, mode == STABLE)
-        if stuck:
-            status = codes.STUCK
-            extra = events
-            finished = True
-        elif mode == STABLE:
-            stable = True
-            finished = True
-        elif mode == ROLL:
-            # the partner's data from the buffer, not from positions[]: a
-            # random access into a large array on every event is a cache miss
-            partner = c_ids[slot]
-            row = c_slot[slot]
-            px = buf[row, 0]
-            py = buf[row, 1]
-            partner_radius = buf[row, 3]
-    if status == codes.OK and not stable:
-        status = codes.MAX_EVENTS
-        extra = events
-    return status, extra, wrap_x(x, period), y, nc, events, kept
+            record_path(path_xy, path_info, path_count, n, codes.PATH_REST, -1, -1, x, y, 0.0)
+        left, right = _choose_supports(c_ids, c_n, nc)
+        if fix:
+            positions[n, 0] = x
+            positions[n, 1] = y
+            supports[n, 0] = left
+            supports[n, 1] = right
+            register_fixed(n, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
+                           col_data, col_ids, col_count, col_x0, col_w, clamp, table, period)
+        else:
+            rests[n - start, 0] = x
+            rests[n - start, 1] = y
+            rests[n - start, 2] = left
+            rests[n - start, 3] = right
+        counters[0] += events
+        if events > counters[1]:
+            counters[1] = events
+        n += 1
+    return status, particle, extra
 
 
 # -- fixing a particle -----------------------------------------------------------------
@@ -746,9 +743,10 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
             start, stop, rmax, seed, max_events, counters):
     """Deposit particles ``start .. stop-1`` (radii already set in ``state``).
 
-    For each particle, :func:`trace_path` from the insertion point to rest,
-    then (when its column exists and has room) the fixing: position and
-    supports (:func:`_choose_supports`), then :func:`register_fixed`.
+    For each particle, :func:`trace` computes the path from the insertion
+    point to rest, then (when its column exists and has room) fixes it:
+    position and supports (:func:`_choose_supports`), then
+    :func:`register_fixed`.
 
     ``insert_x[n - first_new]`` is the abscissa at which particle ``n``
     enters; ``rmax`` the largest radius (length units); ``seed`` (uint64)
@@ -764,8 +762,7 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
     particle, the number of contacts, the number of events, or the column
     that is missing or full.
     """
-    # the bundles unpacked once per call: taking an array out of a bundle
-    # costs an atomic reference count, too much per particle
+    # the bundles unpacked once per call (see trace)
     positions = state.positions
     radii = state.radii
     supports = state.supports
@@ -793,43 +790,8 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
     path_xy = paths.xy
     path_info = paths.info
     path_count = paths.count
-    ncol = col_count.shape[0]
-    capacity = col_ids.shape[1]
-    status = codes.OK
-    particle = stop
-    extra = 0
-    n = start
-    # no exit from inside the loop (see trace_path)
-    while n < stop and status == codes.OK:
-        s, e, x, y, nc, events, kept = trace_path(
-            n, insert_x[n - first_new], radii[n], col_data, col_ids, col_count, col_x0, col_w,
-            table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot,
-            path_xy, path_info, path_count)
-        counters[2] += kept
-        c = column_of(x, col_x0, col_w, ncol, clamp)
-        if s == codes.OK and (c < 0 or c >= ncol):
-            s = codes.GROW_RANGE
-            e = c
-        elif s == codes.OK and col_count[c] >= capacity:
-            s = codes.GROW_CAPACITY
-            e = c
-        if s != codes.OK:
-            status = s
-            particle = n
-            extra = e
-            continue
-        if path_xy.shape[0] > 0:
-            record_path(path_xy, path_info, path_count, n, codes.PATH_REST, -1, -1, x, y, 0.0)
-        # fixing the particle
-        left, right = _choose_supports(c_ids, c_n, nc)
-        positions[n, 0] = x
-        positions[n, 1] = y
-        supports[n, 0] = left
-        supports[n, 1] = right
-        register_fixed(n, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
-                       col_data, col_ids, col_count, col_x0, col_w, clamp, table, period)
-        counters[0] += events
-        if events > counters[1]:
-            counters[1] = events
-        n += 1
-    return status, particle, extra
+    return trace(start, stop, True, insert_x, first_new, positions, radii, supports, masks,
+                 in_surface, probe, head, nxt, cell, ncx, col_data, col_ids, col_count, col_x0,
+                 col_w, clamp, table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n,
+                 c_s, c_slot, path_xy, path_info, path_count, counters, np.empty((0, 4)))
+
