@@ -523,25 +523,17 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
           buf_ids, c_ids, c_n, c_s, c_slot, chosen, path_xyz, path_info, path_count, counters,
           rests):
     """The paths of spheres ``start .. stop-1`` from their insertion points
-    ``insert_xy[n - first_new]`` to their rests, each against the fixed
-    spheres ``xyzr`` (N, 4); computing a path reads the packing only.
+    ``insert_xy[n - first_new]`` to rest, each computed against the fixed
+    spheres ``xyzr`` (N, 4), reading the packing only. With ``fix``, each is
+    then fixed (supports, position, cell) before the next starts; without,
+    the rests go to ``rests`` (K, 6: x, y, z, three supports) and nothing is
+    fixed (a batch against the same packing: a parallel deposit's
+    speculation). The arrays are those of :func:`deposit`'s bundles; the
+    loop over spheres is here, not around a call per sphere, as a compiled
+    call costs a reference-count pair per array argument. ``counters`` (3,)
+    accumulates (events, most events of one sphere, candidates buffered).
 
-    With ``fix``, each sphere is then fixed (its supports, position and
-    cell) before the next one starts: sequential deposition. Without, the
-    rests go to ``rests`` (K, 6): x, y, z and the three supports, and
-    nothing is fixed: the paths of a batch against the same packing (the
-    speculation step of a parallel deposit).
-
-    The arguments are the arrays of the bundles of :func:`deposit`, taken
-    out once: a compiled function pays a reference-count pair per array
-    argument on every call, so the loop over spheres is here and not around
-    a call per sphere. Paths go to the path buffer (if it records);
-    ``counters`` (3,) accumulates (events, largest event count of one
-    sphere, candidates buffered).
-
-    Returns ``(status, particle, extra)``: :data:`codes.OK` with ``particle ==
-    stop``, or a code of :mod:`btr.backend.codes` for the sphere that could
-    not be finished, with its detail ``extra``.
+    Returns ``(status, particle, extra)`` as :func:`deposit`.
     """
     recording = path_xyz.shape[0] > 0
     for n in range(start, stop):
