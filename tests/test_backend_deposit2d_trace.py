@@ -5,6 +5,7 @@ import numpy as np
 
 import btr
 from btr.backend import codes, deposit2d
+from btr.backend.paths import PathBuffer
 from btr.engine.engine2d import Engine2D
 
 
@@ -20,7 +21,7 @@ def _engine(base, radii, container):
 
 def _trace(engine, insert_x, fix, rests):
     state, coverage, grid = engine._state()
-    paths = deposit2d.Paths(engine.path_xyz, engine.path_info, engine.path_count)
+    paths = PathBuffer(engine.path_xyz, engine.path_info, engine.path_count)
     first = engine.n_fixed
     return deposit2d.trace(first, first + insert_x.shape[0], fix, insert_x, first, *state,
                            *coverage, *grid, *engine._columns(), engine.bounds.table,

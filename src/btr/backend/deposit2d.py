@@ -37,7 +37,7 @@ and the periods (:meth:`btr.containers.Container.kernel_table`,
 engine frame: floor at y = 0; a periodic box stores x in [0, period).
 
 The state travels in named bundles: :data:`PackingState`, :data:`Bounds`,
-:data:`Scratch`, :data:`Paths` here, :data:`~btr.backend.spatial2d.Columns`,
+:data:`Scratch` here, :data:`~btr.backend.paths.PathBuffer`, :data:`~btr.backend.spatial2d.Columns`,
 :data:`~btr.backend.spatial2d.HashGrid` and
 :data:`~btr.backend.coverage2d.Coverage`.
 """
@@ -61,7 +61,7 @@ from .spatial2d import (column_insert, column_of, column_remove, column_span,
 from .tolerances import (MAX_CONTACTS, OVERLAP_GUARD, TOL_CONTACT, TOL_DIRECTION, TOL_LEVEL,
                          TOL_START_CHORD)
 
-__all__ = ["PackingState", "Bounds", "Scratch", "Paths", "make_scratch", "deposit",
+__all__ = ["PackingState", "Bounds", "Scratch", "make_scratch", "deposit",
            "trace", "register_fixed", "register_existing", "TOL_CONTACT"]
 
 PackingState = namedtuple("PackingState", "positions radii supports")
@@ -92,10 +92,6 @@ and the contact set ``c_ids`` (M,), ``c_n`` (M, 3), ``c_s`` (M,), ``c_slot``
 (M,) laid out as in :mod:`btr.backend.contacts`. Allocated by the caller:
 arrays allocated in the kernel would be reference-counted on every event."""
 
-Paths = namedtuple("Paths", "xy info count")
-Paths.__doc__ = """The recorded paths (:mod:`btr.engine.paths`): ``xy`` (K, 2),
-``info`` (K, 3) (particle, kind, partner), ``count`` (3,) (entries, overflow
-flag, entries before the current particle). No rows: nothing is recorded."""
 
 
 def make_scratch(capacity):
@@ -753,7 +749,7 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
     the seed of the tie-breaking draws; ``max_events`` the most events per
     particle. ``counters`` (3,) int64 accumulates (events, largest event
     count of one particle, candidates kept by the geometric filters).
-    ``scratch`` comes from :func:`make_scratch`; ``paths`` see :data:`Paths`
+    ``scratch`` comes from :func:`make_scratch`; ``paths`` a :data:`~btr.backend.paths.PathBuffer`
     and :mod:`btr.engine.paths`.
 
     Returns ``(status, particle, extra)``: ``status`` is :data:`codes.OK` with
@@ -787,7 +783,7 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
     c_n = scratch.c_n
     c_s = scratch.c_s
     c_slot = scratch.c_slot
-    path_xy = paths.xy
+    path_xy = paths.xyz
     path_info = paths.info
     path_count = paths.count
     return trace(start, stop, True, insert_x, first_new, positions, radii, supports, masks,

@@ -13,6 +13,7 @@ import numpy as np
 from ..backend import codes
 from ..backend import deposit2d
 from ..backend.coverage2d import Coverage
+from ..backend.paths import PathBuffer
 from ..backend.spatial2d import Columns, HashGrid, fill_columns
 from ..errors import ConfigurationError, DepositionError
 from .paths import PathRecorder
@@ -171,7 +172,7 @@ class Engine2D(PathRecorder):
         """Deposit particles ``n_fixed .. stop-1``; ``insert_x[n - first_new]``
         is where particle ``n`` enters (engine frame)."""
         state, coverage, grid = self._state()
-        paths = deposit2d.Paths(self.path_xyz, self.path_info, self.path_count)
+        paths = PathBuffer(self.path_xyz, self.path_info, self.path_count)
         while self.n_fixed < stop:
             status, particle, extra = deposit2d.deposit(
                 state, coverage, grid, self._columns(), self.bounds,

@@ -298,7 +298,7 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
     paths = {}
     if record_paths:
         paths = {particle: [(kind, partner, x + origin, y) for kind, partner, x, y in path]
-                 for particle, path in engine.paths().items()}
+                 for particle, path in engine.recorded_paths().items()}
     return positions, supports, engine.in_surface, state.probe, engine, paths
 
 
@@ -330,7 +330,7 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
         origin_x, origin_y = (float(value) for value in origin)
         paths = {particle: [(kind, a, b, x + origin_x, y + origin_y, z)
                             for kind, a, b, x, y, z in path]
-                 for particle, path in engine.paths().items()}
+                 for particle, path in engine.recorded_paths().items()}
     # the 3D engine keeps no surface set: the flags are computed when the
     # packing is asked for, with the smallest radius of this deposit
     return positions, supports, None, float(new_radii.min()), engine, paths

@@ -19,7 +19,7 @@ from ..errors import DepositionError
 
 
 class PathRecorder:
-    """Mixin of the engines: :meth:`record_paths` and :meth:`paths`.
+    """Mixin of the engines: :meth:`record_paths` and :meth:`recorded_paths`.
 
     The engine must have ``positions`` (N, d).
     """
@@ -35,7 +35,7 @@ class PathRecorder:
         """Drop the entries of the particle the kernel stopped on."""
         self.path_count[0] = self.path_count[2]
 
-    def paths(self):
+    def recorded_paths(self):
         """Recorded paths: {particle: list of entries} in event order.
 
         An entry is ``(kind, partner, x, y)`` in 2D and ``(kind, support_a,
