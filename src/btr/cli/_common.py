@@ -59,9 +59,13 @@ def non_negative_arg(text):
 
 
 def real_list_arg(text):
-    """Comma-separated finite real numbers, e.g. ``0.5,1.0``."""
+    """Comma-separated finite real numbers, e.g. ``0.5,1.0``; an empty item
+    (``0.5,``, ``0.5,,1``) is an error, not skipped."""
+    parts = text.split(",")
+    if any(not part.strip() for part in parts):
+        raise argparse.ArgumentTypeError(f"empty item in list {text!r}")
     try:
-        return [real_arg(part) for part in text.split(",") if part.strip()]
+        return [real_arg(part) for part in parts]
     except argparse.ArgumentTypeError as error:
         raise argparse.ArgumentTypeError(f"{error} in list {text!r}") from None
 
