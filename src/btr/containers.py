@@ -316,7 +316,8 @@ def container_from_dict(data):
     """Container from :meth:`Container.to_dict` output."""
     if not isinstance(data, dict):
         raise ConfigurationError("container description must be a mapping")
-    cls = KINDS.get(data.get("kind"))
+    kind = data.get("kind")
+    cls = KINDS.get(kind) if isinstance(kind, str) else None
     if cls is None:
-        raise ConfigurationError(f"unknown container kind {data.get('kind')!r}")
+        raise ConfigurationError(f"unknown container kind {kind!r}")
     return cls.from_dict(data)

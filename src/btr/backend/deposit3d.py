@@ -579,7 +579,9 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
                                    period_y)
                 status = codes.OK if m >= 0 else codes.BUFFER_FULL
                 hit = -1
-                if status == codes.OK:
+                if status != codes.OK:
+                    m = buf_ids.shape[0]  # the detail of a full buffer: its capacity
+                else:
                     x, y, z, m, hit = _roll_event(x, y, z, circle, radius, xyzr, table, period_x,
                                                   period_y, buf, buf_ids, c_ids, nc, m, x_lo, x_hi,
                                                   y_lo, y_hi, z_lo, z_hi)

@@ -1,0 +1,75 @@
+"""Containers as geometry: boundaries with an inside side, periods, the
+lateral extent, fitting insertion points, and the kernels' table."""
+import numpy as np
+import pytest
+
+import btr
+from btr.backend import codes, table
+from btr.containers import KINDS, Plane, container_from_dict
+
+
+def test_containers_geometry_box_boundaries_floor_first_with_inside_sides():
+    planes = btr.Box(10.0, 4.0).boundaries(3)
+    assert [p.marker for p in planes] == [codes.FLOOR, codes.WALL_X_LOW, codes.WALL_X_HIGH,
+                                          codes.WALL_Y_LOW, codes.WALL_Y_HIGH]
+    assert [(p.axis, p.offset, p.side) for p in planes] == [
+        (2, 0.0, 1.0), (0, 0.0, 1.0), (0, 10.0, -1.0), (1, 0.0, 1.0), (1, 4.0, -1.0)]
+    inside = np.array([[3.0, 1.0, 2.0]])
+    assert all(p.distance(inside)[0] > 0 for p in planes)
+    outside = np.array([[11.0, 1.0, 2.0]])
+    assert planes[2].distance(outside)[0] == -1.0
+    np.testing.assert_array_equal(planes[2].normal(3), [-1.0, 0.0, 0.0])
+    assert planes[0].is_floor and not any(p.is_floor for p in planes[1:])
+    # 2D: the floor is normal to y, walls only in x
+    assert [(p.axis, p.marker) for p in btr.Box(5.0).boundaries(2)] == [
+        (1, codes.FLOOR), (0, codes.WALL_X_LOW), (0, codes.WALL_X_HIGH)]
+
+
+@pytest.mark.parametrize("container, bounded, periodic, walls", [
+    (btr.OpenFloor(), False, False, 0),
+    (btr.Box(6.0), True, False, 4),
+    (btr.PeriodicBox(9.0, 12.0), True, True, 0),
+])
+def test_containers_geometry_queries(container, bounded, periodic, walls):
+    container = container.for_dim(3)
+    assert container.bounded is bounded
+    assert container.periodic is periodic
+    assert len(container.walls(3)) == walls
+    periods = container.periods(3)
+    assert periods.shape == (2,) and (periods > 0).all() == periodic
+    extent = container.lateral_extent(3)
+    assert (extent is None) == (not bounded)
+    assert container.inset(3) == ((True, True) if walls else (False, False))
+    rows = container.kernel_table(3)
+    assert rows.shape == (1 + walls, table.ROW_LENGTH)
+    assert rows[0, table.MARKER] == codes.FLOOR and (rows[:, table.TYPE] == table.PLANE).all()
+    np.testing.assert_array_equal(container.kernel_periods(3), periods)
+
+
+def test_containers_geometry_fit_clips_to_walls_and_folds_periods():
+    radii = np.array([0.5, 1.0, 0.5])
+    points = np.array([-3.0, 9.9, 4.0])
+    np.testing.assert_array_equal(btr.Box(10.0).fit(points, radii, 2), [0.5, 9.0, 4.0])
+    np.testing.assert_array_equal(btr.PeriodicBox(10.0).fit(points, radii, 2), [7.0, 9.9, 4.0])
+    np.testing.assert_array_equal(btr.OpenFloor().fit(points, radii, 2), points)
+    # np.mod of a tiny negative value rounds up to the period: folded to 0
+    assert btr.PeriodicBox(10.0).fit(np.array([-1e-20]), radii[:1], 2)[0] == 0.0
+    xy = np.array([[-1.0, 11.0]])
+    np.testing.assert_array_equal(btr.Box(10.0, 10.0).fit(xy, radii[:1], 3), [[0.5, 9.5]])
+    assert points[0] == -3.0  # the caller's array is left alone
+    for container in (btr.Box(10.0), btr.PeriodicBox(10.0), btr.OpenFloor()):
+        assert container.fit(np.zeros(0), np.zeros(0), 2).shape == (0,)
+        assert container.fit(np.zeros((0, 2)), np.zeros(0), 3).shape == (0, 2)
+
+
+def test_containers_geometry_round_trip_and_bad_descriptions():
+    for container in (btr.OpenFloor(), btr.Box(3.0), btr.Box(3.0, 2.0), btr.PeriodicBox(8.0)):
+        again = container_from_dict(container.to_dict())
+        assert again == container and hash(again) == hash(container)
+    assert set(KINDS) == {"open", "box", "periodic"}
+    for bad, message in (({"kind": "drum"}, "unknown container kind"),
+                         ({"kind": ["box"]}, "unknown container kind"),
+                         ({}, "unknown container kind"), ([1], "mapping")):
+        with pytest.raises(btr.ConfigurationError, match=message):
+            container_from_dict(bad)
+    assert "wall x = width" in repr(Plane(0, 3.0, -1.0, codes.WALL_X_HIGH, "wall x = width"))
