@@ -13,6 +13,7 @@ Example:
     ...     print(error)
     Contacts.mean is not available before compute(packing)
 """
+import abc
 import functools
 
 from ..errors import BTRError
@@ -35,7 +36,7 @@ def result(method):
     return property(getter)
 
 
-class Analysis:
+class Analysis(abc.ABC):
     """Base class of the analyses (freud style): the constructor takes the
     configuration, ``compute(packing)`` fills the results and returns
     ``self``, results are read-only properties (:func:`result`).
@@ -59,8 +60,9 @@ class Analysis:
         self._computed = True
         return self
 
+    @abc.abstractmethod
     def _compute(self, packing):
-        raise NotImplementedError(f"{type(self).__name__} does not implement _compute")
+        """Fill the results from ``packing`` (the subclass's work)."""
 
     @property
     def computed(self):
