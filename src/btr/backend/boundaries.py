@@ -28,20 +28,3 @@ def plane_of(table, row, radius):
     sign of the plane's normal (into the container)."""
     side = table[row, SIDE]
     return int(table[row, AXIS]), table[row, OFFSET] + side * radius, side
-
-
-@jit_inline
-def marker_of(table, row):
-    """The support marker of ``row`` (an int)."""
-    return int(table[row, MARKER])
-
-
-@jit_inline
-def find_marker(table, marker):
-    """The row of the boundary with support ``marker``, or -1 (one exit, no
-    break: see :mod:`btr.backend.contacts`)."""
-    found = -1
-    for row in range(table.shape[0]):
-        if found < 0 and int(table[row, MARKER]) == marker:
-            found = row
-    return found
