@@ -63,13 +63,38 @@ def test_containers_geometry_fit_clips_to_walls_and_folds_periods():
 
 
 def test_containers_geometry_round_trip_and_bad_descriptions():
-    for container in (btr.OpenFloor(), btr.Box(3.0), btr.Box(3.0, 2.0), btr.PeriodicBox(8.0)):
+    for container in (btr.OpenFloor(), btr.Box(3.0), btr.Box(3.0, 2.0), btr.PeriodicBox(8.0),
+                      btr.Drum(5.0), btr.Drum(5.0, 12.0)):
         again = container_from_dict(container.to_dict())
         assert again == container and hash(again) == hash(container)
-    assert set(KINDS) == {"open", "box", "periodic"}
+    assert set(KINDS) == {"open", "box", "periodic", "drum"}
     for bad, message in (({"kind": "drum"}, "unknown container kind"),
                          ({"kind": ["box"]}, "unknown container kind"),
                          ({}, "unknown container kind"), ([1], "mapping")):
         with pytest.raises(btr.ConfigurationError, match=message):
             container_from_dict(bad)
     assert "wall x = width" in repr(Plane(0, 3.0, -1.0, codes.WALL_X_HIGH, "wall x = width"))
+
+
+def test_containers_geometry_drum_wall():
+    """The drum's wall: distance and inward normal in 2D and 3D, the table row,
+    the periods along the axis, and entry points kept inside the circle."""
+    from btr.backend import codes, table
+
+    drum = btr.Drum(10.0)
+    wall, = drum.boundaries(2)
+    assert not wall.is_floor and wall.marker == codes.DRUM_WALL
+    points = np.array([[0.0, 0.5], [3.0, 10.0], [0.0, 10.0]])
+    np.testing.assert_allclose(wall.distance(points), [0.5, 7.0, 10.0])
+    np.testing.assert_allclose(wall.normal_at(points), [[0, 1], [-1, 0], [0, 1]], atol=0)
+    row, = drum.kernel_table(2)
+    assert row[table.TYPE] == table.CYLINDER and row[table.SIZE] == 10.0
+    assert row[table.HEIGHT] == 10.0 and row[table.OFFSET] == 0.0
+    deep = drum.for_dim(3)
+    assert deep == btr.Drum(10.0, 20.0) and deep.periods(3).tolist() == [0.0, 20.0]
+    np.testing.assert_allclose(wall.distance(np.array([[0.0, 7.0, 0.5]])), [0.5])
+    assert drum.fit(np.array([-20.0, 0.0, 20.0]), np.ones(3), 2).tolist() == [-9.0, 0.0, 9.0]
+    with pytest.raises(btr.ConfigurationError):
+        drum.check_radius(6.0)
+    with pytest.raises(btr.ConfigurationError):
+        btr.Drum(-1.0)

@@ -11,7 +11,7 @@ Quick start::
 """
 __version__ = "0.1.0"
 
-from .containers import Box, OpenFloor, PeriodicBox  # noqa: E402
+from .containers import Box, Drum, OpenFloor, PeriodicBox  # noqa: E402
 from .errors import (BTRError, ConfigurationError, DepositionError,  # noqa: E402
                      PackingFileError)
 from .packing import Packing, load  # noqa: E402
@@ -24,7 +24,7 @@ from .validation import validate  # noqa: E402
 from . import stability  # noqa: E402
 
 __all__ = [
-    "__version__", "Box", "OpenFloor", "PeriodicBox", "BTRError", "ConfigurationError",
+    "__version__", "Box", "Drum", "OpenFloor", "PeriodicBox", "BTRError", "ConfigurationError",
     "DepositionError", "PackingFileError", "Packing", "load", "Discrete",
     "EqualMassPerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
     "PointSource", "UniformRain", "Simulation", "rerun", "validate", "BodyBatch",

@@ -8,7 +8,9 @@ floor at height 0 is one of the boundaries.
 * :class:`Box` -- walls at x = 0 and x = width (and, in 3D, at y = 0 and
   y = depth);
 * :class:`PeriodicBox` -- periodic in x with period ``width`` (and, in 3D,
-  in y with period ``depth``); positions are stored in [0, width) x [0, depth).
+  in y with period ``depth``); positions are stored in [0, width) x [0, depth);
+* :class:`Drum` -- a circle (2D) or a cylinder with a horizontal axis along
+  y, periodic along it (3D); its wall is a :class:`Cylinder` boundary.
 
 In 3D a box or periodic box without a ``depth`` is square: depth = width.
 
@@ -81,6 +83,12 @@ class Plane:
         out[self.axis] = self.side
         return out
 
+    def normal_at(self, positions):
+        """The unit normal into the container at each of ``positions`` (N, d):
+        the same for every point of a plane, shape (N, d)."""
+        positions = np.asarray(positions)
+        return np.broadcast_to(self.normal(positions.shape[1]), positions.shape)
+
     def row(self):
         """This boundary as a row of the kernels' table."""
         out = np.zeros(table.ROW_LENGTH)
@@ -94,6 +102,79 @@ class Plane:
     def __repr__(self):
         return (f"Plane(axis={self.axis}, offset={self.offset!r}, side={self.side:+.0f}, "
                 f"name={self.name!r})")
+
+
+class Cylinder:
+    """The wall of a drum: a circle (2D) or a cylinder with a horizontal axis
+    along y (3D), held from inside.
+
+    A particle centre ``c`` is inside when its distance from the axis (in the
+    x-vertical plane) is at most ``radius``; a particle of radius ``R``
+    touches the wall when its centre is ``radius - R`` from the axis. The
+    wall holds a particle as a fixed particle of negative radius would: the
+    contact normal points from the wall to the axis.
+
+    Args:
+        radius: the drum's inner radius (length units).
+        centre_x: x of the axis.
+        centre_height: height of the axis (the drum's lowest point is at
+            ``centre_height - radius``).
+        marker: the support marker (:data:`btr.backend.codes.DRUM_WALL`).
+        name: for messages and pictures.
+    """
+
+    kind = table.CYLINDER
+    #: the horizontal axis the cylinder runs along in 3D (y)
+    axis = 1
+    side = -1.0
+    is_floor = False
+
+    def __init__(self, radius, centre_x, centre_height, marker, name):
+        self.radius = float(radius)
+        self.centre_x = float(centre_x)
+        self.centre_height = float(centre_height)
+        self.marker = int(marker)
+        self.name = name
+
+    def _radial(self, positions):
+        positions = np.asarray(positions, dtype=float)
+        dx = positions[:, 0] - self.centre_x
+        dz = positions[:, -1] - self.centre_height
+        return dx, dz, np.hypot(dx, dz)
+
+    def distance(self, positions):
+        """Distance of the centres ``positions`` (N, d) from the wall, positive
+        inside, shape (N,)."""
+        return self.radius - self._radial(positions)[2]
+
+    def normal_at(self, positions):
+        """The unit normal into the drum at each of ``positions`` (N, d): from
+        the wall towards the axis, shape (N, d) (a centre on the axis gets the
+        upward normal)."""
+        positions = np.asarray(positions, dtype=float)
+        dx, dz, rho = self._radial(positions)
+        out = np.zeros(positions.shape)
+        on_axis = rho == 0
+        safe = np.where(on_axis, 1.0, rho)
+        out[:, 0] = np.where(on_axis, 0.0, -dx / safe)
+        out[:, -1] = np.where(on_axis, 1.0, -dz / safe)
+        return out
+
+    def row(self):
+        """This boundary as a row of the kernels' table."""
+        out = np.zeros(table.ROW_LENGTH)
+        out[table.TYPE] = self.kind
+        out[table.MARKER] = self.marker
+        out[table.AXIS] = self.axis
+        out[table.SIDE] = self.side
+        out[table.OFFSET] = self.centre_x
+        out[table.SIZE] = self.radius
+        out[table.HEIGHT] = self.centre_height
+        return out
+
+    def __repr__(self):
+        return (f"Cylinder(radius={self.radius!r}, centre_x={self.centre_x!r}, "
+                f"centre_height={self.centre_height!r}, name={self.name!r})")
 
 
 def _floor(dim):
@@ -308,8 +389,89 @@ class PeriodicBox(_Bounded):
                     f"largest radius ({8.0 * rmax:g})")
 
 
+class Drum(Container):
+    """A drum: a circle of ``radius`` (2D), or a cylinder of ``radius`` with
+    its axis along y (3D), periodic along the axis with period ``depth``.
+
+    The axis passes through x = 0 at height ``radius``, so the drum's lowest
+    point is at the origin, where a floor would be; there is no floor.
+    Positions are stored with x in [-radius, radius] and, in 3D, y in
+    [0, depth).
+
+    Args:
+        radius: the inner radius (length units, > 0).
+        depth: the period along the axis (3D only; default: ``2 * radius``).
+    """
+
+    kind = "drum"
+
+    def __init__(self, radius, depth=None):
+        self.radius = positive_finite(radius, "drum radius")
+        self.depth = None if depth is None else positive_finite(depth, "drum depth")
+
+    def to_dict(self):
+        out = {"kind": self.kind, "radius": self.radius}
+        if self.depth is not None:
+            out["depth"] = self.depth
+        return out
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(data.get("radius"), data.get("depth"))
+
+    def for_dim(self, dim):
+        if dim == 3 and self.depth is None:
+            return Drum(self.radius, 2.0 * self.radius)
+        return self
+
+    @property
+    def wall(self):
+        """The drum's wall, a :class:`Cylinder`."""
+        return Cylinder(self.radius, 0.0, self.radius, codes.DRUM_WALL, "drum wall")
+
+    def boundaries(self, dim):
+        return (self.wall,)
+
+    def periods(self, dim):
+        out = np.zeros(dim - 1)
+        if dim == 3:
+            out[1] = self.radius * 2.0 if self.depth is None else self.depth
+        return out
+
+    def lateral_extent(self, dim):
+        out = ((-self.radius, self.radius),)
+        if dim == 3:
+            out += ((0.0, float(self.periods(3)[1])),)
+        return out
+
+    def inset(self, dim):
+        return (True,) + ((False,) if dim == 3 else ())
+
+    def fit(self, points, radii, dim):
+        """``points`` (n,) in 2D or (n, 2) in 3D moved where a particle of
+        radius ``radii`` may enter the drum from above: |x| at most
+        ``radius - r``, y folded into the period (3D). Returns a new array."""
+        points = np.array(points, dtype=float)
+        columns = points.reshape(points.shape[0], dim - 1)
+        reach = self.radius - np.asarray(radii, dtype=float)
+        columns[:, 0] = np.clip(columns[:, 0], -reach, reach)
+        if dim == 3:
+            columns[:, 1] = fold(columns[:, 1], float(self.periods(3)[1]))
+        return points
+
+    def check_radius(self, rmax, dim=2):
+        if 2.0 * rmax > self.radius:
+            raise ConfigurationError(
+                f"drum radius {self.radius:g} is smaller than the diameter of a particle "
+                f"of radius {rmax:g}")
+        if dim == 3 and self.periods(3)[1] < 8.0 * rmax:
+            raise ConfigurationError(
+                f"drum depth {self.periods(3)[1]:g} must be at least 8 times the largest "
+                f"radius ({8.0 * rmax:g})")
+
+
 #: container classes by their ``kind`` (a new container registers here)
-KINDS = {cls.kind: cls for cls in (OpenFloor, Box, PeriodicBox)}
+KINDS = {cls.kind: cls for cls in (OpenFloor, Box, PeriodicBox, Drum)}
 
 
 def container_from_dict(data):

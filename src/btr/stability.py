@@ -116,7 +116,7 @@ def fixed_contacts(positions, radii, bodies, container, i, j, normal, tol):
             on_floor[bodies[idx]] = True
             continue
         rows.append(bodies[idx])
-        cols.append(np.broadcast_to(boundary.normal(dim), (idx.size, dim)))
+        cols.append(boundary.normal_at(positions[idx]))
     return np.concatenate(cols), np.concatenate(rows), on_floor
 
 

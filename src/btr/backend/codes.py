@@ -11,8 +11,9 @@ WALL_X_LOW = -3
 WALL_X_HIGH = -4
 WALL_Y_LOW = -5  # 3D only
 WALL_Y_HIGH = -6
+DRUM_WALL = -7  # the wall of a drum (a circle in 2D, a cylinder in 3D)
 #: the most negative marker
-LOWEST_MARKER = WALL_Y_HIGH
+LOWEST_MARKER = DRUM_WALL
 
 # the motion the decision of either kernel chooses next
 FALL = 0
