@@ -68,7 +68,8 @@ def test_containers_geometry_round_trip_and_bad_descriptions():
         again = container_from_dict(container.to_dict())
         assert again == container and hash(again) == hash(container)
     assert set(KINDS) == {"open", "box", "periodic", "drum"}
-    for bad, message in (({"kind": "drum"}, "unknown container kind"),
+    for bad, message in (({"kind": "drum"}, "drum radius must be a number"),
+                         ({"kind": "tube"}, "unknown container kind"),
                          ({"kind": ["box"]}, "unknown container kind"),
                          ({}, "unknown container kind"), ([1], "mapping")):
         with pytest.raises(btr.ConfigurationError, match=message):
