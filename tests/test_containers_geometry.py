@@ -84,11 +84,13 @@ def test_containers_geometry_drum_wall():
 
     drum = btr.Drum(10.0)
     wall, = drum.boundaries(2)
+    assert wall.axis == 2 and drum.boundaries(3)[0].axis == 1
     assert not wall.is_floor and wall.marker == codes.DRUM_WALL
     points = np.array([[0.0, 0.5], [3.0, 10.0], [0.0, 10.0]])
     np.testing.assert_allclose(wall.distance(points), [0.5, 7.0, 10.0])
     np.testing.assert_allclose(wall.normal_at(points), [[0, 1], [-1, 0], [0, 1]], atol=0)
     row, = drum.kernel_table(2)
+    assert row[table.AXIS] == 2 and drum.for_dim(3).kernel_table(3)[0, table.AXIS] == 1
     assert row[table.TYPE] == table.CYLINDER and row[table.SIZE] == 10.0
     assert row[table.HEIGHT] == 10.0 and row[table.OFFSET] == 0.0
     deep = drum.for_dim(3)
@@ -99,3 +101,28 @@ def test_containers_geometry_drum_wall():
         drum.check_radius(6.0)
     with pytest.raises(btr.ConfigurationError):
         btr.Drum(-1.0)
+
+
+def test_containers_geometry_drum_contact_in_the_kernels():
+    """The kernels' contact collection sees the drum wall exactly where the
+    centre is ``radius - r`` from the axis, with the normal to the axis, in
+    2D (x, y vertical) and 3D (x, z vertical, any y)."""
+    from btr.backend.contacts import collect_boundaries
+
+    def contacts(dim, x, y, z, radius):
+        table_ = btr.Drum(10.0).for_dim(dim).kernel_table(dim)
+        ids, normals = np.zeros(8, dtype=np.int64), np.zeros((8, 3))
+        status, nc = collect_boundaries(table_, x, y, z, radius, ids, normals, np.zeros(8),
+                                        np.zeros(8, dtype=np.int64), 0)
+        assert status == codes.OK
+        return ids[:nc].tolist(), normals[:nc]
+
+    s = 9.0 / np.sqrt(2.0)  # 45 degrees below the axis, radius 1: on the wall
+    ids, normals = contacts(2, s, 10.0 - s, 0.0, 1.0)
+    assert ids == [codes.DRUM_WALL]
+    np.testing.assert_allclose(normals[0], [-np.sqrt(0.5), np.sqrt(0.5), 0.0], rtol=1e-12)
+    assert contacts(2, s * 0.999, 10.0 - s * 0.999, 0.0, 1.0)[0] == []
+    ids, normals = contacts(3, 0.0, 3.7, 1.0, 1.0)  # the lowest line of the cylinder
+    assert ids == [codes.DRUM_WALL]
+    np.testing.assert_allclose(normals[0], [0.0, 0.0, 1.0], atol=1e-15)
+    assert contacts(3, 0.0, 3.7, 1.5, 1.0)[0] == []

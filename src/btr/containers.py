@@ -124,12 +124,14 @@ class Cylinder:
     """
 
     kind = table.CYLINDER
-    #: the horizontal axis the cylinder runs along in 3D (y)
-    axis = 1
     side = -1.0
     is_floor = False
 
-    def __init__(self, radius, centre_x, centre_height, marker, name):
+    def __init__(self, radius, centre_x, centre_height, marker, name, dim=2):
+        #: the axis the cylinder runs along: y in 3D; in 2D the circle's axis
+        #: is the (absent) third coordinate. The other in-plane coordinate
+        #: is then the vertical: index 3 - axis.
+        self.axis = 1 if dim == 3 else 2
         self.radius = float(radius)
         self.centre_x = float(centre_x)
         self.centre_height = float(centre_height)
@@ -424,13 +426,12 @@ class Drum(Container):
             return Drum(self.radius, 2.0 * self.radius)
         return self
 
-    @property
-    def wall(self):
-        """The drum's wall, a :class:`Cylinder`."""
-        return Cylinder(self.radius, 0.0, self.radius, codes.DRUM_WALL, "drum wall")
+    def wall(self, dim=2):
+        """The drum's wall in ``dim`` dimensions, a :class:`Cylinder`."""
+        return Cylinder(self.radius, 0.0, self.radius, codes.DRUM_WALL, "drum wall", dim)
 
     def boundaries(self, dim):
-        return (self.wall,)
+        return (self.wall(dim),)
 
     def periods(self, dim):
         out = np.zeros(dim - 1)

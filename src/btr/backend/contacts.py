@@ -21,7 +21,7 @@ on every event).
 import math
 
 from . import codes
-from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
+from .table import AXIS, CYLINDER, HEIGHT, MARKER, OFFSET, PLANE, SIDE, SIZE, TYPE
 from .jit import jit_inline
 from .tolerances import MAX_CONTACTS, MAX_STILL_EVENTS, OVERLAP_GUARD, TOL_CONTACT
 
@@ -103,6 +103,29 @@ def collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot, nc):
                     c_n[nc, 1] = 0.0
                     c_n[nc, 2] = 0.0
                     c_n[nc, axis] = side
+                    c_slot[nc] = -1
+                    nc += 1
+        elif int(table[row, TYPE]) == CYLINDER:
+            # the drum wall: the centre is at most SIZE - radius from the
+            # axis, measured in the plane of x and the vertical (2D: y, AXIS
+            # 2; 3D: z, AXIS 1); the normal points from the wall to the axis
+            vertical = z if int(table[row, AXIS]) == 1 else y
+            dx = table[row, OFFSET] - x
+            dv = table[row, HEIGHT] - vertical
+            dist = math.sqrt(dx * dx + dv * dv)
+            if dist >= table[row, SIZE] - radius - tol and dist > 0.0:
+                if nc == MAX_CONTACTS:
+                    status = codes.TOO_MANY_CONTACTS
+                else:
+                    c_ids[nc] = int(table[row, MARKER])
+                    c_s[nc] = 0.0
+                    c_n[nc, 0] = dx / dist
+                    c_n[nc, 1] = 0.0
+                    c_n[nc, 2] = 0.0
+                    if int(table[row, AXIS]) == 1:
+                        c_n[nc, 2] = dv / dist
+                    else:
+                        c_n[nc, 1] = dv / dist
                     c_slot[nc] = -1
                     nc += 1
         row += 1
