@@ -22,13 +22,15 @@ from .engine.operations import Deposit, Operation  # noqa: E402
 from .engine.simulation import Simulation, rerun  # noqa: E402
 from .validation import validate  # noqa: E402
 from . import stability  # noqa: E402
+# the applications register their operations, so that rerun replays them
+from .applications.drum import DrumRotation, RotatingDrum  # noqa: E402
 
 __all__ = [
     "__version__", "Box", "Drum", "OpenFloor", "PeriodicBox", "BTRError", "ConfigurationError",
     "DepositionError", "PackingFileError", "Packing", "load", "Discrete",
     "EqualMassPerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
     "PointSource", "UniformRain", "Simulation", "rerun", "validate", "BodyBatch",
-    "Deposit", "Operation", "stability",
+    "Deposit", "Operation", "stability", "DrumRotation", "RotatingDrum",
 ]
 
 

@@ -269,6 +269,11 @@ class Container:
     def check_radius(self, rmax, dim=2):
         """Raise ConfigurationError if particles of radius ``rmax`` do not fit."""
 
+    def rotation_axis(self):
+        """``(x, height)`` of the horizontal axis the container turns about (a
+        drum), or None for a container that does not turn."""
+        return None
+
     # the kernels' view --------------------------------------------------
     def kernel_table(self, dim):
         """The boundaries as the kernels see them: float64 array (K, ROW_LENGTH)
@@ -425,6 +430,9 @@ class Drum(Container):
         if dim == 3 and self.depth is None:
             return Drum(self.radius, 2.0 * self.radius)
         return self
+
+    def rotation_axis(self):
+        return (0.0, self.radius)
 
     def wall(self, dim=2):
         """The drum's wall in ``dim`` dimensions, a :class:`Cylinder`."""

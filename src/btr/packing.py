@@ -22,6 +22,8 @@ array                      shape / dtype      meaning
 ``initial_surface``,
 ``initial_bodies``,
 ``initial_body_supports``
+``ids`` (optional)         (N,) int64         identity of each particle where an
+                                              operation reorders them (the drum)
 ``meta``                   () str             JSON: format, version, container,
                                               seed, operations
 =========================  =================  ====================================
@@ -159,13 +161,16 @@ class Packing:
         initial: optional Packing, the particles the run started from (in
             the same container), kept so that :func:`btr.rerun` can start
             from them after operations have moved particles.
+        ids: optional ``(N,)`` int64 distinct identities of the particles, for
+            runs that reorder them (the drum stores its particles in the
+            order of their last redeposition); default: the row index.
 
     Raises:
         PackingFileError: the arrays are inconsistent.
     """
 
     def __init__(self, positions, radii, supports, meta, surface=None, bodies=None,
-                 body_supports=None, initial=None):
+                 body_supports=None, initial=None, ids=None):
         self._positions = np.ascontiguousarray(positions, dtype=np.float64)
         self._radii = np.ascontiguousarray(radii, dtype=np.float64)
         self._supports = np.ascontiguousarray(supports, dtype=np.int64)
@@ -199,6 +204,12 @@ class Packing:
                                     or initial.dim != self._positions.shape[1]):
             raise PackingFileError("initial must be a Packing of the same dimension")
         self._initial = initial
+        self._ids = None
+        if ids is not None:
+            self._ids = np.ascontiguousarray(ids, dtype=np.int64)
+            if self._ids.shape != (n,) or np.unique(self._ids).shape[0] != n:
+                raise PackingFileError("ids must be N distinct integers")
+            self._ids.flags.writeable = False
         if surface is None:
             surface = np.zeros(n, dtype=bool)
         self._surface = None
@@ -257,6 +268,20 @@ class Packing:
             else np.zeros(1, dtype=np.int64)
 
     @property
+    def ids(self):
+        """The identity of each particle, ``(N,)`` int64, read-only: stored by
+        runs that reorder the particles (the drum), else the row index."""
+        if self._ids is None:
+            return np.arange(self.n, dtype=np.int64)
+        return self._ids
+
+    @property
+    def stored_ids(self):
+        """The stored identities, or None when the packing has none (the
+        particles are in their original order)."""
+        return self._ids
+
+    @property
     def initial(self):
         """The particles the run started from (a Packing), or None when it
         started from an empty container or the file predates version 2."""
@@ -307,6 +332,8 @@ class Packing:
         arrays = dict(positions=self._positions, radii=self._radii, supports=self._supports,
                       surface=self.surface, bodies=self._bodies,
                       body_supports=self.body_supports)
+        if self._ids is not None:
+            arrays["ids"] = self._ids
         if self._initial is not None and self._initial.n:
             for name in _INITIAL_ARRAYS:
                 arrays[f"initial_{name}"] = getattr(self._initial, name)
@@ -353,7 +380,7 @@ def load(path):
     if missing:
         raise PackingFileError(f"{path}: version {version} file lacks {', '.join(missing)}")
     for key, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu"),
-                       ("bodies", "iu"), ("body_supports", "iu")):
+                       ("bodies", "iu"), ("body_supports", "iu"), ("ids", "iu")):
         if key in arrays and arrays[key].dtype.kind not in kinds:
             raise PackingFileError(f"{path}: array {key} has the wrong type {arrays[key].dtype}")
     if not np.all(np.isfinite(arrays["positions"])) or not np.all(np.isfinite(arrays["radii"])):
@@ -362,7 +389,8 @@ def load(path):
         initial = _initial_from_arrays(arrays, meta) if version >= 2 else None
         return Packing(arrays["positions"], arrays["radii"], arrays["supports"], meta,
                        surface=arrays.get("surface"), bodies=arrays.get("bodies"),
-                       body_supports=arrays.get("body_supports"), initial=initial)
+                       body_supports=arrays.get("body_supports"), initial=initial,
+                       ids=arrays.get("ids"))
     except PackingFileError as error:
         raise PackingFileError(f"{path}: {error}") from None
     except Exception as error:  # a corrupt container description, for instance

@@ -26,6 +26,8 @@ def cmd_paper(args):
         options = {}
         if args.full and name == "fig8":
             options["n"] = 1_000_000
+        if args.full and name == "fig13":
+            options.update(n=1_000_000, revolutions=1)
         if args.full and name == "fig15":
             options.update(max_n=1_000_000, box_n=1_000_000)
         measured = function(target, **options)
@@ -36,10 +38,11 @@ def cmd_paper(args):
 def add_parsers(sub):
     """The ``paper`` command."""
     paper = sub.add_parser("paper", help="regenerate the paper's figures and the validation table")
-    paper.add_argument("figure", choices=("fig1", "fig6", "fig8", "fig15", "table", "all"))
+    paper.add_argument("figure", choices=("fig1", "fig6", "fig8", "fig13", "fig15", "table", "all"))
     paper.add_argument("--outdir", default="paper-figures", help="where to write (default "
                                                                   "paper-figures/)")
     paper.add_argument("--full", action="store_true",
-                       help="paper sizes: Fig. 8 with 10^6 particles, Fig. 15 up to 10^6 "
-                            "(minutes instead of seconds)")
+                       help="paper sizes: Fig. 8 with 10^6 particles, Fig. 13 with 10^6 "
+                            "disks (one revolution), Fig. 15 up to 10^6 (minutes instead of "
+                            "seconds)")
     paper.set_defaults(func=cmd_paper)

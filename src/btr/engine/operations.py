@@ -76,10 +76,12 @@ class ParticleState:
         surface: ``(N,)`` bool, or None where it is computed on demand (3D).
         probe: the smallest radius of the last 3D deposit (the probe of the
             3D surface flags), or None.
+        ids: ``(N,)`` int64 identity of each particle, kept by operations
+            that reorder the particles (the drum), or None: the row index.
     """
 
     def __init__(self, positions, radii, supports, bodies, body_supports, surface=None,
-                 probe=None):
+                 probe=None, ids=None):
         self.positions = positions
         self.radii = radii
         self.supports = supports
@@ -87,6 +89,7 @@ class ParticleState:
         self.body_supports = body_supports
         self.surface = surface
         self.probe = probe
+        self.ids = ids
 
     @classmethod
     def empty(cls, dim):
@@ -174,6 +177,13 @@ class Operation(abc.ABC):
             metadata records and a rerun replays. On error the simulation is
             left as it was.
         """
+
+    def merge(self, later):
+        """One operation equivalent to this one followed by ``later`` (both
+        as carried out), or None if they do not merge (the default). A
+        simulation records the merged operation instead of both: many
+        steps of a drum make one record."""
+        return None
 
     def __repr__(self):
         args = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items() if k != "name")

@@ -68,7 +68,8 @@ class Simulation:
                 np.array(packing.positions), np.array(packing.radii),
                 np.array(packing.supports), bodies, body_supports,
                 # 3D flags are computed on demand: not for a packing only continued
-                np.array(packing.surface) if dim == 2 else None)
+                np.array(packing.surface) if dim == 2 else None,
+                ids=None if packing.stored_ids is None else np.array(packing.stored_ids))
         else:
             self._state = ParticleState.empty(dim)
         self._initial = packing if packing is not None and packing.n else None
@@ -135,7 +136,7 @@ class Simulation:
                 return self._surface3d(state)
         return Packing(state.positions, state.radii, state.supports, meta, surface,
                        bodies=state.bodies, body_supports=state.body_supports,
-                       initial=self._initial)
+                       initial=self._initial, ids=state.ids)
 
     def _surface3d(self, state):
         """The surface flags of a 3D state, computed once: the spheres a
@@ -181,7 +182,11 @@ class Simulation:
         if not isinstance(operation, Operation):
             raise ConfigurationError(f"not an operation: {operation!r}")
         done = operation.apply(self)
-        self._operations.append(done)
+        merged = self._operations[-1].merge(done) if self._operations else None
+        if merged is None:
+            self._operations.append(done)
+        else:
+            self._operations[-1] = merged
         return self
 
     def deposit(self, n, sizes=None, source=None, progress=False,

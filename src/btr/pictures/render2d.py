@@ -19,10 +19,11 @@ from matplotlib.colors import Normalize, to_rgba, to_rgba_array
 from matplotlib.cm import ScalarMappable
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch, Rectangle
+from matplotlib.patches import Circle, Patch, Rectangle
 import matplotlib
 
 from .._checks import count, finite, positive_finite
+from ..backend.table import CYLINDER
 from ..errors import ConfigurationError
 from .files import save_figure
 
@@ -382,11 +383,16 @@ def _draw_panel(ax, disks, style, window, packing):
                    edgecolors=EDGE_COLOR, linewidth_pt=outline_px * points_per_px, label="disks")
 
     line_width = 1.0
-    ax.axhline(0.0, color=LINE_COLOR, linewidth=line_width, zorder=3, label="floor")
     container = packing.container.for_dim(2)
     top = max(y1, 0.0)
-    for wall in container.walls(2):
-        if wall.axis == 0:   # a side wall, from the floor up
+    for wall in container.boundaries(2):
+        if wall.kind == CYLINDER:   # a drum's wall
+            ax.add_patch(Circle((wall.centre_x, wall.centre_height), wall.radius, fill=False,
+                                color=LINE_COLOR, linewidth=line_width, zorder=3,
+                                label="drum wall"))
+        elif wall.is_floor:
+            ax.axhline(0.0, color=LINE_COLOR, linewidth=line_width, zorder=3, label="floor")
+        elif wall.axis == 0:   # a side wall, from the floor up
             ax.add_line(Line2D([wall.offset, wall.offset], [0.0, top], color=LINE_COLOR,
                                linewidth=line_width, zorder=3, label="wall"))
         else:                # a horizontal one, across the panel
@@ -443,6 +449,9 @@ def _overview_window(packing):
         left, right = (float(bound) for bound in extent[0])
         if not packing.n:
             top = 0.25 * (right - left)
+    for wall in container.boundaries(2):
+        if wall.kind == CYLINDER:   # the whole drum
+            top = max(top, wall.centre_height + wall.radius)
     top = max(top, 0.0)
     x_span = right - left
     y_span = max(top, rmax, 1e-12 * x_span)

@@ -1,0 +1,213 @@
+"""Kernels of the dynamic BTR drum (:mod:`btr.applications.drum`): the order
+in which a step redeposits the particles, and the check that the lift put
+every particle above those redeposited before it on its vertical.
+
+Plain functions over arrays; the deposition itself is the ordinary kernel.
+"""
+import numpy as np
+
+from .jit import jit
+
+
+@jit
+def _before(heights, a, b):
+    """True if particle ``a`` comes before ``b``: lower, ties by index."""
+    return heights[a] < heights[b] or (heights[a] == heights[b] and a < b)
+
+
+@jit
+def _push(heap, size, item, heights):
+    heap[size] = item
+    child = size
+    while child > 0:
+        parent = (child - 1) // 2
+        if _before(heights, heap[child], heap[parent]):
+            heap[child], heap[parent] = heap[parent], heap[child]
+            child = parent
+        else:
+            child = 0
+    return size + 1
+
+
+@jit
+def _pop(heap, size, heights):
+    top = heap[0]
+    size -= 1
+    heap[0] = heap[size]
+    parent = 0
+    while True:
+        left = 2 * parent + 1
+        if left >= size:
+            break
+        child = left
+        if left + 1 < size and _before(heights, heap[left + 1], heap[left]):
+            child = left + 1
+        if _before(heights, heap[child], heap[parent]):
+            heap[child], heap[parent] = heap[parent], heap[child]
+            parent = child
+        else:
+            break
+    return top, size
+
+
+@jit
+def support_order(heights, supports):
+    """The order of a redeposition that never places a particle before the
+    particles that supported it: a topological order of the support graph,
+    the lowest free particle first (ties by index).
+
+    Args:
+        heights: ``(N,)`` float64, the height of each particle where the step
+            starts it.
+        supports: ``(N, d)`` int64, each particle's supports from the previous
+            step (indices ``>= 0`` into the same arrays; negative entries are
+            boundary markers and impose nothing).
+
+    Returns:
+        ``(N,)`` int64, the particles in redeposition order. A support cycle
+        (impossible for a packing built by BTR, where supports come first)
+        is broken by height order, so every particle appears once.
+    """
+    n, width = supports.shape
+    waiting = np.zeros(n, dtype=np.int64)
+    carried_count = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        for k in range(width):
+            s = supports[i, k]
+            if s >= 0:
+                waiting[i] += 1
+                carried_count[s + 1] += 1
+    # the particles each one carries, as compressed rows
+    start = np.cumsum(carried_count)
+    fill = start[:-1].copy()
+    carried = np.empty(start[n], dtype=np.int64)
+    for i in range(n):
+        for k in range(width):
+            s = supports[i, k]
+            if s >= 0:
+                carried[fill[s]] = i
+                fill[s] += 1
+    heap = np.empty(n, dtype=np.int64)
+    size = 0
+    for i in range(n):
+        if waiting[i] == 0:
+            size = _push(heap, size, i, heights)
+    order = np.empty(n, dtype=np.int64)
+    placed = np.zeros(n, dtype=np.bool_)
+    count = 0
+    while count < n:
+        if size == 0:
+            # a cycle: release the lowest particle not yet placed
+            lowest = -1
+            for i in range(n):
+                if not placed[i] and (lowest < 0 or _before(heights, i, lowest)):
+                    lowest = i
+            waiting[lowest] = 0
+            size = _push(heap, size, lowest, heights)
+        item, size = _pop(heap, size, heights)
+        if placed[item]:
+            continue
+        placed[item] = True
+        order[count] = item
+        count += 1
+        for k in range(start[item], start[item + 1]):
+            child = carried[k]
+            waiting[child] -= 1
+            if waiting[child] == 0 and not placed[child]:
+                size = _push(heap, size, child, heights)
+    return order
+
+
+@jit
+def lift_shortfall(start, positions, radii, vertical, cell, period):
+    """The particles whose start lay below a particle redeposited before them
+    on their vertical: for those the paper's fall from the lifted start and
+    btr's fall from above the drum differ.
+
+    Particle ``k`` (in redeposition order) starts at ``start[k]`` and falls
+    straight down; it would pass through particle ``j < k`` (at its final
+    place) if their horizontal distance is below ``r_j + r_k`` and the
+    height where they would touch, ``z_j + sqrt((r_j + r_k)^2 - dx^2)``, is
+    above the start.
+
+    Args:
+        start: ``(N, d)`` float64, where each particle starts, in
+            redeposition order.
+        positions: ``(N, d)`` float64, where each came to rest, same order.
+        radii: ``(N,)`` float64, same order.
+        vertical: index of the vertical coordinate (``d - 1``).
+        cell: edge of the cubic cells (>= the largest diameter).
+        period: the period of y in 3D (0: not periodic); with a period the
+            cells along y wrap and distances take the minimum image.
+
+    Returns:
+        ``(N,)`` bool, True for the particles whose lift was too small.
+    """
+    n, dim = positions.shape
+    out = np.zeros(n, dtype=np.bool_)
+    if n == 0:
+        return out
+    lo = np.empty(dim)
+    hi = np.empty(dim)
+    for a in range(dim):
+        lo[a] = min(positions[:, a].min(), start[:, a].min())
+        hi[a] = max(positions[:, a].max(), start[:, a].max())
+    ncx = int((hi[0] - lo[0]) / cell) + 1
+    ncz = int((hi[vertical] - lo[vertical]) / cell) + 1
+    ncy = 1
+    ycell = cell
+    if dim == 3:
+        if period > 0.0:
+            lo[1] = 0.0
+            ncy = max(int(period / cell), 1)
+            ycell = period / ncy
+        else:
+            ncy = int((hi[1] - lo[1]) / cell) + 1
+    # per column: the tallest top of the particles placed so far (a bound
+    # that clears almost every particle at once) and its highest cell
+    tallest = np.full(ncx * ncy, -np.inf)
+    top_cell = np.full(ncx * ncy, -1, dtype=np.int64)
+    head = np.full(ncx * ncy * ncz, -1, dtype=np.int64)
+    members = np.full(n, -1, dtype=np.int64)
+    rmax = radii.max()
+    for k in range(n):
+        cx = int((start[k, 0] - lo[0]) / cell)
+        cy = min(int((start[k, 1] - lo[1]) / ycell), ncy - 1) if dim == 3 else 0
+        reach = int((radii[k] + rmax) / cell) + 1
+        reach_y = min(int((radii[k] + rmax) / ycell) + 1, ncy // 2) if dim == 3 else 0
+        # a particle j that the fall meets has z_j > start - r_j - r_k
+        lowest = max(int((start[k, vertical] - radii[k] - rmax - lo[vertical]) / cell), 0)
+        for ix in range(max(cx - reach, 0), min(cx + reach, ncx - 1) + 1):
+            for jy in range(cy - reach_y, cy + reach_y + 1):
+                iy = jy
+                if period > 0.0:
+                    iy = jy % ncy
+                elif jy < 0 or jy >= ncy:
+                    continue
+                column = ix * ncy + iy
+                if tallest[column] + radii[k] <= start[k, vertical] or out[k]:
+                    continue
+                for iz in range(lowest, top_cell[column] + 1):
+                    j = head[column * ncz + iz]
+                    while j >= 0 and not out[k]:
+                        s = radii[j] + radii[k]
+                        d2 = (positions[j, 0] - start[k, 0]) ** 2
+                        if dim == 3:
+                            dy = positions[j, 1] - start[k, 1]
+                            if period > 0.0:
+                                dy -= period * np.round(dy / period)
+                            d2 += dy * dy
+                        if d2 < s * s and \
+                                positions[j, vertical] + np.sqrt(s * s - d2) > start[k, vertical]:
+                            out[k] = True
+                        j = members[j]
+        px = int((positions[k, 0] - lo[0]) / cell)
+        py = min(int((positions[k, 1] - lo[1]) / ycell), ncy - 1) if dim == 3 else 0
+        pz = int((positions[k, vertical] - lo[vertical]) / cell)
+        column = px * ncy + py
+        key = column * ncz + pz
+        members[k] = head[key]
+        head[key] = k
+        tallest[column] = max(tallest[column], positions[k, vertical] + radii[k])
+        top_cell[column] = max(top_cell[column], pz)
+    return out
