@@ -15,8 +15,8 @@ from .containers import Box, Drum, OpenFloor, PeriodicBox  # noqa: E402
 from .errors import (BTRError, ConfigurationError, DepositionError,  # noqa: E402
                      PackingFileError)
 from .packing import Packing, load  # noqa: E402
-from .sizes import (BodyBatch, Discrete, EqualMassPerRadius, Explicit,  # noqa: E402
-                    Monodisperse, Uniform)
+from .sizes import (BodyBatch, Discrete, EqualMassPerRadius, EqualVolumePerRadius,  # noqa: E402
+                    Explicit, Monodisperse, Uniform)
 from .sources import InsertionPoints, PointSource, UniformRain  # noqa: E402
 from .engine.operations import Deposit, Operation  # noqa: E402
 from .engine.simulation import Simulation, rerun  # noqa: E402
@@ -28,7 +28,7 @@ from .applications.drum import DrumRotation, RotatingDrum  # noqa: E402
 __all__ = [
     "__version__", "Box", "Drum", "OpenFloor", "PeriodicBox", "BTRError", "ConfigurationError",
     "DepositionError", "PackingFileError", "Packing", "load", "Discrete",
-    "EqualMassPerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
+    "EqualMassPerRadius", "EqualVolumePerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
     "PointSource", "UniformRain", "Simulation", "rerun", "validate", "BodyBatch",
     "Deposit", "Operation", "stability", "DrumRotation", "RotatingDrum",
 ]

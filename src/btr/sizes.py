@@ -209,6 +209,24 @@ class EqualMassPerRadius(_Interval):
         return np.clip(radii, self.rmin, self.rmax)
 
 
+class EqualVolumePerRadius(_Interval):
+    """Equal volume (3D mass) per radius interval: the number density is
+    proportional to ``R**-3`` on [Rmin, Rmax], ``R = (Rmin**-2 - z (Rmin**-2 -
+    Rmax**-2))**-0.5`` with z uniform in [0, 1).
+
+    This is what "equal mass per radius interval" means for spheres; the
+    paper's eq. (1) (:class:`EqualMassPerRadius`, density ``R**-2``) is equal
+    mass only for disks.
+    """
+
+    kind = "equal_volume"
+
+    def sample(self, n, rng):
+        z = rng.random(n)
+        low, high = self.rmin ** -2, self.rmax ** -2
+        return np.clip((low - z * (low - high)) ** -0.5, self.rmin, self.rmax)
+
+
 class Uniform(_Interval):
     """Radii uniform in [rmin, rmax]."""
 
@@ -257,6 +275,8 @@ def sizes_from_dict(data):
             return EqualMassPerRadius(data["rmin"], data["rmax"])
         if kind == "uniform":
             return Uniform(data["rmin"], data["rmax"])
+        if kind == "equal_volume":
+            return EqualVolumePerRadius(data["rmin"], data["rmax"])
         if kind == "explicit":
             return Explicit(data["radii"])
     except KeyError as missing:

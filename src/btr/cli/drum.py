@@ -19,7 +19,7 @@ def cmd_drum(args):
     from ..analysis.drum import DrumSurface, RadialSegregation
     from ..containers import Drum
     from ..packing import load
-    from ..sizes import EqualMassPerRadius
+    from ..sizes import EqualMassPerRadius, EqualVolumePerRadius
 
     check_writable(args.output, avoid=(args.onto,))
     png = None if args.no_png else (args.png or os.path.splitext(args.output)[0] + ".png")
@@ -69,6 +69,11 @@ def cmd_drum(args):
             raise ConfigurationError("--depth is for 3D drums (--dim 3)")
         default = EqualMassPerRadius(0.1, 1.0) if dim == 2 else EqualMassPerRadius(0.5, 1.0)
         sizes = _sizes(args, default)
+        if args.equal_volume:
+            if not isinstance(sizes, EqualMassPerRadius):
+                raise ConfigurationError("--equal-volume needs --rmin and --rmax (or the "
+                                         "default radii)")
+            sizes = EqualVolumePerRadius(sizes.rmin, sizes.rmax)
         container = None
         if args.drum_radius is not None:
             container = Drum(args.drum_radius, args.depth)
@@ -104,6 +109,7 @@ def cmd_drum(args):
             os.unlink(args.output)  # all or nothing
             raise
     summary = {"n": packing.n, "dim": packing.dim, "drum": packing.container.to_dict(),
+               "sizes": packing.meta["operations"][0]["sizes"] if not args.onto else None,
                "steps": drum.step, "angle_deg": drum.angle, "step_angle_deg": step_angle,
                "order": args.order, "output": args.output}
     try:
@@ -173,4 +179,8 @@ def add_parsers(sub):
                       help="print a JSON summary with one record per step")
     drum.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     _add_size_options(drum, "default: eq. (1) in [0.1, 1] (2D), [0.5, 1] (3D)")
+    drum.add_argument("--equal-volume", action="store_true",
+                      help="with --rmin/--rmax: number density proportional to R^-3 (equal "
+                           "volume per radius interval, the 3D meaning of equal mass) instead "
+                           "of eq. (1)")
     drum.set_defaults(func=cmd_drum)

@@ -1,0 +1,121 @@
+"""The rotating drum: fill, steps, orders, lift, continuation, replay."""
+import math
+
+import numpy as np
+import pytest
+
+import btr
+from btr.applications.drum import (DrumRotation, RotatingDrum, drum_for_fill, filled_fraction,
+                                   rotate)
+
+EQ1 = btr.EqualMassPerRadius(0.3, 1.0)
+
+
+def _by_id(packing):
+    where = np.argsort(packing.ids)
+    return packing.positions[where], packing.radii[where]
+
+
+def test_applications_drum_sizing_from_the_fill_fraction():
+    radii = np.random.default_rng(1).uniform(0.5, 1.0, 1000)
+    for dim, depth in ((2, None), (3, None), (3, 30.0)):
+        drum = drum_for_fill(radii, 0.4, dim, depth)
+        assert math.isclose(filled_fraction(radii, drum, dim), 0.4, rel_tol=1e-12)
+    with pytest.raises(btr.ConfigurationError, match="fill fraction"):
+        drum_for_fill(radii, 1.5)
+    with pytest.raises(btr.ConfigurationError, match="fill fraction"):
+        drum_for_fill(radii, 0.0)
+
+
+def test_applications_drum_rotate_is_a_rotation_about_the_axis():
+    points = np.array([[3.0, 10.0], [0.0, 0.0]])
+    turned = rotate(points, (0.0, 10.0), math.pi / 2)
+    np.testing.assert_allclose(turned, [[0.0, 13.0], [10.0, 10.0]], atol=1e-12)
+
+
+@pytest.mark.parametrize("sizes", [btr.Monodisperse(0.5), EQ1],
+                         ids=["equal", "eq1"])
+def test_applications_drum_steps_validate(sizes):
+    drum = RotatingDrum(600, sizes, fill=0.5, seed=3)
+    assert btr.validate(drum.packing).ok
+    drum.run(4)
+    packing = drum.packing
+    assert drum.step == 4 and math.isclose(drum.angle, 4 * 3.6)
+    assert btr.validate(packing).ok
+    assert sorted(packing.ids.tolist()) == list(range(600))
+    # stored in the order of the last redeposition: supports come first
+    rows = np.arange(packing.n)[:, None]
+    assert np.all((packing.supports < 0) | (packing.supports < rows))
+    assert [record["step"] for record in drum.records] == [1, 2, 3, 4]
+    assert all(record["lift_short"] == 0 for record in drum.records)
+
+
+@pytest.mark.parametrize("sizes", [btr.Monodisperse(0.5), EQ1], ids=["equal", "eq1"])
+def test_applications_drum_support_order_keeps_a_still_drum_still(sizes):
+    drum = RotatingDrum(800, sizes, fill=0.5, seed=5, step_angle=0.0, order="supports")
+    before, radii = _by_id(drum.packing)
+    drum.run(2)
+    after, _ = _by_id(drum.packing)
+    shift = np.linalg.norm(after - before, axis=1) / radii
+    assert shift.max() < 1e-9
+    assert all(record["flowing"] == 0 for record in drum.records)
+
+
+def test_applications_drum_height_order_creeps_at_rest():
+    # the paper's order moves particles even when the drum does not turn
+    # (side contacts above a particle's centre): measured, not forbidden
+    drum = RotatingDrum(800, EQ1, fill=0.5, seed=5, step_angle=0.0, order="height")
+    drum.run(1)
+    assert drum.records[0]["flowing"] > 0
+
+
+def test_applications_drum_a_larger_lift_gives_the_same_packing():
+    runs = []
+    for lift in (None, 25.0):
+        drum = RotatingDrum(500, EQ1, fill=0.5, seed=7, lift=lift, order="height")
+        runs.append(drum.run(3).packing)
+    np.testing.assert_array_equal(runs[0].positions, runs[1].positions)
+    np.testing.assert_array_equal(runs[0].ids, runs[1].ids)
+
+
+def test_applications_drum_too_small_a_lift_is_reported():
+    drum = RotatingDrum(500, EQ1, fill=0.5, seed=7, lift=0.0, order="height")
+    drum.run(2)
+    assert sum(record["lift_short"] for record in drum.records) > 0
+
+
+def test_applications_drum_rerun_and_continuation_are_bitwise():
+    whole = RotatingDrum(400, EQ1, fill=0.5, seed=11).run(5).packing
+    assert len(whole.meta["operations"]) == 2   # the fill and one record of 5 steps
+    again = btr.rerun(whole)
+    np.testing.assert_array_equal(again.positions, whole.positions)
+    np.testing.assert_array_equal(again.ids, whole.ids)
+    first = RotatingDrum(400, EQ1, fill=0.5, seed=11).run(2).packing
+    rest = RotatingDrum(packing=first).run(3).packing
+    np.testing.assert_array_equal(rest.positions, whole.positions)
+    np.testing.assert_array_equal(rest.ids, whole.ids)
+    assert rest.meta["drum"]["steps"] == 5
+    replayed = btr.rerun(rest)
+    np.testing.assert_array_equal(replayed.positions, whole.positions)
+
+
+def test_applications_drum_file_round_trip(tmp_path):
+    packing = RotatingDrum(300, EQ1, fill=0.5, seed=2).run(2).packing
+    packing.save(tmp_path / "drum.npz")
+    loaded = btr.load(tmp_path / "drum.npz")
+    assert loaded.container == packing.container
+    np.testing.assert_array_equal(loaded.ids, packing.ids)
+    assert btr.validate(loaded).ok
+
+
+def test_applications_drum_bad_input():
+    with pytest.raises(btr.ConfigurationError, match="order"):
+        RotatingDrum(10, EQ1, order="random")
+    with pytest.raises(btr.ConfigurationError, match="do not fit"):
+        RotatingDrum(5000, EQ1, drum=btr.Drum(10.0))
+    with pytest.raises(btr.ConfigurationError, match="smaller than the diameter"):
+        RotatingDrum(3, btr.Monodisperse(4.0), drum=btr.Drum(6.0))
+    with pytest.raises(btr.ConfigurationError, match="step angle"):
+        RotatingDrum(10, EQ1, step_angle=float("nan"))
+    with pytest.raises(btr.ConfigurationError, match="needs a drum"):
+        btr.Simulation(btr.Box(10.0)).apply(DrumRotation(1))
