@@ -10,6 +10,10 @@ def cmd_render(args):
     from ..packing import load
     from ..pictures import render
 
+    if os.path.isdir(args.file):
+        return _drum_movie(args)
+    if args.tracers:
+        raise ConfigurationError("--tracers is for drum movies (a snapshot folder)")
     packing = load(args.file)
     if args.output is None and not args.movie:
         raise ConfigurationError("give -o OUT (a picture) and/or --movie OUT.gif")
@@ -59,10 +63,25 @@ def cmd_render(args):
     return 0
 
 
+def _drum_movie(args):
+    """``btr render FOLDER --movie OUT``: the movie of a drum run's snapshots."""
+    from ..pictures.drum_movie import drum_movie
+
+    if not args.movie or args.output is not None:
+        raise ConfigurationError("a snapshot folder makes a movie: give --movie OUT.gif "
+                                 "(and no -o)")
+    check_writable(args.movie)
+    frames = drum_movie(args.file, args.movie, fps=args.fps, tracers=args.tracers)
+    if not args.quiet:
+        print(f"wrote {args.movie} ({frames} frames)")
+    return 0
+
+
 def add_parsers(sub):
     """The ``render`` command."""
     render = sub.add_parser("render", help="draw a packing to a picture")
-    render.add_argument("file")
+    render.add_argument("file", help="a packing file, or the snapshot folder of a drum run "
+                                     "(btr drum --every M) for its movie")
     render.add_argument("-o", "--output", help="picture file (.png, .pdf, .svg)")
     render.add_argument("--movie", help="growth movie in deposition order (.gif, or .mp4 "
                                         "with ffmpeg); 3D: through the camera of the "
@@ -88,5 +107,7 @@ def add_parsers(sub):
                         help="3D: camera elevation above the horizontal, 0 to 90 (default 25)")
     render.add_argument("--azimuth", type=real_arg, default=None, metavar="DEG",
                         help="3D: camera azimuth from +x towards +y (default -60)")
+    render.add_argument("--tracers", type=count_arg, default=0,
+                        help="drum movies: follow this many particles, drawn in red")
     render.add_argument("-q", "--quiet", action="store_true")
     render.set_defaults(func=cmd_render)
