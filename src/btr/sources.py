@@ -156,6 +156,37 @@ class UniformRain(Source):
         return out
 
 
+class CrossSectionRain(Source):
+    """Insertion points of a drum: the abscissae of points uniform over the
+    drum's cross-section (the paper's initialisation, "place the particles
+    at random inside of the container"): a particle of radius ``R`` enters
+    at the x of a uniform point of the disk of radius ``Rdrum - R`` about the
+    axis, so the density of x is proportional to the chord there. In 3D, y
+    is uniform over the period.
+
+    Uniform x would give each column the same amount of material, and the
+    bed's surface would follow the wall (a U): the columns at the sides
+    would fill to the top of the drum long before the middle.
+    """
+
+    kind = "cross_section"
+
+    def sample(self, radii, container, rng, dim=2):
+        axis = container.rotation_axis()
+        if axis is None:
+            raise ConfigurationError("cross-section rain is for drums")
+        u = rng.random((radii.shape[0], 2 if dim == 2 else 3))
+        reach = container.radius - radii
+        x = axis[0] + reach * np.sqrt(u[:, 0]) * np.cos(2.0 * np.pi * u[:, 1])
+        if dim == 2:
+            return x
+        depth = float(container.periods(3)[1])
+        return np.column_stack([x, fold(u[:, 2] * depth, depth)])
+
+    def to_dict(self):
+        return {"kind": self.kind}
+
+
 class InsertionPoints(Source):
     """Explicit insertion points, one per particle, in deposition order:
     abscissae ``(n,)`` in 2D, ``(n, 2)`` horizontal positions in 3D."""
@@ -220,6 +251,8 @@ def source_from_dict(data):
             return UniformRain(data.get("span"), data.get("span_y"))
         if kind == "points":
             return InsertionPoints(data["x"])
+        if kind == "cross_section":
+            return CrossSectionRain()
     except KeyError as missing:
         raise ConfigurationError(f"source {kind!r} lacks {missing}") from None
     raise ConfigurationError(f"unknown source {kind!r}")

@@ -53,7 +53,7 @@ from ..engine.redeposit import redeposit
 from ..engine.simulation import Simulation
 from ..errors import ConfigurationError
 from ..sizes import SizeDistribution
-from ..sources import UniformRain
+from ..sources import CrossSectionRain
 
 #: the paper's step: 100 steps per revolution
 DEFAULT_STEP_ANGLE_DEG = 3.6
@@ -275,6 +275,9 @@ class RotatingDrum:
     """A partially filled drum turning slowly: the initial fill, then steps
     of dynamic BTR (:class:`DrumRotation`), with observers.
 
+    The fill rains the particles in at the abscissae of points uniform over
+    the drum's cross-section (:class:`~btr.sources.CrossSectionRain`).
+
     Args:
         n: number of particles (ignored when continuing ``packing``).
         sizes: a :class:`~btr.sizes.SizeDistribution`.
@@ -338,7 +341,7 @@ class RotatingDrum:
                     f"{BULK_FRACTION[dim]})")
         self.simulation = Simulation(drum, seed=seed, dim=dim)
         self.simulation.container.check_radius(float(radii.max()) if n else 0.0, dim)
-        self.simulation.apply(Deposit(n, sizes, UniformRain(), max_events=max_events,
+        self.simulation.apply(Deposit(n, sizes, CrossSectionRain(), max_events=max_events,
                                       progress=progress))
         self._first_step = 0
         self._angle_before = 0.0
