@@ -23,6 +23,7 @@ from collections import namedtuple
 import numpy as np
 
 from .boundaries import PLANE, TYPE, plane_of
+from .table import CYLINDER, HEIGHT, OFFSET, SIZE
 from .jit import jit
 
 Coverage = namedtuple("Coverage", "masks in_surface probe")
@@ -165,13 +166,53 @@ def half_plane_mask(direction, distance, rho):
 
 
 @jit
+def outside_circle_mask(dx, dy, rho, reach):
+    """Bins of the circle of radius ``rho`` around the origin lying entirely
+    outside the disk of radius ``reach`` around (dx, dy) (the part of a
+    probe circle beyond a drum wall, whose axis is at (dx, dy)).
+
+    The arc outside runs counter-clockwise from the second intersection
+    point to the first of :func:`pair_masks`' construction (the arc away
+    from the disk's centre)."""
+    d2 = dx * dx + dy * dy
+    if d2 <= 0.0:
+        return FULL if rho > reach else np.uint64(0)
+    d = math.sqrt(d2)
+    if d + rho <= reach:
+        return np.uint64(0)  # the whole circle inside
+    if d >= rho + reach or rho >= d + reach:
+        return FULL  # the whole circle outside (or around the disk)
+    ux = dx / d
+    uy = dy / d
+    # factored: the drum's radius is large, the gap d - reach small
+    along = ((d - reach) * (d + reach) + rho * rho) / (2.0 * d)
+    h2 = rho * rho - along * along
+    if h2 <= 0.0:
+        return np.uint64(0)
+    # an arc narrower than one bin covers no bin (its shrunk ends would cross)
+    if -along >= _COS_BIN * rho:
+        return np.uint64(0)
+    h = math.sqrt(h2)
+    p1x = along * ux + h * uy
+    p1y = along * uy - h * ux
+    p2x = along * ux - h * uy
+    p2y = along * uy + h * ux
+    return _bins_between(p2x, p2y, p1x, p1y)
+
+
+@jit
 def boundary_mask(table, x, y, radius, probe):
     """Bins of ``C_j`` (disk ``j`` of ``radius`` at (x, y)) made unusable by
     the boundaries of ``table`` (rows of :mod:`btr.backend.boundaries`):
-    the probe's centre must stay ``probe`` inside every plane."""
+    the probe's centre must stay ``probe`` inside every plane, and within
+    ``SIZE - probe`` of a drum's axis."""
     rho = radius + probe
     mask = np.uint64(0)
     for row in range(table.shape[0]):
+        if int(table[row, TYPE]) == CYLINDER:
+            mask |= outside_circle_mask(table[row, OFFSET] - x, table[row, HEIGHT] - y, rho,
+                                        table[row, SIZE] - probe)
+            continue
         if int(table[row, TYPE]) != PLANE:
             continue
         axis, coordinate, side = plane_of(table, row, probe)

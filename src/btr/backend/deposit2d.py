@@ -48,6 +48,7 @@ import numpy as np
 
 from . import codes
 from .boundaries import PLANE, TYPE, plane_of
+from .table import CYLINDER, HEIGHT, MARKER, OFFSET, SIZE
 from .circles import circle_intersections
 from .codes import FALL, ROLL, STABLE
 from .contacts import collect_boundaries, count_still, in_contact_set
@@ -94,10 +95,12 @@ arrays allocated in the kernel would be reference-counted on every event."""
 
 
 
-def make_scratch(capacity):
+def make_scratch(capacity, columns=8):
     """The :data:`Scratch` of :func:`deposit` for surface columns of
-    ``capacity`` slots (a search spans at most 8 columns)."""
-    size = 8 * capacity + 8
+    ``capacity`` slots: a fall or a roll on a disk spans at most 8 columns;
+    a roll along a drum wall may span more, and asks for a larger buffer
+    (:data:`codes.BUFFER_FULL`) when the candidates near the wall fill it."""
+    size = columns * capacity + 8
     return Scratch(np.zeros((size, 4)), np.empty(size, dtype=np.int64),
                    np.empty(MAX_CONTACTS, dtype=np.int64), np.zeros((MAX_CONTACTS, 3)),
                    np.zeros(MAX_CONTACTS), np.empty(MAX_CONTACTS, dtype=np.int64))
@@ -118,6 +121,27 @@ def _roll_is_feasible(k, dirx, c_n, nc):
 
 
 @jit_inline
+def _pushes_back(cid, ny):
+    """Whether a contact (id ``cid``, normal y ``ny``) stops a vertical fall.
+    The drum wall does so up to its equator too: there a fall is tangent to
+    the wall, which curves inwards, so the disk slides along the wall."""
+    return ny > TOL_DIRECTION or (cid == codes.DRUM_WALL and ny > -TOL_DIRECTION)
+
+
+@jit_inline
+def _can_roll_on(cid, nx, ny, dirx):
+    """Whether a disk can roll on the contact (id ``cid``, normal (nx, ny))
+    in direction ``dirx``: downhill on a fixed disk's upper half (either way
+    on its very top), or downhill along the drum wall's lower half (never at
+    its lowest point, where the disk is stable). Planes are not rolled on."""
+    downhill = (nx > 0.0) == (dirx > 0)
+    if cid >= 0:
+        return ny > TOL_DIRECTION and (math.fabs(nx) <= TOL_LEVEL or downhill)
+    return cid == codes.DRUM_WALL and ny > -TOL_DIRECTION and math.fabs(nx) > TOL_LEVEL \
+        and downhill
+
+
+@jit_inline
 def _decide(c_ids, c_n, nc, seed, particle, draw):
     """Next motion from the contact set: (mode, contact slot, direction, draws used).
 
@@ -135,7 +159,7 @@ def _decide(c_ids, c_n, nc, seed, particle, draw):
     pick_dir = 0
     used = 0
     for k in range(nc):
-        if c_n[k, 1] > TOL_DIRECTION:
+        if _pushes_back(c_ids[k], c_n[k, 1]):
             mode = STABLE  # a contact pushes back: roll, or stable if no roll is possible
             break
     best = -1.0
@@ -145,10 +169,9 @@ def _decide(c_ids, c_n, nc, seed, particle, draw):
         # (two passes: the count must not depend on the order of the contacts)
         for count_pass in (False, True):
             for k in range(nc):
-                if c_ids[k] < 0 or c_n[k, 1] <= TOL_DIRECTION:
-                    continue  # floor and walls are not rolled on; nor are side contacts
                 for dirx in (-1, 1):
-                    if math.fabs(c_n[k, 0]) > TOL_LEVEL and (c_n[k, 0] > 0.0) != (dirx > 0):
+                    # planes are not rolled on, nor are side contacts
+                    if not _can_roll_on(c_ids[k], c_n[k, 0], c_n[k, 1], dirx):
                         continue
                     if not _roll_is_feasible(k, dirx, c_n, nc):
                         continue
@@ -169,12 +192,10 @@ def _decide(c_ids, c_n, nc, seed, particle, draw):
         for _ in range(rank + 1):
             pick_k = -1
             for k in range(nc):
-                if c_ids[k] < 0 or c_n[k, 1] <= TOL_DIRECTION:
-                    continue
                 if math.fabs(c_n[k, 0]) < best - TOL_DIRECTION:
                     continue
                 for dirx in (-1, 1):
-                    if math.fabs(c_n[k, 0]) > TOL_LEVEL and (c_n[k, 0] > 0.0) != (dirx > 0):
+                    if not _can_roll_on(c_ids[k], c_n[k, 0], c_n[k, 1], dirx):
                         continue
                     after_last = c_ids[k] > last_id or (c_ids[k] == last_id and dirx > last_dir)
                     if not after_last:
@@ -215,6 +236,11 @@ def _choose_supports(c_ids, c_n, nc):
                 best = value
                 left = c_ids[a]
                 right = c_ids[b]
+    if left == codes.NONE:
+        # alone at the lowest point of the drum wall, held like on a floor
+        for k in range(nc):
+            if c_ids[k] == codes.DRUM_WALL and math.fabs(c_n[k, 0]) <= TOL_LEVEL:
+                left = codes.DRUM_WALL
     return left, right
 
 
@@ -300,6 +326,80 @@ def _fall_floor(table, radius):
         axis, coordinate, side = plane_of(table, row, radius)
         if axis == 1 and side > 0.0:
             best = larger(best, coordinate)
+    return best
+
+
+@jit_inline
+def _has_curved(table):
+    """Whether the table has a boundary other than a plane (a drum wall):
+    then a fall's end on the boundaries depends on where the disk falls
+    (:func:`_fall_wall`). Once per particle."""
+    curved = False
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) != PLANE:
+            curved = True
+    return curved
+
+
+@jit_inline
+def _entry_height(table, radius, x):
+    """Where a disk of ``radius`` entering at ``x`` starts its fall: +inf,
+    or the top of a drum wall, ``HEIGHT + sqrt(rho**2 - (x - OFFSET)**2)``
+    with ``rho = SIZE - radius`` (the disk enters inside the drum: the limit
+    of a large lift, clamped to the wall). Once per particle."""
+    top = np.inf
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) == CYLINDER:
+            rho = table[row, SIZE] - radius
+            dx = math.fabs(x - table[row, OFFSET])
+            top = smaller(top, table[row, HEIGHT] + math.sqrt(larger((rho - dx) * (rho + dx),
+                                                                     0.0)))
+    return top
+
+
+@jit_inline
+def _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx, period):
+    """A fixed disk that a disk of ``radius`` entering at (x, y) (the top of
+    a drum wall, :func:`_entry_height`) would overlap, or -1: the packing
+    then reaches the wall above ``x`` and the disk cannot enter there. Reads
+    the hash grid of all fixed disks (a buried disk near the wall may be the
+    one), once per particle, in a drum only."""
+    blocker = -1
+    cx, cy = hash_cell(x, y, cell, ncx)
+    key_mask = head.shape[0] - 1
+    for ix in range(cx - 1, cx + 2):
+        kx = ix
+        if ncx > 0:
+            kx = ((ix % ncx) + ncx) % ncx
+        for iy in range(cy - 1, cy + 2):
+            k = head[hash_key(kx, iy, key_mask)]
+            while k >= 0:
+                dx = wrap_dx(positions[k, 0] - x, period)
+                dy = positions[k, 1] - y
+                s = radius + radii[k]
+                if dx * dx + dy * dy < (s * (1.0 - TOL_CONTACT)) ** 2:
+                    blocker = k
+                k = nxt[k]
+    return blocker
+
+
+@jit_inline
+def _fall_wall(table, radius, x, y, floor_y):
+    """Where a vertical fall at ``x`` from height ``y`` ends on the
+    boundaries: ``floor_y`` (:func:`_fall_floor`), or higher on the lower
+    half of a drum wall, ``HEIGHT - sqrt(rho**2 - (x - OFFSET)**2)`` with
+    ``rho = SIZE - radius`` (the disk is inside the drum, so the fall meets
+    the lower half; never above ``y``, which rounding could otherwise give a
+    disk that already touches the wall)."""
+    best = floor_y
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) == CYLINDER:
+            rho = table[row, SIZE] - radius
+            dx = math.fabs(x - table[row, OFFSET])
+            # factored: rho**2 - dx**2 loses the gap near the equator
+            h2 = (rho - dx) * (rho + dx)
+            wall_y = table[row, HEIGHT] - math.sqrt(larger(h2, 0.0))
+            best = larger(best, smaller(wall_y, y))
     return best
 
 
@@ -491,15 +591,136 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc, col_data, 
             if best < previous:
                 hit = kept - 1
     for row in range(table.shape[0]):
-        if int(table[row, TYPE]) != PLANE:
-            continue
-        chord, qx, qy = _roll_plane_hit(table, row, radius, px, py, rho, sx, sy, dirx)
+        if int(table[row, TYPE]) == PLANE:
+            chord, qx, qy = _roll_plane_hit(table, row, radius, px, py, rho, sx, sy, dirx)
+            if chord < best:
+                best = chord
+                bx = qx
+                by = qy
+                hit = -1
+        elif int(table[row, TYPE]) == CYLINDER:
+            # the drum wall: where the roll circle meets the circle of radius
+            # SIZE - radius about the axis, as a disk of negative radius
+            wx = table[row, OFFSET] - px
+            wy = table[row, HEIGHT] - py
+            leaving = in_contact_set(c_ids, nc, int(table[row, MARKER]))
+            previous = best
+            best, bx, by = _roll_hit(wx, wy, wx * wx + wy * wy, table[row, SIZE] - radius, rho,
+                                     sx, sy, dirx, leaving, best, bx, by)
+            if best < previous:
+                hit = -1
+    return px + bx, py + by, kept, hit
+
+
+# -- candidate search: the roll along the drum wall ---------------------------------------
+@jit_inline
+def _wall_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by):
+    """As :func:`_roll_hit` for a roll along the inside of the drum wall:
+    the centre on the circle of radius ``rho`` about the axis, from the
+    start S (sx, sy) downhill (``dirx``: the sign of the motion in x) to the
+    lowest point (0, -rho); all relative to the axis. The arc ahead is
+    counter-clockwise from S when moving right, and ends at the lowest
+    point."""
+    found, a1, b1, a2, b2 = circle_intersections(dx, dy, d2, s, rho)
+    for side in range(2 if found else 0):
+        qx = a1 if side == 0 else a2
+        qy = b1 if side == 0 else b2
+        if dirx * qx > TOL_DIRECTION * rho:
+            continue  # past the lowest point
+        if dirx * (sx * qy - sy * qx) < -TOL_DIRECTION * rho * rho:
+            continue  # behind the start
+        chord = (qx - sx) ** 2 + (qy - sy) ** 2
+        if leaving and chord <= (TOL_START_CHORD * rho) ** 2:
+            continue  # the contact being left at the start
         if chord < best:
             best = chord
             bx = qx
             by = qy
-            hit = -1
-    return px + bx, py + by, kept, hit
+    return best, bx, by
+
+
+@jit_inline
+def _wall_roll_target(x, y, radius, ax, ay, rho, dirx, c_ids, nc, col_data, col_ids,
+                      col_count, col_x0, col_w, period, rmax, buf, buf_ids):
+    """End point of a roll along the drum wall (axis at (ax, ay), the centre
+    on the circle of radius ``rho`` = SIZE - R about it), downhill in
+    direction ``dirx``: the first contact with a candidate along the arc,
+    or the wall's lowest point, where the disk is stable.
+
+    On the lower half of the wall x moves monotonically along the arc, so
+    the columns are scanned in the direction of motion and the scan stops
+    one reach beyond the first hit; in each column only the band of heights
+    within a reach of the arc is read. Arguments and result as in
+    :func:`_roll_target` (the drum has no planes to meet), and whether the
+    candidate buffer filled up (the scan then stops: :data:`codes.BUFFER_FULL`).
+    """
+    ncol = col_count.shape[0]
+    sx = x - ax
+    sy = y - ay
+    best = sx * sx + (rho + sy) ** 2  # the lowest point (0, -rho)
+    bx = 0.0
+    by = -rho
+    kept = 0
+    hit = -1
+    full = False
+    reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
+    arc_lo = smaller(sx, 0.0)  # the arc's extent in x, relative to the axis
+    arc_hi = larger(sx, 0.0)
+    c_lo, c_hi = column_span(col_x0, col_w, ncol, period, ax + arc_lo - reach_max,
+                             ax + arc_hi + reach_max)
+    count = c_hi - c_lo + 1
+    i = 0
+    while i < count:
+        c = c_lo + i if dirx > 0 else c_hi - i
+        i += 1
+        # the arc within a reach of this column, and the heights it spans there
+        q_lo = larger(col_x0 + c * col_w - ax - reach_max, arc_lo)
+        q_hi = smaller(col_x0 + (c + 1) * col_w - ax + reach_max, arc_hi)
+        if q_lo > q_hi:
+            continue
+        if dirx * (ax + bx - (col_x0 + (c + 0.5 - 0.5 * dirx) * col_w)) < -reach_max:
+            i = count  # the column starts a reach beyond the best hit: nothing earlier
+            continue
+        q_near = 0.0 if q_lo <= 0.0 <= q_hi else smaller(math.fabs(q_lo), math.fabs(q_hi))
+        q_far = larger(math.fabs(q_lo), math.fabs(q_hi))
+        y_low = -math.sqrt(larger((rho - q_near) * (rho + q_near), 0.0))
+        y_high = smaller(-math.sqrt(larger((rho - q_far) * (rho + q_far), 0.0)), sy)
+        y_top = ay + y_high + reach_max
+        y_bottom = ay + y_low - reach_max
+        cc = fold_column(c, ncol, period)
+        for slot in range(col_count[cc]):
+            cy = col_data[cc, slot, 1]
+            if cy > y_top:
+                continue
+            if cy < y_bottom:
+                break
+            s = radius + col_data[cc, slot, 2]
+            reach = s * (1.0 + TOL_CONTACT)
+            dx = col_data[cc, slot, 0] - ax
+            if period > 0.0:
+                dx = wrap_dx(dx, period)
+            if dx < arc_lo - reach or dx > arc_hi + reach:
+                continue
+            dy = cy - ay
+            d2 = dx * dx + dy * dy
+            if rho > reach and d2 < (rho - reach) ** 2:
+                continue  # its contact circle lies inside the arc's circle
+            if kept == buf.shape[0]:
+                full = True  # the engine retries with a larger buffer
+                i = count
+                break
+            other = col_ids[cc, slot]
+            buf[kept, 0] = ax + dx
+            buf[kept, 1] = cy
+            buf[kept, 3] = s - radius
+            buf_ids[kept] = other
+            kept += 1
+            leaving = in_contact_set(c_ids, nc, other)
+            previous = best
+            best, bx, by = _wall_hit(dx, dy, d2, s, rho, sx, sy, dirx, leaving, best, bx, by)
+            if best < previous:
+                hit = kept - 1
+    return ax + bx, ay + by, kept, hit, full
 
 
 # -- the path of one particle ----------------------------------------------------------
@@ -538,12 +759,19 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
         x = insert_x[n - first_new]
         # the same for every event of this particle
         floor_y = _fall_floor(table, radius)
+        curved = _has_curved(table)
         x_lo, x_hi, y_lo, y_hi = _clear_box(table, radius)
         tol = TOL_CONTACT * radius  # as in _collect_boundaries
         y = np.inf
+        blocker = -1
+        if curved:
+            y = _entry_height(table, radius, x)
+            blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
+                                     period)
         nc = 0
         mode = FALL
         partner = -1
+        on_wall = False  # rolling along the drum wall (partner: its marker)
         px = py = partner_radius = 0.0
         dirx = 0
         draw = 0
@@ -557,14 +785,26 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
         if recording:
             record_path(path_xy, path_info, path_count, n, codes.PATH_START, -1, -1, x, y, 0.0)
         still = 0  # consecutive events that did not move the particle
+        if blocker >= 0:
+            status = codes.OVERLAP  # the engine names the full drum (Engine2D.run)
+            extra = blocker
+            finished = True
         while events < max_events and not finished:
             events += 1
             x = wrap_x(x, period)
             x_before = x
             y_before = y
+            full = False
             if mode == FALL:
-                y, m, hit = _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids,
+                fall_y = floor_y
+                if curved:
+                    fall_y = _fall_wall(table, radius, x, y, floor_y)
+                y, m, hit = _fall_target(x, y, radius, fall_y, c_ids, nc, col_data, col_ids,
                                          col_count, col_x0, col_w, period, rmax, buf, buf_ids)
+            elif on_wall:
+                x, y, m, hit, full = _wall_roll_target(
+                    x, y, radius, px, py, partner_radius - radius, dirx, c_ids, nc, col_data,
+                    col_ids, col_count, col_x0, col_w, period, rmax, buf, buf_ids)
             else:
                 rho = radius + partner_radius
                 px = x + wrap_dx(px - x, period)  # x may have been folded into the cell
@@ -572,6 +812,11 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
                                             col_data, col_ids, col_count, col_x0, col_w, table,
                                             period, rmax, buf, buf_ids)
             kept += m
+            if full:
+                status = codes.BUFFER_FULL
+                extra = m
+                finished = True
+                continue
             # the complete contact set at the new position: the buffered candidates
             # (``hit`` in contact by construction), then the boundaries
             status, nc, extra = _collect_particles(x, y, radius, buf, buf_ids, m, hit, c_ids, c_n,
@@ -603,9 +848,19 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
                 # random access into a large array on every event is a cache miss
                 partner = c_ids[slot]
                 row = c_slot[slot]
-                px = buf[row, 0]
-                py = buf[row, 1]
-                partner_radius = buf[row, 3]
+                on_wall = row < 0
+                if on_wall:
+                    # the drum wall (the one boundary rolled on): its axis and radius
+                    for wall in range(table.shape[0]):
+                        if int(table[wall, TYPE]) == CYLINDER \
+                                and int(table[wall, MARKER]) == partner:
+                            px = table[wall, OFFSET]
+                            py = table[wall, HEIGHT]
+                            partner_radius = table[wall, SIZE]
+                else:
+                    px = buf[row, 0]
+                    py = buf[row, 1]
+                    partner_radius = buf[row, 3]
         if status == codes.OK and not stable:
             status = codes.MAX_EVENTS
             extra = events

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..backend import codes
 from ..backend import deposit2d
+from ..backend import table
 from ..backend.coverage2d import Coverage
 from ..backend.paths import PathBuffer
 from ..backend.spatial2d import Columns, HashGrid, fill_columns
@@ -69,6 +70,9 @@ class Engine2D(PathRecorder):
             self.ncx = max(1, int(self.period // self.cell))
             self.cell = self.period / self.ncx
         self.counters = np.zeros(3, dtype=np.int64)
+        # the candidate buffer in surface columns' worth (a roll along a drum
+        # wall may need more; the kernel says so and the run is resumed)
+        self.buffer_columns = 8
         self.record_paths(0)
         self.n_fixed = 0
         self._setup_columns(n_fixed)
@@ -176,7 +180,8 @@ class Engine2D(PathRecorder):
         while self.n_fixed < stop:
             status, particle, extra = deposit2d.deposit(
                 state, coverage, grid, self._columns(), self.bounds,
-                deposit2d.make_scratch(self.col_ids.shape[1]), paths, insert_x, first_new,
+                deposit2d.make_scratch(self.col_ids.shape[1], self.buffer_columns), paths,
+                insert_x, first_new,
                 self.n_fixed, stop, self.rmax, self.seed, int(max_events), self.counters)
             self.n_fixed = particle
             if status == codes.OK:
@@ -194,8 +199,30 @@ class Engine2D(PathRecorder):
             elif status == codes.GROW_CAPACITY:
                 self._grow_capacity()
                 self._rebuild()
+            elif status == codes.BUFFER_FULL:
+                self.buffer_columns *= 2
             else:
+                if status == codes.OVERLAP:
+                    self._raise_if_entry_blocked(particle, insert_x[particle - first_new],
+                                                 extra)
                 raise_for_status(status, particle, extra, max_events)
+
+    def _raise_if_entry_blocked(self, particle, x, other):
+        """Raise the error for a disk that cannot enter a drum at ``x``:
+        the top of the wall there lies inside the fixed disk ``other``."""
+        radius = self.radii[particle]
+        for row in self.bounds.table:
+            if int(row[table.TYPE]) != table.CYLINDER:
+                continue
+            rho = row[table.SIZE] - radius
+            dx = abs(x - row[table.OFFSET])
+            top = row[table.HEIGHT] + math.sqrt(max((rho - dx) * (rho + dx), 0.0))
+            gap = math.hypot(*(self.positions[other] - (x, top))) - radius - self.radii[other]
+            if gap < 0.0:
+                raise DepositionError(
+                    f"particle {particle} cannot enter the drum at x = {x:.6g}: the packing "
+                    f"reaches the wall there (the top of the drum at that x lies inside "
+                    f"particle {other}); the drum is full above that abscissa")
 
     @property
     def events(self):
