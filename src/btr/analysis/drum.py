@@ -270,6 +270,63 @@ class RadialSegregation(Analysis):
         return ax
 
 
+class WallLayer(Analysis):
+    """Particles carried up the drum wall above the free surface: those
+    within ``reach`` diameters of the wall whose tops lie more than ``margin``
+    largest diameters above the fitted surface line (:class:`DrumSurface`).
+    Geometric stability allows a chain of particles along a concave wall,
+    each wedged between the wall and the one below it; this measures it.
+
+    Args:
+        margin: height above the surface line, in largest diameters.
+        reach: distance from the wall, in the particle's diameters.
+
+    Results:
+        mask: ``(N,)`` bool, the particles of the layer.
+        count: how many.
+        highest: the angle (degrees above the axis's horizontal) of the
+            highest of them on the wall, or None.
+    """
+
+    _config = ("margin", "reach")
+
+    def __init__(self, margin=2.0, reach=0.5):
+        self.margin = positive_finite(margin, "margin")
+        self.reach = positive_finite(reach, "reach")
+
+    def _compute(self, packing):
+        container, axis = _drum(packing)
+        slope, offset = DrumSurface().compute(packing).line
+        x = packing.positions[:, 0]
+        z = packing.positions[:, -1]
+        radii = packing.radii
+        gap = container.wall(packing.dim).distance(packing.positions) - radii
+        above = z + radii - (slope * x + offset)
+        self._mask = (gap <= 2.0 * self.reach * radii) & \
+            (above > self.margin * 2.0 * float(radii.max()))
+        self._highest = None
+        if self._mask.any():
+            angles = np.degrees(np.arctan2(z[self._mask] - axis[1],
+                                           np.abs(x[self._mask] - axis[0])))
+            self._highest = float(angles.max())
+
+    @result
+    def mask(self):
+        """``(N,)`` bool: the particles of the wall layer."""
+        return self._mask
+
+    @result
+    def count(self):
+        """Number of particles in the wall layer."""
+        return int(self._mask.sum())
+
+    @result
+    def highest(self):
+        """Angle of the highest wall-layer particle above the axis's
+        horizontal (degrees; negative below it), or None."""
+        return self._highest
+
+
 def tracer_orbits(packings, ids):
     """Where the tracer particles ``ids`` were in each packing, in the drum's
     frame (turned back by the drum's total angle, ``meta["drum"]["angle"]``).

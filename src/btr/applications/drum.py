@@ -334,6 +334,8 @@ class RotatingDrum:
             raise ConfigurationError(f"not a drum: {drum!r}")
         else:
             radii = sizes.sample(n, _fill_rng(seed))
+            if n:
+                drum.for_dim(dim).check_radius(float(radii.max()), dim)
             if filled_fraction(radii, drum, dim) > 1.0:
                 raise ConfigurationError(
                     f"{n} particles do not fit into {drum.for_dim(dim)!r} (they would fill "
@@ -375,17 +377,37 @@ class RotatingDrum:
         return self
 
     def run(self, steps, progress=False):
-        """Turn the drum by ``steps`` steps. Returns self."""
+        """Turn the drum by ``steps`` steps. Returns self.
+
+        Each step is applied as an operation of its own, which the
+        simulation merges into one record; so after every step (when the
+        observers run) :attr:`packing` is complete and replayable.
+        """
         steps = count(steps, "step count")
+        bar = None
+        if progress and steps:
+            from tqdm import tqdm
 
-        def after_step(step, state, record):
-            self.records.append(record)
-            for observer in self._observers:
-                observer(self, record)
+            bar = tqdm(total=steps, unit="step", desc="rotating", leave=False)
+        records = []
 
-        self.simulation.apply(DrumRotation(steps, self.step_angle, self.lift, self.order,
-                                           first_step=self.step, max_events=self.max_events,
-                                           progress=progress, observer=after_step))
+        def keep(step, state, record):
+            records.append(record)
+
+        try:
+            for _ in range(steps):
+                self.simulation.apply(DrumRotation(1, self.step_angle, self.lift, self.order,
+                                                   first_step=self.step,
+                                                   max_events=self.max_events,
+                                                   observer=keep))
+                self.records.append(records[-1])
+                for observer in self._observers:
+                    observer(self, records[-1])
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
         return self
 
     @property

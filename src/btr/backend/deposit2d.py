@@ -384,6 +384,16 @@ def _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx, period)
 
 
 @jit_inline
+def _axis_x(table):
+    """The abscissa of a drum's axis (0 without a drum). Once per particle."""
+    axis_x = 0.0
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) == CYLINDER:
+            axis_x = table[row, OFFSET]
+    return axis_x
+
+
+@jit_inline
 def _fall_wall(table, radius, x, y, floor_y):
     """Where a vertical fall at ``x`` from height ``y`` ends on the
     boundaries: ``floor_y`` (:func:`_fall_floor`), or higher on the lower
@@ -768,6 +778,18 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
             y = _entry_height(table, radius, x)
             blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
                                      period)
+            # where the bed reaches the drum wall above x (near the wall,
+            # where a turned bed stands against it), the disk enters at the
+            # nearest abscissa towards the axis where it fits, in steps of a
+            # quarter radius: it slides off the top of the bed along the wall
+            axis_x = _axis_x(table)
+            step = 0.25 * radius
+            # ends: every step brings x closer to the axis
+            while blocker >= 0 and math.fabs(x - axis_x) > step:
+                x = x - step if x > axis_x else x + step
+                y = _entry_height(table, radius, x)
+                blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
+                                         period)
         nc = 0
         mode = FALL
         partner = -1

@@ -221,8 +221,9 @@ class Engine2D(PathRecorder):
             if gap < 0.0:
                 raise DepositionError(
                     f"particle {particle} cannot enter the drum at x = {x:.6g}: the packing "
-                    f"reaches the wall there (the top of the drum at that x lies inside "
-                    f"particle {other}); the drum is full above that abscissa")
+                    f"reaches the wall there and at every abscissa between it and the axis "
+                    f"(the top of the drum lies inside particle {other} or another); the "
+                    f"drum is full")
 
     @property
     def events(self):
