@@ -16,7 +16,6 @@ import numpy as np
 from .._checks import finite, positive_finite
 from ..errors import ConfigurationError
 from ._base import Analysis, result
-from .surface import SurfaceHeight
 
 
 def _drum(packing):
@@ -40,9 +39,11 @@ def _turn(positions, axis, angle):
 
 class DrumSurface(Analysis):
     """The free surface of the bed: the strip method of
-    :class:`~btr.analysis.SurfaceHeight` across the drum (3D: columns,
-    averaged along the axis), and a straight line fitted over the middle of
-    the chord.
+    :class:`~btr.analysis.SurfaceHeight` across the drum (the highest top
+    in each vertical strip; 3D: strips along x over the whole depth), the
+    free surface being the longest run of strips whose highest particle is
+    not against the wall (where the bed meets the wall, a strip ends at the
+    wall), and a straight line fitted over the middle of that chord.
 
     Args:
         strip_width: width of the strips (length units); default the largest
@@ -54,8 +55,7 @@ class DrumSurface(Analysis):
         angle: the slope of the fitted line (degrees; positive when the
             surface rises towards +x, where a drum turning counter-clockwise
             carries the bed up).
-        x, height: the surface profile, ``(S,)`` each (strips without
-            particles left out).
+        x, height: the free surface's profile, ``(S,)`` each.
     """
 
     _config = ("strip_width", "middle")
@@ -67,17 +67,35 @@ class DrumSurface(Analysis):
             raise ConfigurationError(f"the middle fraction must lie in (0, 1], got {middle!r}")
 
     def _compute(self, packing):
-        _drum(packing)
-        strips = SurfaceHeight(self.strip_width).compute(packing)
-        heights = np.asarray(strips.heights, dtype=float)
-        if heights.ndim == 2:
-            with np.errstate(all="ignore"):
-                counted = np.sum(np.isfinite(heights), axis=1)
-                heights = np.where(counted > 0, np.nansum(heights, axis=1)
-                                   / np.maximum(counted, 1), np.nan)
-        x = np.asarray(strips.x, dtype=float)
-        keep = np.isfinite(heights)
-        self._x, self._height = x[keep], heights[keep]
+        container, _ = _drum(packing)
+        radii = packing.radii
+        rmax = float(radii.max())
+        width = 2.0 * rmax if self.strip_width is None else positive_finite(
+            self.strip_width, "strip width")
+        x = packing.positions[:, 0]
+        top = packing.positions[:, -1] + radii
+        lo = float(x.min())
+        count = max(1, int(np.ceil((float(x.max()) - lo) / width)) + 1)
+        index = ((x - lo) / width).astype(np.int64)
+        # the highest particle of each strip
+        order = np.lexsort((top, index))
+        last = np.flatnonzero(np.diff(np.append(index[order], count)) != 0)
+        highest = order[last]
+        strip = index[highest]
+        # a strip whose highest particle lies against the wall ends at the
+        # wall, not at the free surface: the free surface is the longest run
+        # of neighbouring strips whose highest particle is farther than a
+        # largest diameter from the wall
+        free = container.wall(packing.dim).distance(packing.positions[highest]) \
+            - radii[highest] > 2.0 * rmax
+        runs = np.split(np.arange(strip.size), np.flatnonzero(
+            (np.diff(strip) != 1) | (np.diff(free.astype(np.int8)) != 0)) + 1)
+        runs = [run for run in runs if free[run[0]]]
+        if not runs:
+            raise ConfigurationError("the bed has no free surface away from the wall")
+        run = max(runs, key=len)
+        self._x = lo + (strip[run] + 0.5) * width
+        self._height = top[highest[run]]
         if self._x.size < 2:
             raise ConfigurationError("the bed is too small to fit a surface")
         lo, hi = self._x.min(), self._x.max()
@@ -195,8 +213,10 @@ class RadialSegregation(Analysis):
     """Radial segregation in the drum: where the small and the large
     particles sit relative to the bed's centre of mass.
 
-    Particles are ranked by radius (ties by identity) and split into thirds
-    by number.
+    Particles are ranked by radius and split into thirds by number; equal
+    radii are ranked by a fixed random key of their identity (so a
+    monodisperse bed has random thirds and an index near 0, within about
+    ``1 / sqrt(N)``).
 
     Args:
         bins: number of distance bins of :attr:`profile`.
@@ -225,7 +245,10 @@ class RadialSegregation(Analysis):
         weights = _weights(packing)
         centre = np.average(plane, axis=0, weights=weights)
         distance = np.linalg.norm(plane - centre, axis=1)
-        rank = np.lexsort((packing.ids, packing.radii))
+        # equal radii are ranked by a fixed random key of their identity, so
+        # that the thirds of a monodisperse bed are random, not spatial
+        keys = np.random.default_rng(0x5E6).random(int(packing.ids.max()) + 1)[packing.ids]
+        rank = np.lexsort((keys, packing.radii))
         third = packing.n // 3
         small, large = rank[:third], rank[-third:]
         scale = container.radius
