@@ -47,7 +47,6 @@ def test_applications_drum_steps_validate(sizes):
     rows = np.arange(packing.n)[:, None]
     assert np.all((packing.supports < 0) | (packing.supports < rows))
     assert [record["step"] for record in drum.records] == [1, 2, 3, 4]
-    assert all(record["lift_short"] == 0 for record in drum.records)
 
 
 @pytest.mark.parametrize("sizes", [btr.Monodisperse(0.5), EQ1], ids=["equal", "eq1"])
@@ -61,24 +60,32 @@ def test_applications_drum_support_order_keeps_a_still_drum_still(sizes):
     assert all(record["flowing"] == 0 for record in drum.records)
 
 
-def test_applications_drum_height_order_creeps_at_rest():
-    # the paper's order moves particles even when the drum does not turn
-    # (side contacts above a particle's centre): measured, not forbidden
-    drum = RotatingDrum(800, EQ1, fill=0.5, seed=5, step_angle=0.0, order="height")
+@pytest.mark.parametrize("order, lift", [("height", None), ("supports", 3.0)])
+def test_applications_drum_height_order_or_a_lift_creeps_at_rest(order, lift):
+    # the paper's order, or a lift, moves particles even when the drum does
+    # not turn (side contacts above a particle's centre): measured, not forbidden
+    drum = RotatingDrum(3000, btr.EqualMassPerRadius(0.1, 1.0), fill=0.5, seed=1,
+                        step_angle=0.0, order=order, lift=lift)
     drum.run(1)
-    assert drum.records[0]["flowing"] > 0
+    assert drum.records[0]["flowing"] > 100
 
 
-def test_applications_drum_a_larger_lift_gives_the_same_packing():
+@pytest.mark.parametrize("order", ["height", "supports"])
+def test_applications_drum_a_larger_lift_gives_the_same_packing(order):
     runs = []
-    for lift in (None, 25.0):
-        drum = RotatingDrum(500, EQ1, fill=0.5, seed=7, lift=lift, order="height")
-        runs.append(drum.run(3).packing)
-    np.testing.assert_array_equal(runs[0].positions, runs[1].positions)
-    np.testing.assert_array_equal(runs[0].ids, runs[1].ids)
+    for lift_in_radii in (0.1, 0.5):   # the paper's lift, and five times more
+        drum = RotatingDrum(500, EQ1, fill=0.5, seed=7, order=order)
+        drum = RotatingDrum(500, EQ1, fill=0.5, seed=7, order=order,
+                            lift=lift_in_radii * drum.drum.radius)
+        runs.append(drum.run(3))
+    assert all(record["lift_short"] == 0 for run in runs for record in run.records)
+    np.testing.assert_array_equal(runs[0].packing.positions, runs[1].packing.positions)
+    np.testing.assert_array_equal(runs[0].packing.ids, runs[1].packing.ids)
 
 
 def test_applications_drum_too_small_a_lift_is_reported():
+    # starts in place, in height order: some particles start below a
+    # neighbour already back (their side supports above their centres)
     drum = RotatingDrum(500, EQ1, fill=0.5, seed=7, lift=0.0, order="height")
     drum.run(2)
     assert sum(record["lift_short"] for record in drum.records) > 0

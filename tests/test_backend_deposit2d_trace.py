@@ -23,7 +23,8 @@ def _trace(engine, insert_x, fix, rests):
     state, coverage, grid = engine._state()
     paths = PathBuffer(engine.path_xyz, engine.path_info, engine.path_count)
     first = engine.n_fixed
-    return deposit2d.trace(first, first + insert_x.shape[0], fix, insert_x, first, *state,
+    return deposit2d.trace(first, first + insert_x.shape[0], fix, insert_x, np.empty(0), first,
+                           *state,
                            *coverage, *grid, *engine._columns(), engine.bounds.table,
                            float(engine.bounds.periods[0]), engine.rmax, engine.seed, 100_000,
                            *deposit2d.make_scratch(engine.col_ids.shape[1]), *paths,

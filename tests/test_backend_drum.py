@@ -3,15 +3,22 @@ force."""
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from btr.backend.drum import lift_shortfall, support_order
+from btr.backend.drum import earlier_contacts, lift_shortfall, support_order
 
 
 def _random_dag(rng, n, width):
-    supports = np.full((n, width), -2, dtype=np.int64)  # markers impose nothing
+    supports = np.full((n, width), -2, dtype=np.int64)  # -2: no parent
     for i in range(1, n):
         k = rng.integers(0, width + 1)
         supports[i, :k] = rng.integers(0, i, size=k)
     return supports
+
+
+def _csr(supports):
+    rows = [[s for s in row if s >= 0] for row in supports]
+    start = np.cumsum([0] + [len(row) for row in rows]).astype(np.int64)
+    members = np.array([s for row in rows for s in row], dtype=np.int64)
+    return start, members
 
 
 @settings(max_examples=60, deadline=None)
@@ -21,7 +28,7 @@ def test_backend_drum_support_order_is_topological_and_lowest_first(seed, n, wid
     rng = np.random.default_rng(seed)
     supports = _random_dag(rng, n, width)
     heights = rng.integers(0, 4, n).astype(float) if ties else rng.random(n)
-    order = support_order(heights, supports)
+    order = support_order(heights, *_csr(supports))
     assert sorted(order.tolist()) == list(range(n))
     rank = np.empty(n, dtype=np.int64)
     rank[order] = np.arange(n)
@@ -43,12 +50,12 @@ def test_backend_drum_support_order_is_topological_and_lowest_first(seed, n, wid
 def test_backend_drum_support_order_without_supports_is_height_order():
     heights = np.array([2.0, 1.0, 1.0, 0.5, 3.0])
     supports = np.full((5, 2), -1, dtype=np.int64)
-    assert support_order(heights, supports).tolist() == [3, 1, 2, 0, 4]
+    assert support_order(heights, *_csr(supports)).tolist() == [3, 1, 2, 0, 4]
 
 
 def test_backend_drum_support_order_breaks_a_cycle():
     supports = np.array([[1, -1], [0, -1], [-1, -1]], dtype=np.int64)
-    order = support_order(np.array([0.0, 1.0, 2.0]), supports)
+    order = support_order(np.array([0.0, 1.0, 2.0]), *_csr(supports))
     assert sorted(order.tolist()) == [0, 1, 2]
 
 
@@ -79,7 +86,7 @@ def test_backend_drum_lift_shortfall_matches_brute_force(seed, case):
     start = positions.copy()
     start[:, -1] += rng.uniform(0.0, 3.0, n)
     start[:, 0] += rng.normal(0.0, 0.5, n)
-    out = lift_shortfall(start, positions, radii, dim - 1, 2.0 * radii.max(), period)
+    out = lift_shortfall(start, positions, radii, dim - 1, 2.0 * radii.max(), period, 0.0)
     np.testing.assert_array_equal(out, _shortfall_brute(start, positions, radii, period))
 
 
@@ -88,8 +95,29 @@ def test_backend_drum_lift_shortfall_clear_for_a_column_lifted_above():
     radii = np.full(5, 0.5)
     positions = np.column_stack([np.zeros(5), 0.5 + np.arange(5.0)])
     start = positions + [0.0, 1.0 + 1e-9]
-    assert not lift_shortfall(start, positions, radii, 1, 1.0, 0.0).any()
+    assert not lift_shortfall(start, positions, radii, 1, 1.0, 0.0, 1e-9).any()
+    # starting exactly where they rest (touching the disk below) is clear too
+    assert not lift_shortfall(positions, positions, radii, 1, 1.0, 0.0, 1e-9).any()
     # each starts a quarter radius below where it rests: through the disk below
     start = positions - [0.0, 0.25]
-    short = lift_shortfall(start, positions, radii, 1, 1.0, 0.0)
+    short = lift_shortfall(start, positions, radii, 1, 1.0, 0.0, 1e-9)
     assert short.tolist() == [False, True, True, True, True]
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), case=st.sampled_from([(2, 0.0), (3, 0.0), (3, 6.0)]))
+def test_backend_drum_earlier_contacts_match_brute_force(seed, case):
+    dim, period = case
+    rng = np.random.default_rng(seed)
+    n = 200
+    extent = np.array([8.0, 8.0]) if dim == 2 else np.array([6.0, 6.0, 6.0])
+    positions = rng.random((n, dim)) * extent
+    radii = rng.uniform(0.2, 0.6, n)
+    tol = 1e-3
+    start, members = earlier_contacts(positions, radii, tol, period)
+    for i in range(n):
+        delta = positions[:i] - positions[i]
+        if period > 0:
+            delta[:, 1] -= period * np.round(delta[:, 1] / period)
+        touching = np.linalg.norm(delta, axis=1) <= (radii[:i] + radii[i]) * (1 + tol)
+        assert sorted(members[start[i]:start[i + 1]].tolist()) == np.flatnonzero(touching).tolist()

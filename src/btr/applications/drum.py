@@ -9,12 +9,27 @@ A step of the drum (Fig. 12 of the paper):
    vertically from its lifted position onto the wall and the particles
    already redeposited in this step, and rolling as usual.
 
-btr drops each particle from above the drum at its x (the limit of a large
-lift), so the result does not depend on the lift as long as the lift did
-its job: putting every particle above those already redeposited on its
-vertical. Each step checks that (:func:`btr.backend.drum.lift_shortfall`)
-and records how many particles the lift left short; for those the paper's
-rule, taken literally, would let a particle start inside the bed.
+Where a particle starts (``lift``). In 2D each particle starts at its
+lifted place and moves from there by the rule (falls, rolls, comes to
+rest); a start that overlaps a particle already redeposited is raised to
+the first clear height above it on its vertical, and a start above the top
+of the drum is put on the top. With the paper's lift (a tenth of the
+drum's radius) every particle starts above those already redeposited on its
+vertical, so it lands on the first one below, as if dropped from above the
+drum; a larger lift gives the same packing. The default is no lift: each
+particle starts where the rotation put it. Only then can a particle that
+rests below the equator of a neighbour (a side contact above its centre)
+come back to the same place: dropped from above, it lands on that
+neighbour, rolls off it at its equator and ends elsewhere, so the paper's
+lift makes a drum creep even when it does not turn (measured: README). In
+3D every sphere is dropped from above the drum (the 3D kernel has no start
+heights). Each step counts the particles whose start lay below a particle
+already redeposited on their vertical (``lift_short``: where the paper's
+rule, taken literally, would start a particle inside the bed).
+
+A particle whose vertical is full up to the drum wall (at the side where
+the turned bed stands against the wall) enters at the nearest abscissa
+towards the axis where it fits (2D kernel).
 
 The order of step 3 (``order``):
 
@@ -23,10 +38,14 @@ The order of step 3 (``order``):
   own (a side contact); in height order it is redeposited before that
   neighbour and may roll away, so the bed creeps even when the drum does
   not turn.
-* ``"supports"`` (the default) -- never before the particles that supported
-  it after the previous step, the lowest first among those that are free (a
-  topological order of the support graph keyed by height). A step with no
-  rotation then leaves the packing as it was.
+* ``"supports"`` (the default) -- never before the particles that held it
+  after the previous step, the lowest first among those that are free (a
+  topological order keyed by height). "Held" is every contact with a
+  particle redeposited before it in the previous step, not only the two (3D:
+  three) chosen supports: a particle also touches neighbours it does not
+  rest on, and redeposited after them it would land on them. A step with no
+  rotation then leaves the packing as it was (with starts in place, the
+  default lift).
 
 The packing after a step keeps its particles in the order of their last
 redeposition (supports before what they carry) with their identities in
@@ -46,7 +65,8 @@ import math
 import numpy as np
 
 from .._checks import count, finite, positive_finite
-from ..backend.drum import lift_shortfall, support_order
+from ..backend.drum import earlier_contacts, lift_shortfall, support_order
+from ..backend.tolerances import TOL_CONTACT
 from ..containers import Drum
 from ..engine.operations import DEFAULT_MAX_EVENTS, Deposit, Operation, ParticleState
 from ..engine.redeposit import redeposit
@@ -57,8 +77,8 @@ from ..sources import CrossSectionRain
 
 #: the paper's step: 100 steps per revolution
 DEFAULT_STEP_ANGLE_DEG = 3.6
-#: the default lift, in drum radii
-DEFAULT_LIFT_IN_RADII = 0.1
+#: the paper's lift, in drum radii (``lift=PAPER_LIFT_IN_RADII * radius``)
+PAPER_LIFT_IN_RADII = 0.1
 #: the bulk packing fraction of the BTR rule (2D disks, 3D spheres), used to
 #: size a drum from a fill fraction
 BULK_FRACTION = {2: 0.81, 3: 0.58}
@@ -134,7 +154,9 @@ class DrumRotation(Operation):
         steps: number of steps (>= 0).
         step_angle: the drum's rotation per step (degrees, finite; 0 allowed).
         lift: the lift of every centre before the redeposition (length
-            units, >= 0); None: a tenth of the drum's radius.
+            units, >= 0); None or 0: none, each particle starts where the
+            rotation put it (module docstring); the paper lifts by a tenth
+            of the drum's radius.
         order: ``"supports"`` or ``"height"`` (module docstring).
         first_step: the number of drum steps before these (it keys the
             engine's random draws, so a run continued from a file gives the
@@ -193,9 +215,7 @@ class DrumRotation(Operation):
         state = simulation.state
         if state.bodies is not None:
             raise ConfigurationError("the drum moves single particles, not rigid clusters")
-        lift = self.lift
-        if lift is None:
-            lift = DEFAULT_LIFT_IN_RADII * container.radius
+        lift = 0.0 if self.lift is None else self.lift
         done = DrumRotation(self.steps, self.step_angle, lift, self.order, self.first_step,
                             self.max_events)
         bar = None
@@ -246,20 +266,27 @@ def drum_step(state, container, dim, angle, lift, order, seed, max_events):
     # the rounding of the sum (which could merge two heights into a tie)
     heights = np.ascontiguousarray(turned[:, -1])
     if order == "supports":
-        sequence = support_order(heights, state.supports)
+        periods = container.periods(dim)
+        parents_start, parents = earlier_contacts(
+            state.positions, state.radii, TOL_CONTACT, float(periods[1]) if dim == 3 else 0.0)
+        sequence = support_order(heights, parents_start, parents)
     else:
         sequence = np.lexsort((np.arange(n), heights))
     radii = state.radii[sequence]
     insert = turned[sequence, 0] if dim == 2 else turned[sequence, :2]
+    # 2D: each particle starts at its lifted place (the kernel raises a start
+    # that overlaps a particle already back to the first clear height above,
+    # and keeps it below the top of the drum); 3D: from above the drum
+    heights = np.ascontiguousarray(start[sequence, -1]) if dim == 2 else None
     positions, supports, surface, events = redeposit(container, radii, insert, seed,
-                                                     max_events, dim)
+                                                     max_events, dim, heights)
     record = {"events": int(events)}
     if n:
         shift = np.linalg.norm(positions - turned[sequence], axis=1) / radii
         periods = container.periods(dim)
         period = float(periods[1]) if dim == 3 else 0.0
         short = lift_shortfall(np.ascontiguousarray(start[sequence]), positions, radii, dim - 1,
-                               2.0 * float(radii.max()), period)
+                               2.0 * float(radii.max()), period, TOL_CONTACT)
         record.update(lift_short=int(short.sum()), flowing=int(np.sum(shift > FLOW_THRESHOLD)),
                       max_shift=float(shift.max()))
     else:
@@ -289,7 +316,8 @@ class RotatingDrum:
         depth: 3D: the period along the axis (with ``fill``; default twice
             the radius).
         step_angle: degrees per step (default 3.6: 100 steps per revolution).
-        lift: lift per step (length units); None: a tenth of the radius.
+        lift: lift per step (length units); None: 0, each particle starts
+            where the rotation put it (the paper: a tenth of the radius).
         order: ``"supports"`` (default) or ``"height"``.
         seed: integer seed.
         packing: a drum packing (from a previous run) to continue, without a

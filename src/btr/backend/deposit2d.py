@@ -394,6 +394,22 @@ def _axis_x(table):
 
 
 @jit_inline
+def _first_clear_above(x, y, radius, positions, radii, head, nxt, cell, ncx, period):
+    """The lowest height >= ``y`` at which a disk of ``radius`` at abscissa
+    ``x`` overlaps no fixed disk (it may touch): each overlapping disk j
+    lifts the start to where the disk would rest on it,
+    ``y_j + sqrt((r + r_j)^2 - dx^2)``, until none overlaps. Reads the hash
+    grid of all fixed disks; once per particle whose start overlaps."""
+    blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx, period)
+    while blocker >= 0:
+        dx = wrap_dx(positions[blocker, 0] - x, period)
+        s = radius + radii[blocker]
+        y = larger(y, positions[blocker, 1] + math.sqrt(larger(s * s - dx * dx, 0.0)))
+        blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx, period)
+    return y
+
+
+@jit_inline
 def _fall_wall(table, radius, x, y, floor_y):
     """Where a vertical fall at ``x`` from height ``y`` ends on the
     boundaries: ``floor_y`` (:func:`_fall_floor`), or higher on the lower
@@ -463,8 +479,10 @@ def _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids, col_count,
             if in_contact_set(c_ids, nc, other):
                 continue
             contact_y = cy + math.sqrt(s * s - dx * dx)
-            if contact_y <= y and contact_y > best:
-                best = contact_y
+            # a disk already touching it from below (a start height on the
+            # disks it rests on, rounded a little above) stops the fall at once
+            if contact_y <= y + TOL_CONTACT * s and contact_y > best:
+                best = smaller(contact_y, y)
                 hit = m - 1
     return best, m, hit
 
@@ -735,13 +753,20 @@ def _wall_roll_target(x, y, radius, ax, ay, rho, dirx, c_ids, nc, col_data, col_
 
 # -- the path of one particle ----------------------------------------------------------
 @jit
-def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, masks, in_surface,
-          probe, head, nxt, cell, ncx, col_data, col_ids, col_count, col_x0, col_w, clamp,
-          table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot, path_xy,
-          path_info, path_count, counters, rests):
+def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, supports, masks,
+          in_surface, probe, head, nxt, cell, ncx, col_data, col_ids, col_count, col_x0, col_w,
+          clamp, table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot,
+          path_xy, path_info, path_count, counters, rests):
     """The paths of particles ``start .. stop-1`` from their insertion
-    abscissae ``insert_x[n - first_new]`` (height +inf) to rest; computing a
-    path reads the surface columns and the container only.
+    abscissae ``insert_x[n - first_new]`` (height +inf, or the top of a
+    drum) to rest; computing a path reads the surface columns and the
+    container only.
+
+    ``insert_y`` (K,) gives start heights instead (empty: from above): a
+    particle then starts at ``(insert_x, insert_y)`` and moves from there,
+    as the drum's redeposition from where the rotation put it. A start
+    that overlaps a fixed disk is raised to the first clear height above it
+    on the same vertical (:func:`_first_clear_above`).
 
     With ``fix``, each particle is then fixed (position, supports,
     :func:`register_fixed`) before the next one starts: sequential
@@ -774,10 +799,21 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
         tol = TOL_CONTACT * radius  # as in _collect_boundaries
         y = np.inf
         blocker = -1
+        top = np.inf
         if curved:
-            y = _entry_height(table, radius, x)
+            top = _entry_height(table, radius, x)
+            y = top
+        if insert_y.shape[0] > 0:
+            y = smaller(y, insert_y[n - first_new])
+        if curved or y < np.inf:
             blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
                                      period)
+        if blocker >= 0 and y < top:
+            y = smaller(_first_clear_above(x, y, radius, positions, radii, head, nxt, cell, ncx,
+                                           period), top)
+            blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
+                                     period)
+        if curved:
             # where the bed reaches the drum wall above x (near the wall,
             # where a turned bed stands against it), the disk enters at the
             # nearest abscissa towards the axis where it fits, in steps of a
@@ -1012,8 +1048,8 @@ def register_existing(state, n_fixed, coverage, grid, columns, bounds):
 
 # -- the kernel ------------------------------------------------------------------------
 @jit
-def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, first_new,
-            start, stop, rmax, seed, max_events, counters):
+def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, insert_y,
+            first_new, start, stop, rmax, seed, max_events, counters):
     """Deposit particles ``start .. stop-1`` (radii already set in ``state``).
 
     For each particle, :func:`trace` computes the path from the insertion
@@ -1022,7 +1058,8 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
     :func:`register_fixed`.
 
     ``insert_x[n - first_new]`` is the abscissa at which particle ``n``
-    enters; ``rmax`` the largest radius (length units); ``seed`` (uint64)
+    enters, ``insert_y`` its start height (empty: from above, see
+    :func:`trace`); ``rmax`` the largest radius (length units); ``seed`` (uint64)
     the seed of the tie-breaking draws; ``max_events`` the most events per
     particle. ``counters`` (3,) int64 accumulates (events, largest event
     count of one particle, candidates kept by the geometric filters).
@@ -1063,8 +1100,8 @@ def deposit(state, coverage, grid, columns, bounds, scratch, paths, insert_x, fi
     path_xy = paths.xyz
     path_info = paths.info
     path_count = paths.count
-    return trace(start, stop, True, insert_x, first_new, positions, radii, supports, masks,
-                 in_surface, probe, head, nxt, cell, ncx, col_data, col_ids, col_count, col_x0,
-                 col_w, clamp, table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n,
-                 c_s, c_slot, path_xy, path_info, path_count, counters, np.empty((0, 4)))
+    return trace(start, stop, True, insert_x, insert_y, first_new, positions, radii, supports,
+                 masks, in_surface, probe, head, nxt, cell, ncx, col_data, col_ids, col_count,
+                 col_x0, col_w, clamp, table, period, rmax, seed, max_events, buf, buf_ids, c_ids,
+                 c_n, c_s, c_slot, path_xy, path_info, path_count, counters, np.empty((0, 4)))
 

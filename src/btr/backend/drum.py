@@ -51,42 +51,121 @@ def _pop(heap, size, heights):
 
 
 @jit
-def support_order(heights, supports):
+def earlier_contacts(positions, radii, tol, period):
+    """For each particle, the particles before it (lower index) that touch it:
+    compressed rows ``(start (N + 1,), members (M,))``, particle ``i``'s in
+    ``members[start[i]:start[i + 1]]``.
+
+    Args:
+        positions: ``(N, d)`` float64 centres, in deposition order.
+        radii: ``(N,)`` float64.
+        tol: relative gap tolerance of a contact (the engine's).
+        period: the period of y in 3D (0: none); x is never periodic here.
+    """
+    n, dim = positions.shape
+    start = np.zeros(n + 1, dtype=np.int64)
+    if n == 0:
+        return start, np.zeros(0, dtype=np.int64)
+    cell = 2.0 * radii.max() * (1.0 + tol)
+    lo = np.empty(dim)
+    for a in range(dim):
+        lo[a] = positions[:, a].min()
+    # cells along x, the depth (3D) and the vertical
+    ncell = np.ones(3, dtype=np.int64)
+    ncell[0] = int((positions[:, 0].max() - lo[0]) / cell) + 1
+    ncell[2] = int((positions[:, dim - 1].max() - lo[dim - 1]) / cell) + 1
+    if dim == 3:
+        ncell[1] = int((positions[:, 1].max() - lo[1]) / cell) + 1
+    ycell = cell
+    if dim == 3 and period > 0.0:
+        lo[1] = 0.0
+        ncell[1] = max(int(period / cell), 1)
+        ycell = period / ncell[1]
+    total = ncell[0] * ncell[1] * ncell[2]
+    head = np.full(total, -1, dtype=np.int64)
+    link = np.full(n, -1, dtype=np.int64)
+    index = np.zeros((n, 3), dtype=np.int64)
+    for i in range(n):
+        index[i, 0] = int((positions[i, 0] - lo[0]) / cell)
+        index[i, 2] = int((positions[i, dim - 1] - lo[dim - 1]) / cell)
+        if dim == 3:
+            index[i, 1] = min(int((positions[i, 1] - lo[1]) / ycell), ncell[1] - 1)
+        key = (index[i, 0] * ncell[1] + index[i, 1]) * ncell[2] + index[i, 2]
+        link[i] = head[key]
+        head[key] = i
+    members = np.empty(0, dtype=np.int64)
+    for fill in range(2):
+        count = 0
+        for i in range(n):
+            start[i] = count
+            for ix in range(max(index[i, 0] - 1, 0), min(index[i, 0] + 1, ncell[0] - 1) + 1):
+                for jy in range(index[i, 1] - 1, index[i, 1] + 2):
+                    iy = jy
+                    if dim == 3 and period > 0.0:
+                        iy = jy % ncell[1]
+                    elif jy < 0 or jy >= ncell[1]:
+                        continue
+                    if dim == 2 and jy != 0:
+                        continue
+                    for iz in range(max(index[i, 2] - 1, 0),
+                                    min(index[i, 2] + 1, ncell[2] - 1) + 1):
+                        j = head[(ix * ncell[1] + iy) * ncell[2] + iz]
+                        while j >= 0:
+                            if j < i:
+                                d2 = 0.0
+                                for a in range(dim):
+                                    delta = positions[j, a] - positions[i, a]
+                                    if a == 1 and dim == 3 and period > 0.0:
+                                        delta -= period * np.round(delta / period)
+                                    d2 += delta * delta
+                                s = (radii[i] + radii[j]) * (1.0 + tol)
+                                if d2 <= s * s:
+                                    if fill == 1:
+                                        members[count] = j
+                                    count += 1
+                            j = link[j]
+        start[n] = count
+        if fill == 0:
+            members = np.empty(count, dtype=np.int64)
+    return start, members
+
+
+@jit
+def support_order(heights, parents_start, parents):
     """The order of a redeposition that never places a particle before the
-    particles that supported it: a topological order of the support graph,
+    particles that held it: a topological order of the graph in which
+    particle ``i`` waits for ``parents[parents_start[i]:parents_start[i + 1]]``,
     the lowest free particle first (ties by index).
 
     Args:
         heights: ``(N,)`` float64, the height of each particle where the step
             starts it.
-        supports: ``(N, d)`` int64, each particle's supports from the previous
-            step (indices ``>= 0`` into the same arrays; negative entries are
-            boundary markers and impose nothing).
+        parents_start: ``(N + 1,)`` int64 and ``parents`` ``(M,)`` int64:
+            compressed rows of the particles each one waits for (for the drum:
+            its contacts with the particles before it in the previous
+            redeposition, :func:`earlier_contacts`).
 
     Returns:
-        ``(N,)`` int64, the particles in redeposition order. A support cycle
-        (impossible for a packing built by BTR, where supports come first)
-        is broken by height order, so every particle appears once.
+        ``(N,)`` int64, the particles in redeposition order. A cycle
+        (impossible when every particle waits only for lower indices) is
+        broken by height order, so every particle appears once.
     """
-    n, width = supports.shape
+    n = heights.shape[0]
     waiting = np.zeros(n, dtype=np.int64)
     carried_count = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
-        for k in range(width):
-            s = supports[i, k]
-            if s >= 0:
-                waiting[i] += 1
-                carried_count[s + 1] += 1
-    # the particles each one carries, as compressed rows
+        for k in range(parents_start[i], parents_start[i + 1]):
+            waiting[i] += 1
+            carried_count[parents[k] + 1] += 1
+    # the particles that wait for each one, as compressed rows
     start = np.cumsum(carried_count)
     fill = start[:-1].copy()
     carried = np.empty(start[n], dtype=np.int64)
     for i in range(n):
-        for k in range(width):
-            s = supports[i, k]
-            if s >= 0:
-                carried[fill[s]] = i
-                fill[s] += 1
+        for k in range(parents_start[i], parents_start[i + 1]):
+            s = parents[k]
+            carried[fill[s]] = i
+            fill[s] += 1
     heap = np.empty(n, dtype=np.int64)
     size = 0
     for i in range(n):
@@ -119,7 +198,7 @@ def support_order(heights, supports):
 
 
 @jit
-def lift_shortfall(start, positions, radii, vertical, cell, period):
+def lift_shortfall(start, positions, radii, vertical, cell, period, tol):
     """The particles whose start lay below a particle redeposited before them
     on their vertical: for those the paper's fall from the lifted start and
     btr's fall from above the drum differ.
@@ -139,6 +218,7 @@ def lift_shortfall(start, positions, radii, vertical, cell, period):
         cell: edge of the cubic cells (>= the largest diameter).
         period: the period of y in 3D (0: not periodic); with a period the
             cells along y wrap and distances take the minimum image.
+        tol: relative contact tolerance (a touching particle is not above).
 
     Returns:
         ``(N,)`` bool, True for the particles whose lift was too small.
@@ -197,8 +277,10 @@ def lift_shortfall(start, positions, radii, vertical, cell, period):
                             if period > 0.0:
                                 dy -= period * np.round(dy / period)
                             d2 += dy * dy
-                        if d2 < s * s and \
-                                positions[j, vertical] + np.sqrt(s * s - d2) > start[k, vertical]:
+                        # a particle it touches at the start (its supports,
+                        # when it starts where it was) does not count
+                        if d2 < s * s and positions[j, vertical] + np.sqrt(s * s - d2) \
+                                > start[k, vertical] + tol * s:
                             out[k] = True
                         j = members[j]
         px = int((positions[k, 0] - lo[0]) / cell)

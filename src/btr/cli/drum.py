@@ -161,8 +161,9 @@ def add_parsers(sub):
                       help="revolutions to turn (default 1)")
     drum.add_argument("--steps", type=count_arg, default=None, help="steps to turn")
     drum.add_argument("--lift", type=real_arg, default=None,
-                      help="lift of every centre before the redeposition (default: a tenth "
-                           "of the drum's radius)")
+                      help="lift of every centre before the redeposition (default 0: each "
+                           "particle starts where the rotation put it; the paper lifts by a "
+                           "tenth of the drum's radius)")
     drum.add_argument("--order", choices=("supports", "height"), default="supports",
                       help="redeposition order: supports before what they carry (default) or "
                            "the paper's increasing height")

@@ -32,6 +32,10 @@ def _next_power_of_two(value):
     return 1 << max(int(value - 1).bit_length(), 10)
 
 
+#: no start heights: every particle enters from above
+_NO_START_HEIGHTS = np.empty(0)
+
+
 class Engine2D(PathRecorder):
     """Drive the 2D kernel over arrays owned by the caller.
 
@@ -172,16 +176,18 @@ class Engine2D(PathRecorder):
         self.n_fixed = n_fixed
 
     # deposition -------------------------------------------------------------
-    def run(self, insert_x, first_new, stop, max_events):
+    def run(self, insert_x, first_new, stop, max_events, insert_y=None):
         """Deposit particles ``n_fixed .. stop-1``; ``insert_x[n - first_new]``
-        is where particle ``n`` enters (engine frame)."""
+        is where particle ``n`` enters (engine frame), from above or, with
+        ``insert_y``, from the height ``insert_y[n - first_new]``."""
+        insert_y = _NO_START_HEIGHTS if insert_y is None else insert_y
         state, coverage, grid = self._state()
         paths = PathBuffer(self.path_xyz, self.path_info, self.path_count)
         while self.n_fixed < stop:
             status, particle, extra = deposit2d.deposit(
                 state, coverage, grid, self._columns(), self.bounds,
                 deposit2d.make_scratch(self.col_ids.shape[1], self.buffer_columns), paths,
-                insert_x, first_new,
+                insert_x, insert_y, first_new,
                 self.n_fixed, stop, self.rmax, self.seed, int(max_events), self.counters)
             self.n_fixed = particle
             if status == codes.OK:

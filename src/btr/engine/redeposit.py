@@ -14,9 +14,10 @@ from .engine2d import Engine2D
 from .engine3d import Engine3D
 
 
-def redeposit(container, radii, insert, seed, max_events, dim=2):
+def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None):
     """Deposit the particles ``0 .. N-1`` one after the other, particle ``k``
-    entering above the container at ``insert[k]`` and falling onto the
+    entering above the container at ``insert[k]`` (or, with ``heights``,
+    starting at the height ``heights[k]`` there) and falling onto the
     particles ``0 .. k-1``.
 
     Args:
@@ -28,6 +29,10 @@ def redeposit(container, radii, insert, seed, max_events, dim=2):
         seed: uint64 engine seed (tie-breaking draws).
         max_events: bound on the falls and rolls of one particle.
         dim: 2 or 3.
+        heights: ``(N,)`` start heights (2D only; a start that overlaps a
+            particle already placed is raised to the first clear height
+            above it, and none lies above the top of a drum), or None: from
+            above.
 
     Returns:
         ``(positions (N, d), supports (N, d) int64, surface (N,) bool or None
@@ -47,8 +52,11 @@ def redeposit(container, radii, insert, seed, max_events, dim=2):
     if dim == 2:
         engine = Engine2D(container, positions, radii, supports, 0, float(radii.min()), rmax,
                           seed)
-        engine.run(points, 0, n, max_events)
+        start = None if heights is None else np.ascontiguousarray(heights, dtype=np.float64)
+        engine.run(points, 0, n, max_events, start)
         return positions, supports, engine.in_surface, engine.events
+    if heights is not None:
+        raise ConfigurationError("start heights are for 2D redepositions")
     engine = Engine3D(container, positions, radii, supports, 0, rmax, seed)
     engine.run(points, 0, n, max_events)
     return positions, supports, None, engine.events
