@@ -1,0 +1,148 @@
+"""The 2D kernel's drum wall: paths without fixing, the coverage beyond the
+wall, the candidate buffer of a roll along the wall."""
+import math
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+import btr
+from btr.backend import codes, deposit2d
+from btr.backend.coverage2d import FULL, NBINS, boundary_mask, outside_circle_mask
+from btr.backend.paths import PathBuffer
+from btr.engine.engine2d import Engine2D
+
+
+def _engine(base, radii, container):
+    total = radii.shape[0]
+    positions = np.zeros((total, 2))
+    positions[:base.n] = base.positions
+    supports = np.full((total, 2), codes.NONE, dtype=np.int64)
+    supports[:base.n] = base.supports
+    return Engine2D(container, positions, radii, supports, base.n, float(radii[base.n:].min()),
+                    float(radii.max()), np.uint64(3))
+
+
+def _trace(engine, insert_x, fix, rests):
+    state, coverage, grid = engine._state()
+    paths = PathBuffer(engine.path_xyz, engine.path_info, engine.path_count)
+    first = engine.n_fixed
+    return deposit2d.trace(first, first + insert_x.shape[0], fix, insert_x, first, *state,
+                           *coverage, *grid, *engine._columns(), engine.bounds.table,
+                           float(engine.bounds.periods[0]), engine.rmax, engine.seed, 100_000,
+                           *deposit2d.make_scratch(engine.col_ids.shape[1]), *paths,
+                           np.zeros(3, dtype=np.int64), rests)
+
+
+def test_drum_trace_without_fixing_gives_each_rest_on_the_unchanged_packing():
+    container = btr.Drum(20.0)
+    sim = btr.Simulation(container, seed=5)
+    sim.deposit(300, btr.Uniform(0.4, 0.6), btr.UniformRain())
+    base = sim.packing
+    rng = np.random.default_rng(4)
+    batch = 12
+    radii = np.concatenate([base.radii, rng.uniform(0.4, 0.6, batch)])
+    # spread over the drum, the walls included (rolls along them)
+    insert_x = rng.uniform(-19.0, 19.0, batch)
+    insert_x[:2] = (-19.4, 19.4)
+    rests = np.zeros((batch, 4))
+    engine = _engine(base, radii, container)
+    status, particle, _ = _trace(engine, insert_x, False, rests)
+    assert (status, particle) == (codes.OK, base.n + batch)
+    assert np.all(engine.positions[base.n:] == 0.0)  # nothing was fixed
+    for k in range(batch):
+        alone = _engine(base, np.concatenate([base.radii, radii[base.n + k:base.n + k + 1]]),
+                        container)
+        status, _, _ = _trace(alone, insert_x[k:k + 1], True, np.zeros((0, 4)))
+        assert status == codes.OK
+        np.testing.assert_array_equal(rests[k, :2], alone.positions[base.n])
+        np.testing.assert_array_equal(rests[k, 2:], alone.supports[base.n])
+    sequential = _engine(base, radii, container)
+    sequential.run(insert_x, base.n, base.n + batch, 100_000)
+    np.testing.assert_array_equal(rests[0, :2], sequential.positions[base.n])
+    assert np.any(sequential.supports[base.n:] == codes.DRUM_WALL)
+
+
+def _bin_points(b, count=33):
+    """Angles spread over bin ``b`` (its ends included)."""
+    width = 2.0 * math.pi / NBINS
+    return b * width + np.linspace(0.0, width, count)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.05, 3.0), st.floats(0.0, 1.0), st.floats(0.0, 2.0 * math.pi),
+       st.floats(0.05, 3.0))
+def test_outside_circle_mask_sets_only_bins_beyond_the_wall(rho, depth, angle, extra):
+    # a probe circle of radius rho whose centre is ``depth`` of its radius
+    # inside (or outside) a wall circle of radius ``reach``
+    reach = rho + extra + 5.0
+    distance = reach - rho * (2.0 * depth - 0.5)
+    dx, dy = -distance * math.cos(angle), -distance * math.sin(angle)  # the axis
+    mask = int(outside_circle_mask(dx, dy, rho, reach))
+    clear = []
+    for b in range(NBINS):
+        theta = _bin_points(b)
+        px, py = rho * np.cos(theta), rho * np.sin(theta)
+        distance_to_axis = np.hypot(px - dx, py - dy)
+        if mask >> b & 1:
+            assert np.all(distance_to_axis > reach)  # conservative: wholly beyond the wall
+        elif np.all(distance_to_axis > reach + 1e-6 * rho):
+            clear.append(b)
+    # an arc beyond the wall wider than two bins has all its bins set (a
+    # narrower one may be left unset: conservative, as for pairs of disks)
+    wide = sum(1 for b in range(NBINS) if np.all(
+        np.hypot(rho * np.cos(_bin_points(b)) - dx, rho * np.sin(_bin_points(b)) - dy) > reach))
+    if wide >= 3:
+        assert not clear, f"bins {clear} beyond the wall not set"
+
+
+def test_a_disk_on_the_wall_is_covered_beyond_it():
+    container = btr.Drum(10.0)
+    table = container.kernel_table(2)
+    # at the lowest point: the lower half of its probe circle is beyond the wall
+    mask = int(boundary_mask(table, 0.0, 0.5, 0.5, 0.5))
+    set_bins = [b for b in range(NBINS) if mask >> b & 1]
+    assert set_bins and all(b >= NBINS // 2 for b in set_bins)
+    assert len(set_bins) > NBINS // 3
+    # near the axis, nothing
+    assert int(boundary_mask(table, 0.0, 10.0, 0.5, 0.5)) == 0
+    assert boundary_mask(table, 0.0, 10.0, 0.5, 20.0) == FULL
+
+
+def test_the_engine_resumes_with_a_larger_buffer_when_the_kernel_asks(monkeypatch):
+    # a roll along the wall keeps few candidates in practice (those it hits
+    # first end it), so the kernel's request is simulated once here
+    container = btr.Drum(25.0)
+    rng = np.random.default_rng(7)
+    n = 240
+    radii = rng.uniform(0.2, 0.6, n)
+    insert_x = rng.uniform(-24.0, 24.0, n)
+    insert_x[::5] = np.sign(insert_x[::5]) * (25.0 - radii[::5])  # onto the wall
+    kernel = deposit2d.deposit
+    asked = []
+
+    def full_once(state, coverage, grid, columns, bounds, scratch, paths, insert, first_new,
+                  start, stop, *args):
+        if not asked and start > 0:
+            asked.append(scratch.buf.shape[0])
+            out = kernel(state, coverage, grid, columns, bounds, scratch, paths, insert,
+                         first_new, start, n // 2, *args)
+            assert out[0] == codes.OK
+            return codes.BUFFER_FULL, n // 2, 0
+        return kernel(state, coverage, grid, columns, bounds, scratch, paths, insert,
+                      first_new, start, stop, *args)
+
+    def run():
+        positions = np.zeros((n, 2))
+        supports = np.full((n, 2), codes.NONE, dtype=np.int64)
+        engine = Engine2D(container, positions, radii, supports, 0, float(radii.min()),
+                          float(radii.max()), np.uint64(11))
+        engine.run(insert_x[:1], 0, 1, 100_000)
+        engine.run(insert_x, 0, n, 100_000)
+        return engine
+
+    normal = run()
+    monkeypatch.setattr(deposit2d, "deposit", full_once)
+    resumed = run()
+    assert asked and resumed.buffer_columns == 2 * normal.buffer_columns
+    np.testing.assert_array_equal(resumed.positions, normal.positions)
+    np.testing.assert_array_equal(resumed.supports, normal.supports)
