@@ -754,6 +754,12 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
     particle = stop
     extra = 0
     n = start
+    # the highest fixed disk's top: a disk entering a drum above it by a
+    # reach cannot be blocked (the test reads the hash grid otherwise)
+    top = -np.inf
+    if _has_curved(table):
+        for k in range(start):
+            top = larger(top, positions[k, 1] + radii[k])
     while n < stop and status == codes.OK:
         radius = radii[n]
         x = insert_x[n - first_new]
@@ -766,8 +772,9 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
         blocker = -1
         if curved:
             y = _entry_height(table, radius, x)
-            blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
-                                     period)
+            if y - radius < top:
+                blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
+                                         period)
         nc = 0
         mode = FALL
         partner = -1
@@ -884,6 +891,7 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
             positions[n, 1] = y
             supports[n, 0] = left
             supports[n, 1] = right
+            top = larger(top, y + radius)
             register_fixed(n, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
                            col_data, col_ids, col_count, col_x0, col_w, clamp, table, period)
         else:
