@@ -31,6 +31,16 @@ The work per particle is two steps:
 :func:`trace` does both for a range of particles (or, with ``fix=False``,
 only the first for each, against the same packing).
 
+The drum wall (a ``CYLINDER`` row: a circle of radius ``SIZE`` about the
+axis at (``OFFSET``, ``HEIGHT``)) holds a disk as a fixed disk of negative
+radius would: the centre stays within ``rho = SIZE - R`` of the axis. A disk
+enters at the top of the drum above its abscissa (an error if the packing
+already reaches the wall there) and falls onto the wall's lower half; a roll
+on a disk meets the wall where its circle meets the circle ``rho``; a disk
+on the wall rolls along it downhill until it meets a disk or reaches the
+lowest point, where alone it is stable (held like on a floor). Each is a
+``TYPE`` branch where the kernel reads the table.
+
 The container comes as the boundary table of :mod:`btr.backend.boundaries`
 and the periods (:meth:`btr.containers.Container.kernel_table`,
 :meth:`~btr.containers.Container.kernel_periods`). Coordinates are the
@@ -730,8 +740,9 @@ def trace(start, stop, fix, insert_x, first_new, positions, radii, supports, mas
           table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot, path_xy,
           path_info, path_count, counters, rests):
     """The paths of particles ``start .. stop-1`` from their insertion
-    abscissae ``insert_x[n - first_new]`` (height +inf) to rest; computing a
-    path reads the surface columns and the container only.
+    abscissae ``insert_x[n - first_new]`` (height +inf, or the top of a drum
+    wall) to rest; computing a path reads the surface columns and the
+    container only (and, in a drum, the hash grid once at the entry).
 
     With ``fix``, each particle is then fixed (position, supports,
     :func:`register_fixed`) before the next one starts: sequential
