@@ -31,6 +31,16 @@ The work per particle is two steps:
 :func:`trace` does both for a range of particles (or, with ``fix=False``,
 only the first for each, against the same packing).
 
+The drum wall (a ``CYLINDER`` row: a circle of radius ``SIZE`` about the
+axis at (``OFFSET``, ``HEIGHT``)) holds a disk as a fixed disk of negative
+radius would: the centre stays within ``rho = SIZE - R`` of the axis. A disk
+enters at the top of the drum above its abscissa (an error if the packing
+already reaches the wall there) and falls onto the wall's lower half; a roll
+on a disk meets the wall where its circle meets the circle ``rho``; a disk
+on the wall rolls along it downhill until it meets a disk or reaches the
+lowest point, where alone it is stable (held like on a floor). Each is a
+``TYPE`` branch where the kernel reads the table.
+
 The container comes as the boundary table of :mod:`btr.backend.boundaries`
 and the periods (:meth:`btr.containers.Container.kernel_table`,
 :meth:`~btr.containers.Container.kernel_periods`). Coordinates are the
@@ -760,7 +770,8 @@ def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, sup
     """The paths of particles ``start .. stop-1`` from their insertion
     abscissae ``insert_x[n - first_new]`` (height +inf, or the top of a
     drum) to rest; computing a path reads the surface columns and the
-    container only.
+    container only (and, where a start may be blocked, the hash grid once
+    at the entry).
 
     ``insert_y`` (K,) gives start heights instead (empty: from above): a
     particle then starts at ``(insert_x, insert_y)`` and moves from there,
@@ -789,6 +800,12 @@ def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, sup
     particle = stop
     extra = 0
     n = start
+    # the highest fixed disk's top: a disk starting above it by a radius
+    # cannot be blocked (the test reads the hash grid otherwise)
+    packing_top = -np.inf
+    if _has_curved(table) or insert_y.shape[0] > 0:
+        for k in range(start):
+            packing_top = larger(packing_top, positions[k, 1] + radii[k])
     while n < stop and status == codes.OK:
         radius = radii[n]
         x = insert_x[n - first_new]
@@ -805,7 +822,7 @@ def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, sup
             y = top
         if insert_y.shape[0] > 0:
             y = smaller(y, insert_y[n - first_new])
-        if curved or y < np.inf:
+        if (curved or y < np.inf) and y - radius < packing_top:
             blocker = _entry_blocker(x, y, radius, positions, radii, head, nxt, cell, ncx,
                                      period)
         if blocker >= 0 and y < top:
@@ -942,6 +959,7 @@ def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, sup
             positions[n, 1] = y
             supports[n, 0] = left
             supports[n, 1] = right
+            packing_top = larger(packing_top, y + radius)
             register_fixed(n, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
                            col_data, col_ids, col_count, col_x0, col_w, clamp, table, period)
         else:
