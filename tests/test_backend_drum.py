@@ -3,7 +3,7 @@ force."""
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from btr.backend.drum import earlier_contacts, lift_shortfall, support_order
+from btr.backend.drum import lift_shortfall, support_order, support_rows
 
 
 def _random_dag(rng, n, width):
@@ -15,9 +15,10 @@ def _random_dag(rng, n, width):
 
 
 def _csr(supports):
+    start, members = support_rows(supports)
     rows = [[s for s in row if s >= 0] for row in supports]
-    start = np.cumsum([0] + [len(row) for row in rows]).astype(np.int64)
-    members = np.array([s for row in rows for s in row], dtype=np.int64)
+    assert start.tolist() == np.cumsum([0] + [len(row) for row in rows]).tolist()
+    assert members.tolist() == [s for row in rows for s in row]
     return start, members
 
 
@@ -102,22 +103,3 @@ def test_backend_drum_lift_shortfall_clear_for_a_column_lifted_above():
     start = positions - [0.0, 0.25]
     short = lift_shortfall(start, positions, radii, 1, 1.0, 0.0, 1e-9)
     assert short.tolist() == [False, True, True, True, True]
-
-
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), case=st.sampled_from([(2, 0.0), (3, 0.0), (3, 6.0)]))
-def test_backend_drum_earlier_contacts_match_brute_force(seed, case):
-    dim, period = case
-    rng = np.random.default_rng(seed)
-    n = 200
-    extent = np.array([8.0, 8.0]) if dim == 2 else np.array([6.0, 6.0, 6.0])
-    positions = rng.random((n, dim)) * extent
-    radii = rng.uniform(0.2, 0.6, n)
-    tol = 1e-3
-    start, members = earlier_contacts(positions, radii, tol, period)
-    for i in range(n):
-        delta = positions[:i] - positions[i]
-        if period > 0:
-            delta[:, 1] -= period * np.round(delta[:, 1] / period)
-        touching = np.linalg.norm(delta, axis=1) <= (radii[:i] + radii[i]) * (1 + tol)
-        assert sorted(members[start[i]:start[i + 1]].tolist()) == np.flatnonzero(touching).tolist()

@@ -38,14 +38,14 @@ The order of step 3 (``order``):
   own (a side contact); in height order it is redeposited before that
   neighbour and may roll away, so the bed creeps even when the drum does
   not turn.
-* ``"supports"`` (the default) -- never before the particles that held it
-  after the previous step, the lowest first among those that are free (a
-  topological order keyed by height). "Held" is every contact with a
-  particle redeposited before it in the previous step, not only the two (3D:
-  three) chosen supports: a particle also touches neighbours it does not
-  rest on, and redeposited after them it would land on them. A step with no
-  rotation then leaves the packing as it was (with starts in place, the
-  default lift).
+* ``"supports"`` (the default) -- never before the particles that supported
+  it after the previous step (its two supports, three in 3D), the lowest
+  first among those that are free (a topological order keyed by height). A
+  step with no rotation then leaves the packing as it was (with starts in
+  place, the default lift): each particle starts where it was, its supports
+  are back, and it is stable at once. (Waiting also for every other contact
+  with an earlier particle changed nothing in runs of 3000 and 20000 disks,
+  and costs a neighbour search per step.)
 
 The packing after a step keeps its particles in the order of their last
 redeposition (supports before what they carry) with their identities in
@@ -65,7 +65,7 @@ import math
 import numpy as np
 
 from .._checks import count, finite, positive_finite
-from ..backend.drum import earlier_contacts, lift_shortfall, support_order
+from ..backend.drum import lift_shortfall, support_order, support_rows
 from ..backend.tolerances import TOL_CONTACT
 from ..containers import Drum
 from ..engine.operations import DEFAULT_MAX_EVENTS, Deposit, Operation, ParticleState
@@ -266,10 +266,7 @@ def drum_step(state, container, dim, angle, lift, order, seed, max_events):
     # the rounding of the sum (which could merge two heights into a tie)
     heights = np.ascontiguousarray(turned[:, -1])
     if order == "supports":
-        periods = container.periods(dim)
-        parents_start, parents = earlier_contacts(
-            state.positions, state.radii, TOL_CONTACT, float(periods[1]) if dim == 3 else 0.0)
-        sequence = support_order(heights, parents_start, parents)
+        sequence = support_order(heights, *support_rows(state.supports))
     else:
         sequence = np.lexsort((np.arange(n), heights))
     radii = state.radii[sequence]

@@ -51,82 +51,24 @@ def _pop(heap, size, heights):
 
 
 @jit
-def earlier_contacts(positions, radii, tol, period):
-    """For each particle, the particles before it (lower index) that touch it:
-    compressed rows ``(start (N + 1,), members (M,))``, particle ``i``'s in
-    ``members[start[i]:start[i + 1]]``.
-
-    Args:
-        positions: ``(N, d)`` float64 centres, in deposition order.
-        radii: ``(N,)`` float64.
-        tol: relative gap tolerance of a contact (the engine's).
-        period: the period of y in 3D (0: none); x is never periodic here.
-    """
-    n, dim = positions.shape
+def support_rows(supports):
+    """Each particle's supports that are particles (entries ``>= 0`` of
+    ``supports`` (N, d); markers impose nothing), as compressed rows
+    ``(start (N + 1,), members (M,))`` for :func:`support_order`."""
+    n, width = supports.shape
     start = np.zeros(n + 1, dtype=np.int64)
-    if n == 0:
-        return start, np.zeros(0, dtype=np.int64)
-    cell = 2.0 * radii.max() * (1.0 + tol)
-    lo = np.empty(dim)
-    for a in range(dim):
-        lo[a] = positions[:, a].min()
-    # cells along x, the depth (3D) and the vertical
-    ncell = np.ones(3, dtype=np.int64)
-    ncell[0] = int((positions[:, 0].max() - lo[0]) / cell) + 1
-    ncell[2] = int((positions[:, dim - 1].max() - lo[dim - 1]) / cell) + 1
-    if dim == 3:
-        ncell[1] = int((positions[:, 1].max() - lo[1]) / cell) + 1
-    ycell = cell
-    if dim == 3 and period > 0.0:
-        lo[1] = 0.0
-        ncell[1] = max(int(period / cell), 1)
-        ycell = period / ncell[1]
-    total = ncell[0] * ncell[1] * ncell[2]
-    head = np.full(total, -1, dtype=np.int64)
-    link = np.full(n, -1, dtype=np.int64)
-    index = np.zeros((n, 3), dtype=np.int64)
     for i in range(n):
-        index[i, 0] = int((positions[i, 0] - lo[0]) / cell)
-        index[i, 2] = int((positions[i, dim - 1] - lo[dim - 1]) / cell)
-        if dim == 3:
-            index[i, 1] = min(int((positions[i, 1] - lo[1]) / ycell), ncell[1] - 1)
-        key = (index[i, 0] * ncell[1] + index[i, 1]) * ncell[2] + index[i, 2]
-        link[i] = head[key]
-        head[key] = i
-    members = np.empty(0, dtype=np.int64)
-    for fill in range(2):
-        count = 0
-        for i in range(n):
-            start[i] = count
-            for ix in range(max(index[i, 0] - 1, 0), min(index[i, 0] + 1, ncell[0] - 1) + 1):
-                for jy in range(index[i, 1] - 1, index[i, 1] + 2):
-                    iy = jy
-                    if dim == 3 and period > 0.0:
-                        iy = jy % ncell[1]
-                    elif jy < 0 or jy >= ncell[1]:
-                        continue
-                    if dim == 2 and jy != 0:
-                        continue
-                    for iz in range(max(index[i, 2] - 1, 0),
-                                    min(index[i, 2] + 1, ncell[2] - 1) + 1):
-                        j = head[(ix * ncell[1] + iy) * ncell[2] + iz]
-                        while j >= 0:
-                            if j < i:
-                                d2 = 0.0
-                                for a in range(dim):
-                                    delta = positions[j, a] - positions[i, a]
-                                    if a == 1 and dim == 3 and period > 0.0:
-                                        delta -= period * np.round(delta / period)
-                                    d2 += delta * delta
-                                s = (radii[i] + radii[j]) * (1.0 + tol)
-                                if d2 <= s * s:
-                                    if fill == 1:
-                                        members[count] = j
-                                    count += 1
-                            j = link[j]
-        start[n] = count
-        if fill == 0:
-            members = np.empty(count, dtype=np.int64)
+        start[i + 1] = start[i]
+        for k in range(width):
+            if supports[i, k] >= 0:
+                start[i + 1] += 1
+    members = np.empty(start[n], dtype=np.int64)
+    for i in range(n):
+        slot = start[i]
+        for k in range(width):
+            if supports[i, k] >= 0:
+                members[slot] = supports[i, k]
+                slot += 1
     return start, members
 
 
@@ -142,8 +84,7 @@ def support_order(heights, parents_start, parents):
             starts it.
         parents_start: ``(N + 1,)`` int64 and ``parents`` ``(M,)`` int64:
             compressed rows of the particles each one waits for (for the drum:
-            its contacts with the particles before it in the previous
-            redeposition, :func:`earlier_contacts`).
+            its supports after the previous step, :func:`support_rows`).
 
     Returns:
         ``(N,)`` int64, the particles in redeposition order. A cycle
