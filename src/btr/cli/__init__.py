@@ -4,7 +4,8 @@ line on standard error with a non-zero exit status.
 One module per group of commands, each with ``add_parsers(sub)`` that adds
 its commands and their ``cmd_*`` functions: :mod:`.deposit` (heap, box),
 :mod:`.inspect` (check, info, analyze), :mod:`.render` (render, movies),
-:mod:`.rerun`, :mod:`.export`, :mod:`.paper`, :mod:`.bench`. They import
+:mod:`.rerun`, :mod:`.export`, :mod:`.paper`, :mod:`.bench`,
+:mod:`.powder` (powder, fractal). They import
 the library only inside the commands, so that ``btr --help`` stays quick.
 """
 import os
@@ -12,13 +13,13 @@ import sys
 
 from .. import __version__
 from ..errors import BTRError
-from . import bench, deposit, export, inspect, paper, render, rerun
+from . import bench, deposit, export, inspect, paper, powder, render, rerun
 from ._common import EXIT_ERROR, EXIT_INVALID, Parser
 
 __all__ = ["EXIT_ERROR", "EXIT_INVALID", "build_parser", "main"]
 
 #: the command groups, in the order of ``btr --help``
-COMMAND_GROUPS = (deposit, inspect, render, rerun, export, paper, bench)
+COMMAND_GROUPS = (deposit, inspect, render, rerun, export, paper, bench, powder)
 
 
 def build_parser():

@@ -1,0 +1,546 @@
+"""The cohesive nano-powder (paper, Sec. 5, Figs. 9-11): rigid clusters cut
+into blocks and sedimented again, cycle after cycle.
+
+A run starts from particles, or small rigid clusters of ``k`` particles,
+rained into a box with walls (:class:`PowderStart`). One cycle
+(:class:`PowderCycle`):
+
+1. cut the packing into square (3D: cubic) blocks of side ``l`` on a grid
+   whose origin is shifted by a uniform random offset in ``[0, l)`` along
+   every axis; each particle belongs to the block of its centre, so an
+   existing cluster that straddles a block edge is cut;
+2. split each block into *fragments*: the connected parts of the contact
+   graph of its particles (two particles touch when their gap is at most
+   :data:`~btr.backend.tolerances.TOL_CONTACT` times their radius sum, the
+   engine's tolerance);
+3. empty the box and drop the fragments, in a uniformly random order, each
+   as a rigid body with a uniformly random rotation (optionally keeping its
+   orientation) and its centre of mass at a uniformly random horizontal
+   position where the whole fragment fits between the walls.
+
+Both operations draw everything (the grid offset, the order, the rotations,
+the positions) from the simulation's random streams
+(:meth:`Simulation.seed_sequence <btr.engine.simulation.Simulation.seed_sequence>`)
+and record only their parameters, so :func:`btr.rerun` replays a powder run
+bit for bit.
+
+Initial clusters of ``k > 1`` particles are straight chains: ``k`` radii
+drawn from the size distribution, centres on a line, each touching the
+next (paper: "small clusters of 3"; a chain is the simplest shape that
+exists for every ``k``; the reference runs of the design notes used chains).
+"""
+import math
+import time
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from .._checks import count, positive_finite
+from ..backend.tolerances import TOL_CONTACT
+from ..containers import Box
+from ..engine.operations import DEFAULT_MAX_EVENTS, Deposit, Operation, ParticleState
+from ..engine.simulation import Simulation
+from ..errors import ConfigurationError
+from ..neighbors import contact_pairs
+from ..packing import Packing
+from ..sizes import BodyBatch, Uniform
+
+#: default block side, in mean diameters (paper, Sec. 5)
+DEFAULT_BLOCK_DIAMETERS = 50.0
+#: default radii (paper, Sec. 5)
+DEFAULT_SIZES = (0.9, 1.1)
+
+
+def block_index(positions, block, offset, origin=None):
+    """The block of each particle: the cell of its centre on the grid of
+    cubes (2D: squares) of side ``block`` whose lines pass through
+    ``origin + offset``.
+
+    Args:
+        positions: ``(N, d)`` centres.
+        block: side of the blocks (length units, > 0).
+        offset: ``(d,)`` shift of the grid (length units).
+        origin: ``(d,)`` a grid point before the shift (default 0).
+
+    Returns:
+        ``(N,)`` int64 block numbers, ``0..K-1`` in the lexicographic order
+        of the cells that hold a particle.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    shift = np.asarray(offset, dtype=np.float64)
+    if origin is not None:
+        shift = shift + np.asarray(origin, dtype=np.float64)
+    if positions.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    cells = np.floor((positions - shift) / block).astype(np.int64)
+    _, index = np.unique(cells, axis=0, return_inverse=True)
+    return index.ravel().astype(np.int64)
+
+
+def fragment_labels(positions, radii, container, block, offset, tol=TOL_CONTACT):
+    """Cut a packing into blocks and each block into connected fragments.
+
+    Args:
+        positions: ``(N, d)`` centres; radii: ``(N,)``.
+        container: the packing's container (for the contact search).
+        block: side of the blocks (length units).
+        offset: ``(d,)`` shift of the block grid.
+        tol: relative gap tolerance of a contact.
+
+    Returns:
+        ``(labels (N,) int64, blocks (N,) int64)``: the fragment of each
+        particle, numbered ``0..F-1`` in the order of each fragment's first
+        particle, and the block of each particle. Every fragment lies in one
+        block and is a maximal connected set of the contact graph restricted
+        to its block.
+
+    Example:
+        >>> import numpy as np, btr
+        >>> from btr.applications.powder import fragment_labels
+        >>> centres = np.array([[1.0, 1.0], [3.0, 1.0], [9.0, 1.0], [11.0, 1.0]])
+        >>> labels, blocks = fragment_labels(centres, np.ones(4), btr.Box(20.0), 10.0,
+        ...                                  np.zeros(2))
+        >>> labels.tolist(), blocks.tolist()
+        ([0, 0, 1, 2], [0, 0, 0, 1])
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
+    n = radii.shape[0]
+    blocks = block_index(positions, block, offset)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64), blocks
+    i, j, *_ = contact_pairs(positions, radii, container, tol)
+    keep = blocks[i] == blocks[j]
+    i, j = i[keep], j[keep]
+    graph = coo_matrix((np.ones(i.size, dtype=np.int8), (i, j)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    # number the fragments by their first particle (independent of SciPy's order)
+    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+    rank = np.empty(first.size, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(first.size)
+    return rank[inverse.ravel()], blocks
+
+
+def random_rotations(count_, dim, rng):
+    """``count_`` uniformly random rotation matrices, ``(count_, d, d)``
+    (2D: an angle uniform in [0, 2 pi); 3D: a uniform unit quaternion)."""
+    if dim == 2:
+        angle = rng.uniform(0.0, 2.0 * math.pi, count_)
+        c, s = np.cos(angle), np.sin(angle)
+        return np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=1)
+    q = rng.standard_normal((count_, 4))
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    w, x, y, z = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=1)
+
+
+def body_batch(positions, radii, body, rotations=None):
+    """The bodies made of the given particles, as a :class:`~btr.sizes.BodyBatch`.
+
+    Args:
+        positions: ``(M, d)`` centres, the particles of a body contiguous.
+        radii: ``(M,)``.
+        body: ``(M,)`` body of each particle, ``0..B-1`` non-decreasing.
+        rotations: ``(B, d, d)`` applied to each body about its centre of
+            mass, or None.
+
+    Returns:
+        the batch (offsets from each body's centre of mass, weights r^d:
+        area in 2D, volume in 3D) and the centres of mass ``(B, d)``.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
+    body = np.asarray(body, dtype=np.int64)
+    dim = positions.shape[1]
+    n_bodies = int(body[-1]) + 1 if body.size else 0
+    weight = radii ** dim
+    total = np.bincount(body, weight, minlength=n_bodies)
+    centre = np.stack([np.bincount(body, weight * positions[:, axis], minlength=n_bodies)
+                       for axis in range(dim)], axis=1) / total[:, None]
+    offsets = positions - centre[body]
+    if rotations is not None:
+        offsets = np.einsum("mij,mj->mi", rotations[body], offsets)
+    return BodyBatch(radii, np.ascontiguousarray(offsets), body), centre
+
+
+def horizontal_extent(batch):
+    """Per body and horizontal axis, the lowest and highest reach of its
+    particles relative to its reference point: ``(lo (B, d-1), hi (B, d-1))``."""
+    dim = batch.dim
+    n_bodies = batch.n_bodies
+    body = batch.body
+    lo = np.full((n_bodies, dim - 1), np.inf)
+    hi = np.full((n_bodies, dim - 1), -np.inf)
+    for axis in range(dim - 1):
+        np.minimum.at(lo[:, axis], body, batch.offsets[:, axis] - batch.radii)
+        np.maximum.at(hi[:, axis], body, batch.offsets[:, axis] + batch.radii)
+    return lo, hi
+
+
+def fitted_positions(batch, extent, rng):
+    """A uniformly random horizontal position for each body's reference point
+    where all of its particles lie between the walls.
+
+    Args:
+        batch: the bodies (a :class:`~btr.sizes.BodyBatch`).
+        extent: per horizontal axis ``(lo, hi)`` of the box.
+        rng: NumPy Generator.
+
+    Returns:
+        ``(B,)`` in 2D, ``(B, 2)`` in 3D.
+
+    Raises:
+        ConfigurationError: a body is wider than the box.
+    """
+    lo, hi = horizontal_extent(batch)
+    columns = []
+    for axis, (wall_lo, wall_hi) in enumerate(extent):
+        left = wall_lo - lo[:, axis]
+        right = wall_hi - hi[:, axis]
+        if np.any(right < left):
+            worst = int(np.argmax(hi[:, axis] - lo[:, axis]))
+            raise ConfigurationError(
+                f"a fragment of {int(np.sum(batch.body == worst))} particles is "
+                f"{hi[worst, axis] - lo[worst, axis]:.6g} wide, wider than the box "
+                f"({wall_hi - wall_lo:.6g}): use smaller blocks or a wider box")
+        columns.append(left + (right - left) * rng.random(left.shape[0]))
+    return columns[0] if len(columns) == 1 else np.stack(columns, axis=1)
+
+
+def _explicit_bodies(batch):
+    """A's source of given bodies (kept orientation: the caller rotated them)."""
+    from .. import ExplicitBodies
+
+    return ExplicitBodies(batch, rotate=False)
+
+
+def _drop(simulation, batch, insert, max_events, progress):
+    """Deposit the bodies of ``batch`` at ``insert`` into the (current) state
+    of ``simulation`` with the engine's cluster deposit."""
+    from ..sources import InsertionPoints
+
+    deposit = Deposit(batch.n_bodies, _explicit_bodies(batch), InsertionPoints(insert),
+                      max_events=max_events, progress=progress)
+    deposit.apply(simulation)
+
+
+def chains(k, n, sizes, rng, dim):
+    """``n`` particles as straight chains of ``k`` touching particles (the
+    last chain shorter when ``k`` does not divide ``n``), each uniformly
+    randomly rotated, as a :class:`~btr.sizes.BodyBatch`."""
+    radii = sizes.sample(n, rng)
+    body = np.arange(n, dtype=np.int64) // k
+    positions = np.zeros((n, dim))
+    if n:
+        step = radii.copy()
+        step[1:] += radii[:-1]
+        step[np.arange(n) % k == 0] = 0.0
+        along = np.cumsum(step)
+        first = np.flatnonzero(np.arange(n) % k == 0)
+        along -= np.repeat(along[first], np.diff(np.append(first, n)))
+        positions[:, 0] = along
+    n_bodies = int(body[-1]) + 1 if n else 0
+    batch, _ = body_batch(positions, radii, body, random_rotations(n_bodies, dim, rng))
+    return batch
+
+
+class PowderStart(Operation):
+    """The powder's initial deposit: ``n`` particles, single (``k = 1``) or
+    as straight chains of ``k``, rained at uniform positions into the box.
+
+    Args:
+        n: number of particles.
+        k: particles per initial cluster (>= 1).
+        rmin, rmax: radii uniform in ``(rmin, rmax)``.
+        max_events: bound on the events of one body.
+        progress: progress bar (not recorded).
+    """
+
+    name = "powder_start"
+    runtime_options = ("progress",)
+
+    def __init__(self, n, k=3, rmin=DEFAULT_SIZES[0], rmax=DEFAULT_SIZES[1],
+                 max_events=DEFAULT_MAX_EVENTS, progress=False):
+        self.n = count(n, "particle count")
+        self.k = count(k, "initial cluster size", minimum=1)
+        self.sizes = Uniform(rmin, rmax)
+        self.max_events = count(max_events, "max_events", minimum=1)
+        self.progress = bool(progress)
+
+    def to_dict(self):
+        return {"name": self.name, "n": self.n, "k": self.k, "rmin": self.sizes.rmin,
+                "rmax": self.sizes.rmax, "max_events": self.max_events}
+
+    @classmethod
+    def _from_parameters(cls, data, **options):
+        return cls(data["n"], data["k"], data["rmin"], data["rmax"],
+                   data.get("max_events", DEFAULT_MAX_EVENTS), **options)
+
+    def apply(self, simulation):
+        done = PowderStart(self.n, self.k, self.sizes.rmin, self.sizes.rmax, self.max_events)
+        if self.k == 1:
+            # single particles: the ordinary rain (the same draws as a deposit)
+            Deposit(self.n, self.sizes, max_events=self.max_events,
+                    progress=self.progress).apply(simulation)
+            return done
+        rng = np.random.default_rng(simulation.seed_sequence(0))
+        batch = chains(self.k, self.n, self.sizes, rng, simulation.dim)
+        extent = simulation.container.lateral_extent(simulation.dim)
+        insert = fitted_positions(batch, extent, rng)
+        _drop(simulation, batch, insert, self.max_events, self.progress)
+        return done
+
+
+class PowderCycle(Operation):
+    """One fragmentation cycle: cut the packing into blocks and fragments,
+    empty the box, drop the fragments in random order (see the module).
+
+    Args:
+        block: side of the blocks (length units).
+        rotate: give each fragment a uniformly random rotation (False: keep
+            its orientation).
+        max_events: bound on the events of one fragment.
+        progress: progress bar (not recorded).
+
+    After :meth:`apply`, the returned operation carries (not recorded)
+    ``fragment_sizes``, ``(F,)`` particles per fragment in drop order, and
+    ``offset``, the grid shift ``(d,)``.
+    """
+
+    name = "powder_cycle"
+    runtime_options = ("progress",)
+
+    def __init__(self, block, rotate=True, max_events=DEFAULT_MAX_EVENTS, progress=False):
+        self.block = positive_finite(block, "block side")
+        self.rotate = bool(rotate)
+        self.max_events = count(max_events, "max_events", minimum=1)
+        self.progress = bool(progress)
+        self.fragment_sizes = None
+        self.offset = None
+
+    def to_dict(self):
+        return {"name": self.name, "block": self.block, "rotate": self.rotate,
+                "max_events": self.max_events}
+
+    @classmethod
+    def _from_parameters(cls, data, **options):
+        return cls(data["block"], data.get("rotate", True),
+                   data.get("max_events", DEFAULT_MAX_EVENTS), **options)
+
+    def apply(self, simulation):
+        state = simulation.state
+        dim = simulation.dim
+        if state.n and self.block < 2.0 * float(state.radii.max()):
+            raise ConfigurationError(
+                f"block side {self.block:g} is smaller than the largest particle "
+                f"(diameter {2.0 * float(state.radii.max()):g})")
+        rng = np.random.default_rng(simulation.seed_sequence(0))
+        offset = rng.uniform(0.0, self.block, dim)
+        labels, _ = fragment_labels(state.positions, state.radii, simulation.container,
+                                    self.block, offset)
+        n_fragments = int(labels.max()) + 1 if labels.size else 0
+        order = rng.permutation(n_fragments)
+        rank = np.empty(n_fragments, dtype=np.int64)
+        rank[order] = np.arange(n_fragments)
+        # particles by drop order, within a fragment by their index
+        rows = np.lexsort((np.arange(labels.size), rank[labels]))
+        body = rank[labels][rows]
+        rotations = random_rotations(n_fragments, dim, rng) if self.rotate else None
+        batch, _ = body_batch(state.positions[rows], state.radii[rows], body, rotations)
+        insert = fitted_positions(batch, simulation.container.lateral_extent(dim), rng)
+        done = PowderCycle(self.block, self.rotate, self.max_events)
+        done.fragment_sizes = np.bincount(body, minlength=n_fragments)
+        done.offset = offset
+        if n_fragments == 0:
+            return done
+        simulation.replace_state(ParticleState.empty(dim))
+        try:
+            _drop(simulation, batch, insert, self.max_events, self.progress)
+        except BaseException:
+            simulation.replace_state(state)
+            raise
+        return done
+
+
+def strip_fraction(packing, mean_height):
+    """The paper's packing fraction from the mean height: ``N pi <R^2> /
+    (L <h>)`` in 2D, ``N (4/3) pi <R^3> / (L D <h>)`` in 3D."""
+    extent = packing.container.for_dim(packing.dim).lateral_extent(packing.dim)
+    cross = 1.0
+    for lo, hi in extent:
+        cross *= float(hi - lo)
+    radii = packing.radii
+    if packing.dim == 2:
+        solid = math.pi * float(np.sum(radii ** 2))
+    else:
+        solid = 4.0 / 3.0 * math.pi * float(np.sum(radii ** 3))
+    return solid / (cross * mean_height)
+
+
+def cycle_record(packing, cycle, fragment_sizes, seconds):
+    """The per-cycle record of the powder's table (JSON-ready dict)."""
+    from ..analysis import SurfaceHeight, bulk_summary
+
+    height = SurfaceHeight().compute(packing).mean_height
+    sizes, counts = np.unique(np.asarray(fragment_sizes, dtype=np.int64), return_counts=True)
+    bulk = bulk_summary(packing)["packing_fraction_bulk"] if packing.n else None
+    return {"cycle": int(cycle), "mean_height": float(height),
+            "packing_fraction": strip_fraction(packing, height),
+            "packing_fraction_bulk": bulk,
+            "n_fragments": int(np.size(fragment_sizes)),
+            "fragment_sizes": {str(int(s)): int(c) for s, c in zip(sizes, counts)},
+            "seconds": float(seconds)}
+
+
+class Powder:
+    """The nano-powder's fragmentation cycles (paper, Sec. 5).
+
+    Args:
+        n: number of particles.
+        width: distance between the walls (length units).
+        depth: 3D: the box's depth along y (default: ``width``).
+        dim: 2 or 3.
+        sizes: ``(rmin, rmax)``, radii uniform between them.
+        block: side of the blocks in mean diameters (``rmin + rmax``).
+        initial_cluster: particles per initial cluster (1: single particles).
+        rotate: drop each fragment with a random rotation (False: keep it).
+        seed: the seed of every random draw.
+        max_events: bound on the events of one body.
+
+    Attributes:
+        simulation: the :class:`~btr.engine.simulation.Simulation`.
+        table: the per-cycle records (cycle 0: the initial deposit), each a
+            dict: ``cycle``, ``mean_height`` (strip method), ``packing_fraction``
+            (:func:`strip_fraction`), ``packing_fraction_bulk``
+            (:func:`btr.analysis.bulk_summary`), ``n_fragments`` and
+            ``fragment_sizes`` ({size: count} of the bodies dropped in that
+            cycle; cycle 0: the initial clusters), ``seconds``.
+    """
+
+    def __init__(self, n, width, depth=None, dim=2, sizes=DEFAULT_SIZES,
+                 block=DEFAULT_BLOCK_DIAMETERS, initial_cluster=3, rotate=True, seed=0,
+                 max_events=DEFAULT_MAX_EVENTS):
+        self.n = count(n, "particle count")
+        if dim not in (2, 3):
+            raise ConfigurationError(f"dim must be 2 or 3, got {dim!r}")
+        self.dim = dim
+        self.width = positive_finite(width, "width")
+        self.depth = None if depth is None else positive_finite(depth, "depth")
+        if dim == 2 and depth is not None:
+            raise ConfigurationError("a depth is for 3D boxes only")
+        try:
+            rmin, rmax = (float(value) for value in sizes)
+        except (TypeError, ValueError):
+            raise ConfigurationError("sizes must be (rmin, rmax)") from None
+        self.sizes = Uniform(rmin, rmax)
+        self.block = positive_finite(block, "block side (diameters)")
+        if isinstance(initial_cluster, bool) or not isinstance(initial_cluster, (int, np.integer)) \
+                or initial_cluster < 1:
+            raise ConfigurationError(
+                f"initial cluster size must be a whole number >= 1, got {initial_cluster!r}")
+        self.initial_cluster = int(initial_cluster)
+        self.rotate = bool(rotate)
+        self.seed = count(seed, "seed")
+        self.max_events = count(max_events, "max_events", minimum=1)
+        if self.block_length < 2.0 * self.sizes.rmax:
+            raise ConfigurationError(
+                f"block side {self.block_length:g} is smaller than the largest particle "
+                f"(diameter {2.0 * self.sizes.rmax:g})")
+        narrowest = min(self.width, self.depth or self.width)
+        # a block's fragment can span its diagonal plus a diameter
+        reach = self.block_length * math.sqrt(dim) + 2.0 * self.sizes.rmax
+        if reach > narrowest:
+            raise ConfigurationError(
+                f"fragments of blocks of side {self.block_length:g} can be {reach:.6g} wide, "
+                f"wider than the box ({narrowest:g}): use smaller blocks or a wider box")
+        chain = self.initial_cluster * 2.0 * self.sizes.rmax
+        if self.initial_cluster > 1 and chain > narrowest:
+            raise ConfigurationError(
+                f"initial clusters of {self.initial_cluster} particles are up to {chain:g} "
+                f"long, longer than the box is wide ({narrowest:g})")
+        container = Box(self.width, self.depth)
+        self.simulation = Simulation(container, seed=self.seed, dim=dim)
+        self.table = []
+        self._cycles_done = -1
+        self._last_sizes = None
+
+    @property
+    def block_length(self):
+        """Side of the blocks in length units."""
+        return self.block * (self.sizes.rmin + self.sizes.rmax)
+
+    @property
+    def cycles_done(self):
+        """Cycles carried out so far (-1 before the initial deposit)."""
+        return self._cycles_done
+
+    @property
+    def packing(self):
+        """The current :class:`~btr.packing.Packing`; its metadata also holds
+        ``powder``: the configuration and the per-cycle table."""
+        packing = self.simulation.packing
+        meta = dict(packing.meta, powder={"config": self.config(), "table": list(self.table)})
+        return Packing(packing.positions, packing.radii, packing.supports, meta,
+                       packing.surface, bodies=packing.bodies,
+                       body_supports=packing.body_supports)
+
+    def config(self):
+        """The configuration as a JSON-ready dict."""
+        return {"n": self.n, "width": self.width, "depth": self.depth, "dim": self.dim,
+                "rmin": self.sizes.rmin, "rmax": self.sizes.rmax, "block": self.block,
+                "block_length": self.block_length, "initial_cluster": self.initial_cluster,
+                "rotate": self.rotate, "seed": self.seed}
+
+    def run(self, cycles, progress=False, observer=None):
+        """The initial deposit (on the first call) and ``cycles`` cycles.
+
+        Args:
+            cycles: number of cycles (>= 0); a later call continues.
+            progress: a progress bar over the cycles on standard error.
+            observer: called as ``observer(record, packing)`` after the
+                initial deposit and after every cycle.
+
+        Returns:
+            self.
+        """
+        cycles = count(cycles, "cycle count")
+        steps = cycles + (1 if self._cycles_done < 0 else 0)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=steps, unit="cycle", desc="powder", leave=False)
+        try:
+            for _ in range(steps):
+                start = time.perf_counter()
+                if self._cycles_done < 0:
+                    operation = PowderStart(self.n, self.initial_cluster, self.sizes.rmin,
+                                            self.sizes.rmax, self.max_events)
+                    self.simulation.apply(operation)
+                    k = self.initial_cluster
+                    sizes = np.full(self.n // k, k, dtype=np.int64)
+                    if self.n % k:
+                        sizes = np.append(sizes, self.n % k)
+                else:
+                    self.simulation.apply(PowderCycle(self.block_length, self.rotate,
+                                                      self.max_events))
+                    sizes = self.simulation.operations[-1].fragment_sizes
+                seconds = time.perf_counter() - start
+                self._cycles_done += 1
+                packing = self.simulation.packing
+                record = cycle_record(packing, self._cycles_done, sizes, seconds)
+                self.table.append(record)
+                if observer is not None:
+                    observer(record, packing)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(phi=f"{record['packing_fraction']:.3f}")
+        finally:
+            if bar is not None:
+                bar.close()
+        return self

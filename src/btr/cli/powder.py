@@ -1,0 +1,136 @@
+"""``btr powder``: the nano-powder's fragmentation cycles (paper, Sec. 5), and
+``btr fractal``: the fractal dimension and fragment sizes of a powder packing."""
+import json
+import sys
+
+from ..errors import ConfigurationError
+from ._common import check_writable, count_arg, positive_arg, seed_arg
+
+
+def _print_table(table):
+    print(f"{'cycle':>5s} {'<h>':>10s} {'phi':>7s} {'phi_bulk':>8s} {'fragments':>9s} "
+          f"{'mean size':>9s} {'s':>6s}")
+    for row in table:
+        bulk = row["packing_fraction_bulk"]
+        sizes = row["fragment_sizes"]
+        total = sum(int(s) * c for s, c in sizes.items())
+        mean = total / max(1, row["n_fragments"])
+        print(f"{row['cycle']:5d} {row['mean_height']:10.4g} {row['packing_fraction']:7.4f} "
+              f"{'-' if bulk is None else format(bulk, '8.4f'):>8s} {row['n_fragments']:9d} "
+              f"{mean:9.3g} {row['seconds']:6.2f}")
+
+
+def cmd_powder(args):
+    """``btr powder``: deposit, run the cycles, write the packing and the table."""
+    from ..applications.powder import Powder
+
+    if args.cycles < 0:
+        raise ConfigurationError(f"the cycle count must be >= 0, got {args.cycles}")
+    if args.initial_cluster < 1:
+        raise ConfigurationError(
+            f"the initial cluster size must be at least 1, got {args.initial_cluster}")
+    if args.dim == 2 and args.depth is not None:
+        raise ConfigurationError("--depth is for 3D boxes (--dim 3)")
+    if args.rmin >= args.rmax:
+        raise ConfigurationError(f"--rmin must be below --rmax, got {args.rmin:g}, {args.rmax:g}")
+    if args.block * (args.rmin + args.rmax) < 2.0 * args.rmax:
+        raise ConfigurationError(
+            f"a block of {args.block:g} mean diameters is smaller than the largest particle")
+    check_writable(args.output)
+    powder = Powder(args.count, args.width, depth=args.depth, dim=args.dim,
+                    sizes=(args.rmin, args.rmax), block=args.block,
+                    initial_cluster=args.initial_cluster, rotate=not args.keep_orientation,
+                    seed=args.seed)
+    show = not args.quiet and not args.json
+    powder.run(args.cycles, progress=show and (sys.stderr.isatty() or args.progress))
+    powder.packing.save(args.output)
+    if args.json:
+        print(json.dumps({"output": args.output, "config": powder.config(),
+                          "table": powder.table}, indent=2))
+    elif not args.quiet:
+        _print_table(powder.table)
+        print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_fractal(args):
+    """``btr fractal``: fractal dimension (two ways) and fragment sizes."""
+    from ..analysis.fractal import BoxCountingDimension, CorrelationDimension, FragmentSizes
+    from ..analysis.windows import bulk_window
+    from ..packing import load
+
+    packing = load(args.file)
+    if packing.n_bodies == packing.n:
+        raise ConfigurationError(
+            f"{args.file} has no clusters (every particle is its own body): not a powder "
+            f"packing")
+    diameter = 2.0 * float(packing.radii.mean())
+    window = bulk_window(packing, args.margin)
+    if window is None:
+        raise ConfigurationError(f"{args.file} is too small to have a bulk window")
+    rmin = args.rmin * diameter
+    rmax = args.rmax * diameter
+    correlation = CorrelationDimension(rmin, rmax, window=window).compute(packing)
+    boxes = BoxCountingDimension(rmin, rmax, window=window).compute(packing)
+    fragments = FragmentSizes(smin=args.smin).compute(packing)
+    result = {"file": args.file, "window": list(window), "fit_range": [rmin, rmax],
+              "correlation_dimension": correlation.dimension,
+              "box_counting_dimension": boxes.dimension,
+              "fragments": fragments.n_fragments, "mean_fragment_size": fragments.mean,
+              "fragment_exponent": fragments.exponent,
+              "fragment_exponent_error": fragments.exponent_error}
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for key, value in result.items():
+            print(f"{key:26s} {value}")
+    return 0
+
+
+def add_parsers(sub):
+    """The ``powder`` and ``fractal`` commands."""
+    powder = sub.add_parser(
+        "powder", help="the nano-powder: cut into blocks and sediment again, cycle after "
+                       "cycle (paper Sec. 5)")
+    powder.add_argument("-n", "--count", type=count_arg, required=True,
+                        help="number of particles")
+    powder.add_argument("--width", type=positive_arg, required=True,
+                        help="distance between the walls")
+    powder.add_argument("--depth", type=positive_arg, default=None,
+                        help="3D: depth of the box (default: the width)")
+    powder.add_argument("--dim", type=int, choices=(2, 3), default=2)
+    powder.add_argument("--rmin", type=positive_arg, default=0.9, help="smallest radius (0.9)")
+    powder.add_argument("--rmax", type=positive_arg, default=1.1, help="largest radius (1.1)")
+    powder.add_argument("--block", type=positive_arg, default=50.0,
+                        help="side of the blocks in mean diameters (default 50)")
+    powder.add_argument("--cycles", type=int, default=18, help="number of cycles (18)")
+    powder.add_argument("--initial-cluster", type=int, default=3,
+                        help="particles per initial cluster, straight chains (default 3; "
+                             "1: single particles)")
+    powder.add_argument("--keep-orientation", action="store_true",
+                        help="drop the fragments without rotating them")
+    powder.add_argument("--seed", type=seed_arg, default=1, help="random seed (default 1)")
+    powder.add_argument("-o", "--output", default="powder.npz",
+                        help="packing file to write (default powder.npz)")
+    powder.add_argument("--json", action="store_true",
+                        help="print the configuration and the per-cycle table as JSON")
+    powder.add_argument("--progress", action="store_true",
+                        help="a progress bar even when standard error is not a terminal")
+    powder.add_argument("-q", "--quiet", action="store_true", help="no progress bar or table")
+    powder.set_defaults(func=cmd_powder)
+
+    fractal = sub.add_parser(
+        "fractal", help="fractal dimension (pair correlation, box counting) and fragment "
+                        "sizes of a powder packing")
+    fractal.add_argument("file", help="a packing with clusters (from btr powder)")
+    fractal.add_argument("--rmin", type=positive_arg, default=3.0,
+                         help="fit from this distance, in mean diameters (default 3)")
+    fractal.add_argument("--rmax", type=positive_arg, default=10.0,
+                         help="fit up to this distance, in mean diameters (default 10; "
+                              "about half the block side)")
+    fractal.add_argument("--smin", type=count_arg, default=2,
+                         help="smallest fragment size in the power-law fit (default 2)")
+    fractal.add_argument("--margin", type=positive_arg, default=5.0,
+                         help="bulk margin in largest diameters (default 5)")
+    fractal.add_argument("--json", action="store_true", help="print JSON")
+    fractal.set_defaults(func=cmd_fractal)
