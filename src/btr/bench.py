@@ -694,3 +694,62 @@ def write_plot(result, path, dpi=120):
     ax.legend(loc="upper left", fontsize="small")
     figure.tight_layout()
     save_figure(figure, path, dpi, image_format="png")
+
+
+#: powder benchmark defaults: (particles, box width) pairs at the paper's N / L^2
+POWDER_SYSTEMS = ((6_000, 200.0), (24_000, 400.0))
+#: block sides of the powder benchmark, in mean diameters
+POWDER_BLOCKS = (5.0, 10.0)
+
+
+def run_powder_benchmark(systems=POWDER_SYSTEMS, blocks=POWDER_BLOCKS, cycles=3, seed=1,
+                         log=None):
+    """Time the powder's cycles (:class:`btr.applications.powder.Powder`)
+    against N and the block side l.
+
+    Parameters
+    ----------
+    systems : sequence of (int, float)
+        ``(N, L)`` pairs: particles and the distance between the walls.
+    blocks : sequence of float
+        Block sides, in mean diameters.
+    cycles : int
+        Cycles per run (>= 1); the initial deposit is timed apart.
+    seed : int
+        Seed of every run.
+    log : callable or None
+        Called with a progress line (str) after each run.
+
+    Returns
+    -------
+    dict
+        ``machine``, ``parameters`` and ``runs``: one record per (N, L, l)
+        with ``n``, ``width``, ``block``, ``initial_seconds`` (the initial
+        deposit of chains of 3), ``cycle_seconds`` (each cycle),
+        ``median_cycle_seconds``, ``us_per_particle_cycle`` and
+        ``packing_fraction`` (after the last cycle, strip method).
+    """
+    from .applications.powder import Powder
+
+    cycles = count(cycles, "cycles", minimum=1)
+    seed = count(seed, "seed")
+    say = log if log is not None else (lambda line: None)
+    # warm-up: compile (or load from the cache) the kernels before timing
+    Powder(300, 60.0, block=5.0, seed=seed).run(1)
+    runs = []
+    for n, width in systems:
+        for block in blocks:
+            powder = Powder(int(n), float(width), block=float(block), seed=seed).run(cycles)
+            seconds = [row["seconds"] for row in powder.table[1:]]
+            median = float(np.median(seconds))
+            record = {"n": int(n), "width": float(width), "block": float(block),
+                      "initial_seconds": powder.table[0]["seconds"],
+                      "cycle_seconds": seconds, "median_cycle_seconds": median,
+                      "us_per_particle_cycle": 1e6 * median / max(1, int(n)),
+                      "packing_fraction": powder.table[-1]["packing_fraction"]}
+            runs.append(record)
+            say(f"powder N={n} L={width:g} l={block:g}: {median:.3f} s per cycle")
+    return {"machine": machine_info(),
+            "parameters": {"systems": [list(s) for s in systems], "blocks": list(blocks),
+                           "cycles": cycles, "seed": seed},
+            "runs": runs}
