@@ -1,0 +1,975 @@
+"""The 3D kernel for rigid clusters of spheres (issue 13).
+
+A cluster is a set of spheres with fixed relative positions; its reference
+point is its centre of mass ``g`` (weights r^3). It moves by steepest
+descent of ``g`` under one-sided contact constraints, with three motions:
+
+* **fall**: a vertical translation until a sphere of the cluster touches a
+  fixed sphere, the floor or a wall;
+* **pivot** on one fixed sphere ``p``: a rotation about the horizontal axis
+  through p's centre perpendicular to ``d = g - p``, ``omega = e_z x d /
+  |e_z x d|``, which moves ``g`` in the vertical plane of ``d`` (so the axis
+  is constant during the swing); every contact with ``p`` is kept;
+* **hinge** on two fixed spheres ``p, q``: a rotation about the line through
+  their centres (or, against a wall, about the line through ``p`` along the
+  wall's normal), in the sense that lowers ``g``.
+
+Every event of a rotation by ``t`` is ``A cos t + B sin t = C`` (a contact
+with a fixed sphere, the floor, a wall; the release where a kept contact's
+sphere comes down to the height of the obstacle's centre; the lowest point
+of ``g``; in a hinge the *disconnect* where the pivot on one support alone
+starts to open the other, which is linear in ``cos t, sin t`` because the
+dot products of vectors that turn together do not change). The first root
+in the descending sense is taken; no small steps.
+
+After every motion all contacts within ``TOL_CONTACT`` are gathered and the
+feasible motion (every other contact opens or is tangent and curves away,
+decided by derivatives) that lowers ``g`` fastest (descent of ``g`` per unit
+of its displacement) is taken. None: the cluster is stable. A cluster that
+touches the floor is fixed. A centre of mass exactly above a pivot (or a
+hinge's crest) draws the direction from the counter-based draws of
+:mod:`btr.backend.rng`, keyed by the cluster's first row.
+
+Only the *accessible* spheres of a cluster (those a probe of the smallest
+radius can touch, computed once per cluster by :func:`accessible_spheres`)
+are tested for contacts, and only they enter the grid of fixed spheres: an
+inner sphere can never be touched, so the cost grows with the surface.
+
+Fixed spheres live in the hashed cell grid of :mod:`btr.backend.spatial3d`
+(``xyzr`` rows ``(x, y, z, r)``, periodic axes folded). A fall walks the
+cell levels of the columns under the cluster from the top down and stops
+once no lower level can be met first; a rotation reads the cells around the
+bounding box of its spheres' circles (:func:`btr.backend.spatial3d.
+box_candidates`).
+"""
+import math
+
+import numpy as np
+
+from . import codes
+from .coverage3d import _add_cap, _usable_point
+from .jit import jit, jit_inline
+from .rng import uniform
+from .scalar import larger, smaller
+from .spatial3d import box_candidates, column_key, fold, grid_insert, min_image
+from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
+from .tolerances import (MAX_STILL_EVENTS, TOL_CONTACT, TOL_DIRECTION, TOL_LEVEL,
+                         TOL_START, TOL_TANGENT, TOL_TOP)
+
+TWO_PI = 2.0 * math.pi
+#: contacts one cluster may have at once
+CONTACT_CAPACITY = 512
+#: candidate motions examined at one event (fall, pivots, hinges)
+MOTION_CAPACITY = 4096
+#: a rotation whose root lies beyond this angle does not happen
+NO_EVENT = 10.0
+
+# motions
+FALL = codes.FALL
+PIVOT = codes.ROLL1
+HINGE = codes.ROLL2
+STABLE = codes.STABLE
+
+
+@jit_inline
+def entering_root(a, b, c):
+    """The smallest ``t`` in [0, 2 pi) where ``f(t) = a cos t + b sin t - c``
+    falls through zero (outside to inside), ``NO_EVENT`` if it never does.
+    ``f(0) < 0`` with ``f'(0) < 0`` (already inside and going deeper) gives 0."""
+    out = NO_EVENT
+    amplitude = math.hypot(a, b)
+    if a - c < 0.0 and b < 0.0:
+        out = 0.0
+    elif amplitude > 0.0 and c <= amplitude and c >= -amplitude:
+        t = math.atan2(b, a) + math.acos(c / amplitude)
+        if t < 0.0:
+            t += TWO_PI
+        if t >= TWO_PI:
+            t -= TWO_PI
+        out = t
+    return out
+
+
+@jit_inline
+def lowest_root(a, b):
+    """The ``t`` in (0, 2 pi] where ``a cos t + b sin t`` is smallest."""
+    t = math.atan2(b, a) + math.pi
+    if t <= 0.0:
+        t += TWO_PI
+    if t > TWO_PI:
+        t -= TWO_PI
+    return t
+
+
+@jit
+def accessible_spheres(offsets, radii, body_start, probe, out):
+    """Set ``out[i]`` (bool) for the rows of each body that a sphere of radius
+    ``probe`` can touch from outside the body (exact cap coverage of the
+    probe sphere by the body's own exclusion spheres, caps shrunk by 1e-9 so
+    that a probe that just fits counts).
+
+    Args:
+        offsets: (M, 3) sphere centres relative to the body (any frame).
+        radii: (M,) radii.
+        body_start: (B + 1,) first row of each body (relative to these arrays).
+        probe: the smallest radius of every sphere that can come (> 0).
+        out: (M,) bool output.
+    """
+    largest = 1
+    for b in range(body_start.shape[0] - 1):
+        largest = max(largest, body_start[b + 1] - body_start[b])
+    caps = np.empty((largest, 4))
+    arcs = np.empty((largest, 2))
+    witness = np.empty((0, 3))
+    centre = np.empty(3)
+    for b in range(body_start.shape[0] - 1):
+        lo = body_start[b]
+        hi = body_start[b + 1]
+        for i in range(lo, hi):
+            rho = radii[i] + probe
+            count = 0
+            for j in range(lo, hi):
+                if j == i or count < 0:
+                    continue
+                dx = offsets[j, 0] - offsets[i, 0]
+                dy = offsets[j, 1] - offsets[i, 1]
+                dz = offsets[j, 2] - offsets[i, 2]
+                rho_j = radii[j] + probe
+                d2 = dx * dx + dy * dy + dz * dz
+                if d2 >= (rho + rho_j) * (rho + rho_j):
+                    continue
+                if d2 <= 0.0:
+                    if rho_j >= rho:
+                        count = -1
+                    continue
+                d = math.sqrt(d2)
+                count = _add_cap(caps, count, dx / d, dy / d, dz / d,
+                                 (rho * rho + d2 - rho_j * rho_j) / (2.0 * rho * d) + 1e-9)
+            for axis in range(3):
+                centre[axis] = offsets[i, axis]
+            out[i] = count >= 0 and _usable_point(caps, count, arcs, witness, 0, centre, rho)
+
+
+@jit
+def rotation_feasible(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, ax, ay, az,
+                      wx, wy, wz, keep_a, keep_b):
+    """Whether the rotation about the axis through ``(ax, ay, az)`` along the
+    unit vector ``(wx, wy, wz)`` presses into no contact other than those with
+    the obstacles ``keep_a`` and ``keep_b`` (sphere ids, or boundary markers
+    for ``keep_b``), which it keeps. A contact is opened when the slope of
+    its gap is at least ``TOL_TANGENT``; a tangent one (within that) when
+    the motion curves away from it (second derivative >= 0)."""
+    ok = True
+    for i in range(nct):
+        obj = ct_obj[i]
+        if obj == keep_a or obj == keep_b:
+            continue
+        k = ct_k[i]
+        mx = bpos[k, 0] - ax
+        my = bpos[k, 1] - ay
+        mz = bpos[k, 2] - az
+        # velocity w x m and acceleration w x (w x m) of the sphere's centre
+        vx = wy * mz - wz * my
+        vy = wz * mx - wx * mz
+        vz = wx * my - wy * mx
+        accx = wy * vz - wz * vy
+        accy = wz * vx - wx * vz
+        accz = wx * vy - wy * vx
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if speed <= 0.0:
+            continue  # on the axis: the sphere does not move
+        if obj >= 0:
+            nx = bpos[k, 0] - ct_c[i, 0]
+            ny = bpos[k, 1] - ct_c[i, 1]
+            nz = bpos[k, 2] - ct_c[i, 2]
+            dist = math.sqrt(nx * nx + ny * ny + nz * nz)
+            slope = (nx * vx + ny * vy + nz * vz) / (dist * speed)
+            curvature = speed * speed + nx * accx + ny * accy + nz * accz
+        else:
+            row = ct_row[i]
+            axis = int(table[row, AXIS])
+            side = table[row, SIDE]
+            if axis == 0:
+                slope = side * vx / speed
+                curvature = side * accx
+            elif axis == 1:
+                slope = side * vy / speed
+                curvature = side * accy
+            else:
+                slope = side * vz / speed
+                curvature = side * accz
+        if slope < -TOL_TANGENT:
+            ok = False
+        elif slope < TOL_TANGENT and curvature < 0.0:
+            ok = False
+    return ok
+
+
+@jit
+def decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, key, draws,
+           motion_out):
+    """The next motion of a cluster with centre of mass ``g`` and the contacts
+    ``ct_*[:nct]`` (sorted by obstacle, then cluster row).
+
+    Writes ``motion_out = (kind, ax, ay, az, wx, wy, wz, keep_a, keep_b)``
+    (axis point, unit axis, kept obstacles) and returns ``(kind, draws)``
+    with the updated draw counter."""
+    kind = STABLE
+    for i in range(nct):
+        if ct_obj[i] == codes.FLOOR:
+            motion_out[0] = STABLE
+            return STABLE, draws
+    # fall: every sphere contact below its sphere (walls are vertical)
+    fall_ok = True
+    for i in range(nct):
+        if ct_obj[i] >= 0:
+            k = ct_k[i]
+            nx = bpos[k, 0] - ct_c[i, 0]
+            ny = bpos[k, 1] - ct_c[i, 1]
+            nz = bpos[k, 2] - ct_c[i, 2]
+            if nz > TOL_DIRECTION * math.sqrt(nx * nx + ny * ny + nz * nz):
+                fall_ok = False
+    if fall_ok:
+        motion_out[0] = FALL
+        return FALL, draws
+    best_rate = -1.0
+    balanced_found = False
+    bal = np.empty(9)
+    for i in range(nct):
+        p = ct_obj[i]
+        if p < 0 or (i > 0 and ct_obj[i - 1] == p):
+            continue
+        ax = ct_c[i, 0]
+        ay = ct_c[i, 1]
+        az = ct_c[i, 2]
+        # pivot on p
+        dx = gx - ax
+        dy = gy - ay
+        dz = gz - az
+        dh = math.hypot(dx, dy)
+        dl = math.sqrt(dh * dh + dz * dz)
+        if dh > TOL_TOP * dl:
+            wx = -dy / dh
+            wy = dx / dh
+            rate = dh / dl
+            if rate > best_rate and rotation_feasible(bpos, ct_k, ct_obj, ct_row, ct_c, nct,
+                                                      table, ax, ay, az, wx, wy, 0.0, p, p):
+                best_rate = rate
+                kind = PIVOT
+                motion_out[1] = ax
+                motion_out[2] = ay
+                motion_out[3] = az
+                motion_out[4] = wx
+                motion_out[5] = wy
+                motion_out[6] = 0.0
+                motion_out[7] = p
+                motion_out[8] = p
+        elif not balanced_found and dz > 0.0:
+            # g exactly above p: a drawn horizontal axis
+            phi = TWO_PI * uniform(seed, key, draws)
+            draws += 1
+            wx = math.cos(phi)
+            wy = math.sin(phi)
+            if rotation_feasible(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, ax, ay, az,
+                                 wx, wy, 0.0, p, p):
+                balanced_found = True
+                bal[0] = PIVOT
+                bal[1] = ax
+                bal[2] = ay
+                bal[3] = az
+                bal[4] = wx
+                bal[5] = wy
+                bal[6] = 0.0
+                bal[7] = p
+                bal[8] = p
+        # hinges on p and a later obstacle (a sphere or a wall)
+        for j in range(i + 1, nct):
+            q = ct_obj[j]
+            if q == p or ct_obj[j - 1] == q or q == codes.FLOOR:
+                continue
+            if q >= 0:
+                ux = ct_c[j, 0] - ax
+                uy = ct_c[j, 1] - ay
+                uz = ct_c[j, 2] - az
+            else:
+                axis = int(table[ct_row[j], AXIS])
+                ux = 1.0 if axis == 0 else 0.0
+                uy = 1.0 if axis == 1 else 0.0
+                uz = 0.0
+            ul = math.sqrt(ux * ux + uy * uy + uz * uz)
+            if ul <= 0.0:
+                continue
+            ux /= ul
+            uy /= ul
+            uz /= ul
+            # velocity of g for a unit turn: u x d
+            tx = uy * dz - uz * dy
+            ty = uz * dx - ux * dz
+            tz = ux * dy - uy * dx
+            tl = math.sqrt(tx * tx + ty * ty + tz * tz)
+            if tl <= TOL_TOP * dl:
+                continue  # g on the hinge's line
+            if math.fabs(tz) > TOL_LEVEL * tl:
+                sense = -1.0 if tz > 0.0 else 1.0
+                rate = math.fabs(tz) / tl
+                if rate > best_rate and rotation_feasible(
+                        bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, ax, ay, az,
+                        sense * ux, sense * uy, sense * uz, p, q):
+                    best_rate = rate
+                    kind = HINGE
+                    motion_out[1] = ax
+                    motion_out[2] = ay
+                    motion_out[3] = az
+                    motion_out[4] = sense * ux
+                    motion_out[5] = sense * uy
+                    motion_out[6] = sense * uz
+                    motion_out[7] = p
+                    motion_out[8] = q
+            elif not balanced_found:
+                # a crest: either sense, drawn
+                sense = 1.0 if uniform(seed, key, draws) < 0.5 else -1.0
+                draws += 1
+                for attempt in range(2):
+                    if balanced_found:
+                        continue
+                    if attempt == 1:
+                        sense = -sense
+                    if rotation_feasible(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table,
+                                         ax, ay, az, sense * ux, sense * uy, sense * uz,
+                                         p, q):
+                        balanced_found = True
+                        bal[0] = HINGE
+                        bal[1] = ax
+                        bal[2] = ay
+                        bal[3] = az
+                        bal[4] = sense * ux
+                        bal[5] = sense * uy
+                        bal[6] = sense * uz
+                        bal[7] = p
+                        bal[8] = q
+    if best_rate > TOL_LEVEL:
+        motion_out[0] = kind
+        return kind, draws
+    if balanced_found:
+        for m in range(9):
+            motion_out[m] = bal[m]
+        return int(bal[0]), draws
+    motion_out[0] = STABLE
+    return STABLE, draws
+
+
+@jit
+def _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct):
+    """Sort the contacts by (obstacle, cluster row), insertion sort (few)."""
+    for i in range(1, nct):
+        j = i
+        while j > 0 and (ct_obj[j - 1] > ct_obj[j] or
+                         (ct_obj[j - 1] == ct_obj[j] and ct_k[j - 1] > ct_k[j])):
+            ct_obj[j - 1], ct_obj[j] = ct_obj[j], ct_obj[j - 1]
+            ct_k[j - 1], ct_k[j] = ct_k[j], ct_k[j - 1]
+            ct_row[j - 1], ct_row[j] = ct_row[j], ct_row[j - 1]
+            for axis in range(3):
+                ct_c[j - 1, axis], ct_c[j, axis] = ct_c[j, axis], ct_c[j - 1, axis]
+            j -= 1
+
+
+@jit
+def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, ncx, ncy,
+                    period_x, period_y, table, buf_ids, ct_k, ct_obj, ct_row, ct_c):
+    """All contacts (relative gap <= TOL_CONTACT) of the accessible spheres
+    ``acc_rows[:n_acc]`` (local rows of ``bpos``) with fixed spheres and
+    boundaries, sorted; returns their number, -1 when ``buf_ids`` is too
+    small, -2 when there are more than ``CONTACT_CAPACITY``."""
+    lo_x = 1e300
+    lo_y = 1e300
+    lo_z = 1e300
+    hi_x = -1e300
+    hi_y = -1e300
+    hi_z = -1e300
+    radius = 0.0
+    for a in range(n_acc):
+        k = acc_rows[a]
+        lo_x = smaller(lo_x, bpos[k, 0])
+        hi_x = larger(hi_x, bpos[k, 0])
+        lo_y = smaller(lo_y, bpos[k, 1])
+        hi_y = larger(hi_y, bpos[k, 1])
+        lo_z = smaller(lo_z, bpos[k, 2])
+        hi_z = larger(hi_z, bpos[k, 2])
+        radius = larger(radius, brad[k])
+    ox = 0.5 * (lo_x + hi_x)
+    oy = 0.5 * (lo_y + hi_y)
+    oz = 0.5 * (lo_z + hi_z)
+    scale = 1.0 + 4.0 * TOL_CONTACT
+    reach_max = (radius + cell[2] * 0.5) * scale
+    m = box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max, scale,
+                       lo_x, hi_x, lo_y, hi_y, lo_z, hi_z, ox, oy, oz, cell, ncx, ncy,
+                       period_x, period_y)
+    if m < 0:
+        return -1
+    nct = 0
+    for c in range(m):
+        j = buf_ids[c]
+        # a sphere can be listed twice (merged chains): skip repeats
+        seen = False
+        for e in range(c):
+            if buf_ids[e] == j:
+                seen = True
+        if seen:
+            continue
+        cx = ox + min_image(xyzr[j, 0] - ox, period_x)
+        cy = oy + min_image(xyzr[j, 1] - oy, period_y)
+        cz = xyzr[j, 2]
+        for a in range(n_acc):
+            k = acc_rows[a]
+            s = brad[k] + xyzr[j, 3]
+            dx = bpos[k, 0] - cx
+            dy = bpos[k, 1] - cy
+            dz = bpos[k, 2] - cz
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - s <= TOL_CONTACT * s:
+                if nct == ct_k.shape[0]:
+                    return -2
+                ct_k[nct] = k
+                ct_obj[nct] = j
+                ct_row[nct] = -1
+                ct_c[nct, 0] = cx
+                ct_c[nct, 1] = cy
+                ct_c[nct, 2] = cz
+                nct += 1
+    for row in range(table.shape[0]):
+        if table[row, TYPE] != PLANE:
+            continue
+        axis = int(table[row, AXIS])
+        side = table[row, SIDE]
+        for a in range(n_acc):
+            k = acc_rows[a]
+            gap = side * (bpos[k, axis] - table[row, OFFSET]) - brad[k]
+            if gap <= TOL_CONTACT * brad[k]:
+                if nct == ct_k.shape[0]:
+                    return -2
+                ct_k[nct] = k
+                ct_obj[nct] = int(table[row, MARKER])
+                ct_row[nct] = row
+                ct_c[nct, 0] = 0.0
+                ct_c[nct, 1] = 0.0
+                ct_c[nct, 2] = 0.0
+                nct += 1
+    _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
+    return nct
+
+
+@jit
+def deposit_clusters(positions, radii, offsets, access, body_start, insert, first_body,
+                     xyzr, head, links, top, cell, ncx, ncy, period_x, period_y, table,
+                     seed, max_events, buf_ids, body_supports, supports, counters):
+    """Deposit the bodies ``first_body ..`` in order (see
+    :func:`btr.engine.clusters3d.run_clusters3d` for the arrays).
+
+    Args:
+        positions: (N, 3) centres; the rows of each body are written when it
+            is fixed (x and y folded into the periods).
+        radii: (N,) radii.
+        offsets: (N, 3) each new row's offset from its body's centre of mass.
+        access: (N,) bool, the rows a probe can touch.
+        body_start: (B + 1,) first row of each body; insert: (B, 2).
+        xyzr, head, links, top, cell, ncx, ncy: the grid of fixed spheres
+            (:mod:`btr.backend.spatial3d`; only accessible rows are in it).
+        period_x, period_y: periods (0: not periodic); table: the boundaries.
+        seed: uint64; max_events: per body.
+        buf_ids: (C,) int32 candidate buffer.
+        body_supports: (B, 3, 2) int64 output; supports: (N - n_fixed, 3).
+        counters: (2,) int64: events so far, highest occupied cell level.
+
+    Returns:
+        ``(status, body, extra)``: OK with the number of bodies, or a failure
+        status of :mod:`btr.backend.codes` (``BUFFER_FULL``: enlarge
+        ``buf_ids`` and call again from ``body``).
+    """
+    n_bodies = body_start.shape[0] - 1
+    n_fixed = body_start[0]
+    largest = 1
+    for b in range(n_bodies):
+        largest = max(largest, body_start[b + 1] - body_start[b])
+    bpos = np.empty((largest, 3))
+    brad = np.empty(largest)
+    boff = np.empty((largest, 3))
+    acc_rows = np.empty(largest, dtype=np.int64)
+    ct_k = np.empty(CONTACT_CAPACITY, dtype=np.int64)
+    ct_obj = np.empty(CONTACT_CAPACITY, dtype=np.int64)
+    ct_row = np.empty(CONTACT_CAPACITY, dtype=np.int64)
+    ct_c = np.empty((CONTACT_CAPACITY, 3))
+    motion = np.empty(9)
+    rot = np.empty((3, 3))
+    q = np.empty((3, 3))
+    qn = np.empty((3, 3))
+    mask = head.shape[0] - 1
+    top_mask = top.shape[0] - 1
+    cx_side = cell[0]
+    cy_side = cell[1]
+    cz_side = cell[2]
+    rmax_fixed = 0.5 * cz_side  # cells are 2 Rmax high
+    for b in range(first_body, n_bodies):
+        lo = body_start[b]
+        hi = body_start[b + 1]
+        size = hi - lo
+        n_acc = 0
+        below = 0.0  # largest extent of the body below g (with radii)
+        for k in range(size):
+            row = lo + k
+            brad[k] = radii[row]
+            for axis in range(3):
+                boff[k, axis] = offsets[row, axis]
+            if access[row]:
+                acc_rows[n_acc] = k
+                n_acc += 1
+            below = larger(below, radii[row] - offsets[row, 2])
+        for r in range(3):
+            for c in range(3):
+                q[r, c] = 1.0 if r == c else 0.0
+        gx = insert[b, 0]
+        gy = insert[b, 1]
+        gz = (counters[1] + 2) * cz_side + below + 2.0 * rmax_fixed
+        draws = 0
+        events = 0
+        still = 0
+        status = codes.OK
+        while True:
+            for k in range(size):
+                for axis in range(3):
+                    bpos[k, axis] = (q[axis, 0] * boff[k, 0] + q[axis, 1] * boff[k, 1]
+                                     + q[axis, 2] * boff[k, 2])
+                bpos[k, 0] += gx
+                bpos[k, 1] += gy
+                bpos[k, 2] += gz
+            nct = gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell,
+                                  ncx, ncy, period_x, period_y, table, buf_ids, ct_k, ct_obj,
+                                  ct_row, ct_c)
+            if nct == -1:
+                return codes.BUFFER_FULL, b, 0
+            if nct == -2:
+                return codes.TOO_MANY_CONTACTS, b, CONTACT_CAPACITY
+            kind, draws = decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz,
+                                 seed, lo, draws, motion)
+            if kind == STABLE:
+                break
+            events += 1
+            if events > max_events:
+                return codes.MAX_EVENTS, b, 0
+            if kind == FALL:
+                # drop to the floor, then to the first sphere met below
+                drop = 1e300
+                lo_x = 1e300
+                lo_y = 1e300
+                hi_x = -1e300
+                hi_y = -1e300
+                z_low = 1e300
+                radius = 0.0
+                for a in range(n_acc):
+                    k = acc_rows[a]
+                    drop = smaller(drop, bpos[k, 2] - brad[k])
+                    lo_x = smaller(lo_x, bpos[k, 0])
+                    hi_x = larger(hi_x, bpos[k, 0])
+                    lo_y = smaller(lo_y, bpos[k, 1])
+                    hi_y = larger(hi_y, bpos[k, 1])
+                    z_low = smaller(z_low, bpos[k, 2])
+                    radius = larger(radius, brad[k])
+                reach = radius + rmax_fixed
+                ox = 0.5 * (lo_x + hi_x)
+                oy = 0.5 * (lo_y + hi_y)
+                ix_lo = int(math.floor((lo_x - reach) / cx_side))
+                ix_hi = int(math.floor((hi_x + reach) / cx_side))
+                iy_lo = int(math.floor((lo_y - reach) / cy_side))
+                iy_hi = int(math.floor((hi_y + reach) / cy_side))
+                if ncx > 0:
+                    ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
+                if ncy > 0:
+                    iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
+                level = -1
+                for ix in range(ix_lo, ix_hi + 1):
+                    for iy in range(iy_lo, iy_hi + 1):
+                        base = column_key(fold(ix, ncx), fold(iy, ncy))
+                        level = larger(level, int(top[base & top_mask]))
+                while level >= 0:
+                    # spheres of this level lie below (level + 1) cz: none can
+                    # be met before the best drop so far
+                    if z_low - (level + 1) * cz_side - reach >= drop:
+                        break
+                    for ix in range(ix_lo, ix_hi + 1):
+                        for iy in range(iy_lo, iy_hi + 1):
+                            base = column_key(fold(ix, ncx), fold(iy, ncy))
+                            j = head[(base + level) & mask]
+                            while j >= 0:
+                                jx = ox + min_image(xyzr[j, 0] - ox, period_x)
+                                jy = oy + min_image(xyzr[j, 1] - oy, period_y)
+                                for a in range(n_acc):
+                                    k = acc_rows[a]
+                                    s = brad[k] + xyzr[j, 3]
+                                    hx = bpos[k, 0] - jx
+                                    hy = bpos[k, 1] - jy
+                                    h2 = hx * hx + hy * hy
+                                    if h2 < s * s:
+                                        dz = bpos[k, 2] - xyzr[j, 2]
+                                        # a contact at or below the sphere's
+                                        # equator: the fall leaves it
+                                        if dz > TOL_DIRECTION * s:
+                                            step = dz - math.sqrt(s * s - h2)
+                                            if step < drop:
+                                                drop = larger(step, 0.0)
+                                j = links[j, 0]
+                    level -= 1
+                if drop <= 0.0:
+                    still += 1
+                else:
+                    still = 0
+                gz -= drop
+            else:
+                ax = motion[1]
+                ay = motion[2]
+                az = motion[3]
+                wx = motion[4]
+                wy = motion[5]
+                wz = motion[6]
+                keep_a = int(motion[7])
+                keep_b = int(motion[8])
+                best = NO_EVENT
+                # lowest point of g
+                dx = gx - ax
+                dy = gy - ay
+                dz = gz - az
+                dot = dx * wx + dy * wy + dz * wz
+                px = dx - dot * wx
+                py = dy - dot * wy
+                pz = dz - dot * wz
+                # (w x perp)_z
+                turn_z = wx * py - wy * px
+                best = smaller(best, lowest_root(pz, turn_z))
+                # the bounding box of the circles of the accessible spheres
+                lo_x = 1e300
+                lo_y = 1e300
+                lo_z = 1e300
+                hi_x = -1e300
+                hi_y = -1e300
+                hi_z = -1e300
+                radius = 0.0
+                ex = math.sqrt(larger(0.0, 1.0 - wx * wx))
+                ey = math.sqrt(larger(0.0, 1.0 - wy * wy))
+                ez = math.sqrt(larger(0.0, 1.0 - wz * wz))
+                for a in range(n_acc):
+                    k = acc_rows[a]
+                    mx = bpos[k, 0] - ax
+                    my = bpos[k, 1] - ay
+                    mz = bpos[k, 2] - az
+                    dot = mx * wx + my * wy + mz * wz
+                    perp_x = mx - dot * wx
+                    perp_y = my - dot * wy
+                    perp_z = mz - dot * wz
+                    rho = math.sqrt(perp_x * perp_x + perp_y * perp_y + perp_z * perp_z)
+                    centre_x = ax + dot * wx
+                    centre_y = ay + dot * wy
+                    centre_z = az + dot * wz
+                    lo_x = smaller(lo_x, centre_x - rho * ex)
+                    hi_x = larger(hi_x, centre_x + rho * ex)
+                    lo_y = smaller(lo_y, centre_y - rho * ey)
+                    hi_y = larger(hi_y, centre_y + rho * ey)
+                    lo_z = smaller(lo_z, centre_z - rho * ez)
+                    hi_z = larger(hi_z, centre_z + rho * ez)
+                    radius = larger(radius, brad[k])
+                    # (w x perp)
+                    tx = wy * perp_z - wz * perp_y
+                    ty = wz * perp_x - wx * perp_z
+                    tz = wx * perp_y - wy * perp_x
+                    # the floor and the walls
+                    for row in range(table.shape[0]):
+                        if table[row, TYPE] != PLANE:
+                            continue
+                        axis = int(table[row, AXIS])
+                        side = table[row, SIDE]
+                        if axis == 0:
+                            cc = centre_x
+                            pc = perp_x
+                            tc = tx
+                        elif axis == 1:
+                            cc = centre_y
+                            pc = perp_y
+                            tc = ty
+                        else:
+                            cc = centre_z
+                            pc = perp_z
+                            tc = tz
+                        marker = int(table[row, MARKER])
+                        in_contact = side * (bpos[k, axis] - table[row, OFFSET]) - brad[k] \
+                            <= TOL_CONTACT * brad[k]
+                        if marker == keep_b and in_contact:
+                            continue  # the wall of a wall hinge stays in contact
+                        t = entering_root(side * pc, side * tc,
+                                          brad[k] - side * (cc - table[row, OFFSET]))
+                        if in_contact and t < TOL_START:
+                            continue
+                        best = smaller(best, t)
+                # kept sphere contacts: release (down to the obstacle's centre)
+                # and, in a hinge, the disconnect of each support
+                for i in range(nct):
+                    obj = ct_obj[i]
+                    if obj != keep_a and obj != keep_b:
+                        continue
+                    k = ct_k[i]
+                    mx = bpos[k, 0] - ax
+                    my = bpos[k, 1] - ay
+                    mz = bpos[k, 2] - az
+                    dot = mx * wx + my * wy + mz * wz
+                    perp_x = mx - dot * wx
+                    perp_y = my - dot * wy
+                    perp_z = mz - dot * wz
+                    tz = wx * perp_y - wy * perp_x
+                    if obj >= 0:
+                        rel = bpos[k, 2] - ct_c[i, 2]
+                        # above the obstacle's equator (at it, a fall leaves it)
+                        if rel > TOL_DIRECTION * (brad[k] + xyzr[obj, 3]):
+                            t = entering_root(perp_z, tz, -(az + dot * wz - ct_c[i, 2]))
+                            best = smaller(best, larger(t, 0.0))
+                    if keep_a == keep_b:
+                        continue
+                    # the pivot on the other support: opening this contact when
+                    # e_z . (n (n.d) ... ) rises through zero (see module doc)
+                    other = keep_b if obj == keep_a else keep_a
+                    if other < 0:
+                        continue  # the wall alone is a fall: its release above
+                    # pivot centre o = the other support's centre
+                    ocx = ax
+                    ocy = ay
+                    ocz = az
+                    for e in range(nct):
+                        if ct_obj[e] == other:
+                            ocx = ct_c[e, 0]
+                            ocy = ct_c[e, 1]
+                            ocz = ct_c[e, 2]
+                            break
+                    # n: the contact normal of this contact (sphere or wall)
+                    if obj >= 0:
+                        nx = bpos[k, 0] - ct_c[i, 0]
+                        ny = bpos[k, 1] - ct_c[i, 1]
+                        nz = bpos[k, 2] - ct_c[i, 2]
+                    else:
+                        row = ct_row[i]
+                        axis = int(table[row, AXIS])
+                        nx = table[row, SIDE] if axis == 0 else 0.0
+                        ny = table[row, SIDE] if axis == 1 else 0.0
+                        nz = 0.0
+                    mx = bpos[k, 0] - ocx
+                    my = bpos[k, 1] - ocy
+                    mz = bpos[k, 2] - ocz
+                    ddx = gx - ocx
+                    ddy = gy - ocy
+                    ddz = gz - ocz
+                    nd = nx * ddx + ny * ddy + nz * ddz
+                    dm = ddx * mx + ddy * my + ddz * mz
+                    vx = nd * mx - dm * nx
+                    vy = nd * my - dm * ny
+                    vz = nd * mz - dm * nz
+                    # F(t) = e_z . R(t) v: the pivot opens this contact when F >= 0
+                    dot = vx * wx + vy * wy + vz * wz
+                    perp_x = vx - dot * wx
+                    perp_y = vy - dot * wy
+                    perp_z = vz - dot * wz
+                    tz = wx * perp_y - wy * perp_x
+                    if perp_z + dot * wz < -TOL_DIRECTION * math.sqrt(vx * vx + vy * vy + vz * vz):
+                        t = entering_root(-perp_z, -tz, dot * wz)
+                        best = smaller(best, larger(t, 0.0))
+                # new contacts with fixed spheres
+                scale = 1.0 + 4.0 * TOL_CONTACT
+                ox = 0.5 * (lo_x + hi_x)
+                oy = 0.5 * (lo_y + hi_y)
+                oz = 0.5 * (lo_z + hi_z)
+                m = box_candidates(head, links, top, xyzr, buf_ids, radius,
+                                   (radius + rmax_fixed) * scale, scale, lo_x, hi_x, lo_y,
+                                   hi_y, lo_z, hi_z, ox, oy, oz, cell, ncx, ncy, period_x,
+                                   period_y)
+                if m < 0:
+                    return codes.BUFFER_FULL, b, 0
+                for c in range(m):
+                    j = buf_ids[c]
+                    if j == keep_a or j == keep_b:
+                        continue
+                    jx = ox + min_image(xyzr[j, 0] - ox, period_x)
+                    jy = oy + min_image(xyzr[j, 1] - oy, period_y)
+                    jz = xyzr[j, 2]
+                    for a in range(n_acc):
+                        k = acc_rows[a]
+                        s = brad[k] + xyzr[j, 3]
+                        mx = bpos[k, 0] - ax
+                        my = bpos[k, 1] - ay
+                        mz = bpos[k, 2] - az
+                        dot = mx * wx + my * wy + mz * wz
+                        perp_x = mx - dot * wx
+                        perp_y = my - dot * wy
+                        perp_z = mz - dot * wz
+                        tx = wy * perp_z - wz * perp_y
+                        ty = wz * perp_x - wx * perp_z
+                        tz = wx * perp_y - wy * perp_x
+                        # e = circle centre - obstacle
+                        e_x = ax + dot * wx - jx
+                        e_y = ay + dot * wy - jy
+                        e_z = az + dot * wz - jz
+                        rho2 = perp_x * perp_x + perp_y * perp_y + perp_z * perp_z
+                        big_a = 2.0 * (e_x * perp_x + e_y * perp_y + e_z * perp_z)
+                        big_b = 2.0 * (e_x * tx + e_y * ty + e_z * tz)
+                        big_c = s * s - (e_x * e_x + e_y * e_y + e_z * e_z) - rho2
+                        # quick reject: the circle never comes within s
+                        if -big_c > math.fabs(big_a) + math.fabs(big_b):
+                            continue
+                        qx = bpos[k, 0] - jx
+                        qy = bpos[k, 1] - jy
+                        qz = bpos[k, 2] - jz
+                        in_contact = math.sqrt(qx * qx + qy * qy + qz * qz) - s \
+                            <= TOL_CONTACT * s
+                        t = entering_root(big_a, big_b, big_c)
+                        if in_contact and t < TOL_START:
+                            continue
+                        best = smaller(best, t)
+                if best >= NO_EVENT:
+                    best = TWO_PI  # cannot happen (the lowest point of g exists)
+                if best <= 0.0:
+                    still += 1
+                else:
+                    still = 0
+                # rotate: g about the axis, q <- R q
+                cs = math.cos(best)
+                sn = math.sin(best)
+                one = 1.0 - cs
+                rot[0, 0] = cs + wx * wx * one
+                rot[0, 1] = wx * wy * one - wz * sn
+                rot[0, 2] = wx * wz * one + wy * sn
+                rot[1, 0] = wy * wx * one + wz * sn
+                rot[1, 1] = cs + wy * wy * one
+                rot[1, 2] = wy * wz * one - wx * sn
+                rot[2, 0] = wz * wx * one - wy * sn
+                rot[2, 1] = wz * wy * one + wx * sn
+                rot[2, 2] = cs + wz * wz * one
+                dx = gx - ax
+                dy = gy - ay
+                dz = gz - az
+                gx = ax + rot[0, 0] * dx + rot[0, 1] * dy + rot[0, 2] * dz
+                gy = ay + rot[1, 0] * dx + rot[1, 1] * dy + rot[1, 2] * dz
+                gz = az + rot[2, 0] * dx + rot[2, 1] * dy + rot[2, 2] * dz
+                for r in range(3):
+                    for c in range(3):
+                        qn[r, c] = rot[r, 0] * q[0, c] + rot[r, 1] * q[1, c] + rot[r, 2] * q[2, c]
+                for r in range(3):
+                    for c in range(3):
+                        q[r, c] = qn[r, c]
+            if still > MAX_STILL_EVENTS:
+                return codes.STUCK, b, events
+        counters[0] += events
+        # fix the body: positions (folded), supports, grid
+        for k in range(size):
+            row = lo + k
+            x = bpos[k, 0]
+            y = bpos[k, 1]
+            if period_x > 0.0:
+                x -= period_x * math.floor(x / period_x)
+                if x >= period_x:
+                    x = 0.0
+            if period_y > 0.0:
+                y -= period_y * math.floor(y / period_y)
+                if y >= period_y:
+                    y = 0.0
+            positions[row, 0] = x
+            positions[row, 1] = y
+            positions[row, 2] = bpos[k, 2]
+            for slot in range(3):
+                supports[row - n_fixed, slot] = codes.NONE
+        for slot in range(3):
+            body_supports[b, slot, 0] = codes.NONE
+            body_supports[b, slot, 1] = codes.NONE
+        used = 0
+        for i in range(nct):
+            k = ct_k[i]
+            if used < 3:
+                body_supports[b, used, 0] = lo + k
+                body_supports[b, used, 1] = ct_obj[i]
+                used += 1
+            for slot in range(3):
+                if supports[lo + k - n_fixed, slot] == codes.NONE:
+                    supports[lo + k - n_fixed, slot] = ct_obj[i]
+                    break
+        for k in range(size):
+            row = lo + k
+            if access[row]:
+                for axis in range(3):
+                    xyzr[row, axis] = positions[row, axis]
+                xyzr[row, 3] = radii[row]
+                grid_insert(row, positions, head, links, top, cell, ncx, ncy)
+                level = larger(int(math.floor(positions[row, 2] / cz_side)), 0)
+                if level > counters[1]:
+                    counters[1] = level
+    return codes.OK, n_bodies, 0
+
+
+@jit
+def stable_check(positions, radii, rows, n_before, table, period_x, period_y, seed,
+                 motion):
+    """The motion :func:`decide` chooses for the body made of ``rows`` (all of
+    its spheres are tested) against the spheres ``0 .. n_before - 1`` (brute
+    force) and the boundaries; returns its kind (``STABLE`` when none)."""
+    size = rows.shape[0]
+    bpos = np.empty((size, 3))
+    brad = np.empty(size)
+    volume = 0.0
+    gx = 0.0
+    gy = 0.0
+    gz = 0.0
+    for k in range(size):
+        row = rows[k]
+        for axis in range(3):
+            bpos[k, axis] = positions[row, axis]
+        # the body's spheres as one piece: unfold them around the first one
+        if k > 0:
+            bpos[k, 0] = bpos[0, 0] + min_image(bpos[k, 0] - bpos[0, 0], period_x)
+            bpos[k, 1] = bpos[0, 1] + min_image(bpos[k, 1] - bpos[0, 1], period_y)
+        brad[k] = radii[row]
+        w = radii[row] ** 3
+        volume += w
+        gx += w * bpos[k, 0]
+        gy += w * bpos[k, 1]
+        gz += w * bpos[k, 2]
+    gx /= volume
+    gy /= volume
+    gz /= volume
+    cap = CONTACT_CAPACITY
+    ct_k = np.empty(cap, dtype=np.int64)
+    ct_obj = np.empty(cap, dtype=np.int64)
+    ct_row = np.empty(cap, dtype=np.int64)
+    ct_c = np.empty((cap, 3))
+    nct = 0
+    for j in range(n_before):
+        for k in range(size):
+            s = brad[k] + radii[j]
+            cx = bpos[k, 0] + min_image(positions[j, 0] - bpos[k, 0], period_x)
+            cy = bpos[k, 1] + min_image(positions[j, 1] - bpos[k, 1], period_y)
+            cz = positions[j, 2]
+            dx = bpos[k, 0] - cx
+            dy = bpos[k, 1] - cy
+            dz = bpos[k, 2] - cz
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - s <= TOL_CONTACT * s and nct < cap:
+                ct_k[nct] = k
+                ct_obj[nct] = j
+                ct_row[nct] = -1
+                ct_c[nct, 0] = cx
+                ct_c[nct, 1] = cy
+                ct_c[nct, 2] = cz
+                nct += 1
+    for row in range(table.shape[0]):
+        if table[row, TYPE] != PLANE:
+            continue
+        axis = int(table[row, AXIS])
+        side = table[row, SIDE]
+        for k in range(size):
+            gap = side * (bpos[k, axis] - table[row, OFFSET]) - brad[k]
+            if gap <= TOL_CONTACT * brad[k] and nct < cap:
+                ct_k[nct] = k
+                ct_obj[nct] = int(table[row, MARKER])
+                ct_row[nct] = row
+                nct += 1
+    _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
+    kind, draws = decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, 0,
+                         0, motion)
+    return kind
