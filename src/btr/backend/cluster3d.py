@@ -101,6 +101,43 @@ def lowest_root(a, b):
     return t
 
 
+@jit_inline
+def arc_range(centre, p, t, bound):
+    """The range of ``centre + p cos u + t sin u`` over ``u`` in [0, bound]
+    (``bound`` <= 2 pi): ``(low, high)``."""
+    start = centre + p
+    end = centre + p * math.cos(bound) + t * math.sin(bound)
+    low = smaller(start, end)
+    high = larger(start, end)
+    amplitude = math.hypot(p, t)
+    top = math.atan2(t, p)  # where the value is largest
+    if top < 0.0:
+        top += TWO_PI
+    if top <= bound:
+        high = centre + amplitude
+    bottom = top + math.pi
+    if bottom >= TWO_PI:
+        bottom -= TWO_PI
+    if bottom <= bound:
+        low = centre - amplitude
+    return low, high
+
+
+@jit_inline
+def descends(dx, dy, dz, wx, wy, wz):
+    """Whether the rotation about the unit axis ``w`` lowers the point at
+    ``d`` from the axis before its lowest point, computed as the kernel
+    computes that point (so the two agree to the last bit): the lowest point
+    lies less than half a turn ahead, and the drop to it is beyond rounding."""
+    dot = dx * wx + dy * wy + dz * wz
+    px = dx - dot * wx
+    py = dy - dot * wy
+    pz = dz - dot * wz
+    turn_z = wx * py - wy * px
+    rho = math.sqrt(px * px + py * py + pz * pz)
+    return lowest_root(pz, turn_z) < math.pi and rho + pz > 1e-12 * rho
+
+
 @jit
 def accessible_spheres(offsets, radii, body_start, probe, out):
     """Set ``out[i]`` (bool) for the rows of each body that a sphere of radius
@@ -252,8 +289,8 @@ def decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, key, 
             wx = -dy / dh
             wy = dx / dh
             rate = dh / dl
-            if rate > best_rate and rotation_feasible(bpos, ct_k, ct_obj, ct_row, ct_c, nct,
-                                                      table, ax, ay, az, wx, wy, 0.0, p, p):
+            if rate > best_rate and descends(dx, dy, dz, wx, wy, 0.0) and rotation_feasible(
+                    bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, ax, ay, az, wx, wy, 0.0, p, p):
                 best_rate = rate
                 kind = PIVOT
                 motion_out[1] = ax
@@ -312,7 +349,8 @@ def decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, key, 
             if math.fabs(tz) > TOL_LEVEL * tl:
                 sense = -1.0 if tz > 0.0 else 1.0
                 rate = math.fabs(tz) / tl
-                if rate > best_rate and rotation_feasible(
+                if rate > best_rate and descends(dx, dy, dz, sense * ux, sense * uy,
+                                                 sense * uz) and rotation_feasible(
                         bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, ax, ay, az,
                         sense * ux, sense * uy, sense * uz, p, q):
                     best_rate = rate
@@ -325,8 +363,8 @@ def decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, key, 
                     motion_out[6] = sense * uz
                     motion_out[7] = p
                     motion_out[8] = q
-            elif not balanced_found:
-                # a crest: either sense, drawn
+            elif not balanced_found and dz - (dx * ux + dy * uy + dz * uz) * uz > 0.0:
+                # a crest (g above the hinge's line): either sense, drawn
                 sense = 1.0 if uniform(seed, key, draws) < 0.5 else -1.0
                 draws += 1
                 for attempt in range(2):
@@ -375,11 +413,17 @@ def _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct):
 
 @jit
 def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, ncx, ncy,
-                    period_x, period_y, table, buf_ids, ct_k, ct_obj, ct_row, ct_c):
+                    period_x, period_y, table, buf_ids, known, stamp, visit, ct_k, ct_obj,
+                    ct_row, ct_c):
     """All contacts (relative gap <= TOL_CONTACT) of the accessible spheres
     ``acc_rows[:n_acc]`` (local rows of ``bpos``) with fixed spheres and
     boundaries, sorted; returns their number, -1 when ``buf_ids`` is too
-    small, -2 when there are more than ``CONTACT_CAPACITY``."""
+    small, -2 when there are more than ``CONTACT_CAPACITY``.
+
+    With ``known >= 0`` the candidates are ``buf_ids[:known]`` (those of the
+    rotation that just ended, which hold every sphere within reach of its
+    end), else they are searched in the grid. ``stamp`` (N,) and ``visit``
+    skip a sphere listed twice (merged chains)."""
     lo_x = 1e300
     lo_y = 1e300
     lo_z = 1e300
@@ -401,21 +445,20 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
     oz = 0.5 * (lo_z + hi_z)
     scale = 1.0 + 4.0 * TOL_CONTACT
     reach_max = (radius + cell[2] * 0.5) * scale
-    m = box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max, scale,
-                       lo_x, hi_x, lo_y, hi_y, lo_z, hi_z, ox, oy, oz, cell, ncx, ncy,
-                       period_x, period_y)
+    if known >= 0:
+        m = known
+    else:
+        m = box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max, scale,
+                           lo_x, hi_x, lo_y, hi_y, lo_z, hi_z, ox, oy, oz, cell, ncx, ncy,
+                           period_x, period_y)
     if m < 0:
         return -1
     nct = 0
     for c in range(m):
         j = buf_ids[c]
-        # a sphere can be listed twice (merged chains): skip repeats
-        seen = False
-        for e in range(c):
-            if buf_ids[e] == j:
-                seen = True
-        if seen:
-            continue
+        if stamp[j] == visit:
+            continue  # listed twice (merged chains)
+        stamp[j] = visit
         cx = ox + min_image(xyzr[j, 0] - ox, period_x)
         cy = oy + min_image(xyzr[j, 1] - oy, period_y)
         cz = xyzr[j, 2]
@@ -501,6 +544,8 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
     rot = np.empty((3, 3))
     q = np.empty((3, 3))
     qn = np.empty((3, 3))
+    stamp = np.zeros(positions.shape[0], dtype=np.int64)
+    visit = 0
     mask = head.shape[0] - 1
     top_mask = top.shape[0] - 1
     cx_side = cell[0]
@@ -530,6 +575,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
         gz = (counters[1] + 2) * cz_side + below + 2.0 * rmax_fixed
         draws = 0
         events = 0
+        known = -1
         still = 0
         status = codes.OK
         while True:
@@ -540,9 +586,10 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 bpos[k, 0] += gx
                 bpos[k, 1] += gy
                 bpos[k, 2] += gz
+            visit += 1
             nct = gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell,
-                                  ncx, ncy, period_x, period_y, table, buf_ids, ct_k, ct_obj,
-                                  ct_row, ct_c)
+                                  ncx, ncy, period_x, period_y, table, buf_ids, known, stamp,
+                                  visit, ct_k, ct_obj, ct_row, ct_c)
             if nct == -1:
                 return codes.BUFFER_FULL, b, 0
             if nct == -2:
@@ -621,6 +668,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 else:
                     still = 0
                 gz -= drop
+                known = -1
             else:
                 ax = motion[1]
                 ay = motion[2]
@@ -642,17 +690,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 # (w x perp)_z
                 turn_z = wx * py - wy * px
                 best = smaller(best, lowest_root(pz, turn_z))
-                # the bounding box of the circles of the accessible spheres
-                lo_x = 1e300
-                lo_y = 1e300
-                lo_z = 1e300
-                hi_x = -1e300
-                hi_y = -1e300
-                hi_z = -1e300
                 radius = 0.0
-                ex = math.sqrt(larger(0.0, 1.0 - wx * wx))
-                ey = math.sqrt(larger(0.0, 1.0 - wy * wy))
-                ez = math.sqrt(larger(0.0, 1.0 - wz * wz))
                 for a in range(n_acc):
                     k = acc_rows[a]
                     mx = bpos[k, 0] - ax
@@ -662,16 +700,9 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     perp_x = mx - dot * wx
                     perp_y = my - dot * wy
                     perp_z = mz - dot * wz
-                    rho = math.sqrt(perp_x * perp_x + perp_y * perp_y + perp_z * perp_z)
                     centre_x = ax + dot * wx
                     centre_y = ay + dot * wy
                     centre_z = az + dot * wz
-                    lo_x = smaller(lo_x, centre_x - rho * ex)
-                    hi_x = larger(hi_x, centre_x + rho * ex)
-                    lo_y = smaller(lo_y, centre_y - rho * ey)
-                    hi_y = larger(hi_y, centre_y + rho * ey)
-                    lo_z = smaller(lo_z, centre_z - rho * ez)
-                    hi_z = larger(hi_z, centre_z + rho * ez)
                     radius = larger(radius, brad[k])
                     # (w x perp)
                     tx = wy * perp_z - wz * perp_y
@@ -774,6 +805,35 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     if perp_z + dot * wz < -TOL_DIRECTION * math.sqrt(vx * vx + vy * vy + vz * vz):
                         t = entering_root(-perp_z, -tz, dot * wz)
                         best = smaller(best, larger(t, 0.0))
+                # the bounding box of the accessible spheres' arcs up to the
+                # first event found so far: only there can a sphere be met first
+                lo_x = 1e300
+                lo_y = 1e300
+                lo_z = 1e300
+                hi_x = -1e300
+                hi_y = -1e300
+                hi_z = -1e300
+                for a in range(n_acc):
+                    k = acc_rows[a]
+                    mx = bpos[k, 0] - ax
+                    my = bpos[k, 1] - ay
+                    mz = bpos[k, 2] - az
+                    dot = mx * wx + my * wy + mz * wz
+                    perp_x = mx - dot * wx
+                    perp_y = my - dot * wy
+                    perp_z = mz - dot * wz
+                    tx = wy * perp_z - wz * perp_y
+                    ty = wz * perp_x - wx * perp_z
+                    tz = wx * perp_y - wy * perp_x
+                    low, high = arc_range(ax + dot * wx, perp_x, tx, best)
+                    lo_x = smaller(lo_x, low)
+                    hi_x = larger(hi_x, high)
+                    low, high = arc_range(ay + dot * wy, perp_y, ty, best)
+                    lo_y = smaller(lo_y, low)
+                    hi_y = larger(hi_y, high)
+                    low, high = arc_range(az + dot * wz, perp_z, tz, best)
+                    lo_z = smaller(lo_z, low)
+                    hi_z = larger(hi_z, high)
                 # new contacts with fixed spheres
                 scale = 1.0 + 4.0 * TOL_CONTACT
                 ox = 0.5 * (lo_x + hi_x)
@@ -785,6 +845,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                                    period_y)
                 if m < 0:
                     return codes.BUFFER_FULL, b, 0
+                known = m
                 for c in range(m):
                     j = buf_ids[c]
                     if j == keep_a or j == keep_b:
