@@ -270,6 +270,7 @@ def decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, key, 
         motion_out[0] = FALL
         return FALL, draws
     best_rate = -1.0
+    kind = STABLE
     balanced_found = False
     bal = np.empty(9)
     for i in range(nct):
@@ -319,10 +320,25 @@ def decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, key, 
                 bal[6] = 0.0
                 bal[7] = p
                 bal[8] = p
-        # hinges on p and a later obstacle (a sphere or a wall)
-        for j in range(i + 1, nct):
+    # hinges on p and a later obstacle (a sphere or a wall), unless a pivot
+    # is feasible: a pivot on p is the steepest rotation about p, and at a
+    # disconnect the two tie
+    for i in range(nct):
+        p = ct_obj[i]
+        if kind == PIVOT or p < 0 or (i > 0 and ct_obj[i - 1] == p):
+            continue
+        ax = ct_c[i, 0]
+        ay = ct_c[i, 1]
+        az = ct_c[i, 2]
+        dx = gx - ax
+        dy = gy - ay
+        dz = gz - az
+        dl = math.sqrt(dx * dx + dy * dy + dz * dz)
+        for j in range(nct):
             q = ct_obj[j]
-            if q == p or ct_obj[j - 1] == q or q == codes.FLOOR:
+            # each pair of spheres once; walls sort first (negative markers)
+            if q == p or (j > 0 and ct_obj[j - 1] == q) or q == codes.FLOOR or \
+                    (q >= 0 and j <= i):
                 continue
             if q >= 0:
                 ux = ct_c[j, 0] - ax
