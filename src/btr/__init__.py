@@ -20,6 +20,7 @@ from .sizes import (BodyBatch, Discrete, EqualMassPerRadius, Explicit,  # noqa: 
 from .sources import InsertionPoints, PointSource, UniformRain  # noqa: E402
 from .engine.operations import Deposit, Operation  # noqa: E402
 from .engine.simulation import Simulation, rerun  # noqa: E402
+from .clumps import Clump, Clumps, ExplicitBodies  # noqa: E402
 from .validation import validate  # noqa: E402
 from . import stability  # noqa: E402
 
@@ -28,7 +29,7 @@ __all__ = [
     "DepositionError", "PackingFileError", "Packing", "load", "Discrete",
     "EqualMassPerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
     "PointSource", "UniformRain", "Simulation", "rerun", "validate", "BodyBatch",
-    "Deposit", "Operation", "stability",
+    "Deposit", "Operation", "stability", "Clump", "Clumps", "ExplicitBodies",
 ]
 
 

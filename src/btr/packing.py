@@ -16,6 +16,9 @@ array                      shape / dtype      meaning
 ``surface``                (N,) bool          still touchable by a further particle
 ``bodies``                 (N,) int64         the body of each particle (see below)
 ``body_supports``          (B, d, 2) int64    the d contacts that hold each body
+``clusters``               (N,) int64         only for packings with bodies of
+                                              several particles (rigid
+                                              clusters): the same as ``bodies``
 ``initial_positions``,     as above, N0 rows  the particles the run started from
 ``initial_radii``,                            (only when there were any; all six
 ``initial_supports``,                         or none)
@@ -244,6 +247,12 @@ class Packing:
         return self._body_supports
 
     @property
+    def clusters(self):
+        """The cluster of each particle, ``(N,)`` int64: the same as
+        :attr:`bodies` (the file's ``clusters`` array)."""
+        return self._bodies
+
+    @property
     def n_bodies(self):
         """Number of bodies ``B``."""
         return int(self._bodies[-1]) + 1 if self.n else 0
@@ -307,6 +316,9 @@ class Packing:
         arrays = dict(positions=self._positions, radii=self._radii, supports=self._supports,
                       surface=self.surface, bodies=self._bodies,
                       body_supports=self.body_supports)
+        if self.n_bodies != self.n:
+            # the issue's name for the bodies of packings with rigid clusters
+            arrays["clusters"] = self._bodies
         if self._initial is not None and self._initial.n:
             for name in _INITIAL_ARRAYS:
                 arrays[f"initial_{name}"] = getattr(self._initial, name)
@@ -353,11 +365,14 @@ def load(path):
     if missing:
         raise PackingFileError(f"{path}: version {version} file lacks {', '.join(missing)}")
     for key, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu"),
-                       ("bodies", "iu"), ("body_supports", "iu")):
+                       ("bodies", "iu"), ("body_supports", "iu"), ("clusters", "iu")):
         if key in arrays and arrays[key].dtype.kind not in kinds:
             raise PackingFileError(f"{path}: array {key} has the wrong type {arrays[key].dtype}")
     if not np.all(np.isfinite(arrays["positions"])) or not np.all(np.isfinite(arrays["radii"])):
         raise PackingFileError(f"{path}: positions or radii are not finite")
+    if "clusters" in arrays and ("bodies" not in arrays
+                                 or not np.array_equal(arrays["clusters"], arrays["bodies"])):
+        raise PackingFileError(f"{path}: clusters and bodies differ")
     try:
         initial = _initial_from_arrays(arrays, meta) if version >= 2 else None
         return Packing(arrays["positions"], arrays["radii"], arrays["supports"], meta,

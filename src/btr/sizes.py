@@ -259,6 +259,10 @@ def sizes_from_dict(data):
             return Uniform(data["rmin"], data["rmax"])
         if kind == "explicit":
             return Explicit(data["radii"])
+        if kind in ("clumps", "bodies"):
+            from .clumps import Clumps, ExplicitBodies
+
+            return (Clumps if kind == "clumps" else ExplicitBodies).from_dict(data)
     except KeyError as missing:
         raise ConfigurationError(f"size distribution {kind!r} lacks {missing}") from None
     raise ConfigurationError(f"unknown size distribution {kind!r}")

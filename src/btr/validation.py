@@ -6,7 +6,12 @@ neighbour search is SciPy's k-d tree. Checks:
 * no two particles overlap by more than ``tol`` (relative to the radius sum);
 * no particle reaches below the floor, through a wall (x walls; in 3D also
   the y walls of a box), or outside the periodic cell (x; in 3D also y);
-* every body (a particle, or a rigid cluster) is supported: it touches the
+* every rigid cluster (a body of several particles) is connected by
+  contacts and stable by the kinematic rule of the cluster kernels
+  (:func:`btr.engine.clusters.cluster_is_stable`: no feasible fall or
+  pivot, in 3D also hinge, lowers its centre of mass), in 3D only when
+  ``btr.engine.clusters3d`` is available (else the report says so);
+* every single particle is supported: it touches the
   floor, or the upward vertical lies in the cone of the contact normals from
   the walls and the particles of the bodies fixed *before* it (a lower body
   index, :attr:`btr.packing.Packing.bodies`; for packings of single
@@ -39,13 +44,17 @@ class ValidationReport:
         ok: True when no problem was found.
         n: number of particles checked.
         counts: problems per kind (``overlap``, ``below_floor``, ``through_wall``,
-            ``outside_cell``, ``unsupported``).
+            ``outside_cell``, ``unsupported``; for packings with rigid
+            clusters also ``disconnected`` and ``unstable``).
         problems: up to ``max_reports`` problems per kind, as dicts.
         max_overlap: largest relative overlap found (0 if none).
+        notes: what was not checked (e.g. the stability of 3D clusters
+            without their kernel), one line each.
     """
 
-    def __init__(self, n, counts, problems, max_overlap):
+    def __init__(self, n, counts, problems, max_overlap, notes=()):
         self.n = n
+        self.notes = list(notes)
         self.counts = counts
         self.problems = problems
         self.max_overlap = max_overlap
@@ -53,8 +62,11 @@ class ValidationReport:
 
     def to_dict(self):
         """JSON-ready form (what ``btr check --json`` prints)."""
-        return {"ok": self.ok, "n": self.n, "counts": dict(self.counts),
-                "max_overlap": self.max_overlap, "problems": list(self.problems)}
+        out = {"ok": self.ok, "n": self.n, "counts": dict(self.counts),
+               "max_overlap": self.max_overlap, "problems": list(self.problems)}
+        if self.notes:
+            out["notes"] = list(self.notes)
+        return out
 
     def to_json(self):
         """:meth:`to_dict` as a JSON string."""
@@ -62,14 +74,15 @@ class ValidationReport:
 
     def lines(self):
         """Human-readable summary lines."""
+        notes = [f"note: {note}" for note in self.notes]
         if self.ok:
             return [f"valid: {self.n} particles, no overlap, all supported "
-                    f"(largest overlap {self.max_overlap:.2e})"]
+                    f"(largest overlap {self.max_overlap:.2e})"] + notes
         out = [f"INVALID: {self.n} particles; "
                + ", ".join(f"{k}: {v}" for k, v in self.counts.items() if v)]
         for problem in self.problems:
             out.append("  " + _describe(problem))
-        return out
+        return out + notes
 
 
 def _describe(problem):
@@ -77,6 +90,11 @@ def _describe(problem):
     if kind == "overlap":
         i, j = problem["particles"]
         return f"overlap of particles {i} and {j} by {problem['amount']:.3e} of their radius sum"
+    if kind in ("disconnected", "unstable"):
+        first, last = problem["particles"]
+        what = "is not connected by contacts" if kind == "disconnected" else \
+            "can move down (a feasible fall or pivot lowers its centre of mass)"
+        return f"cluster {problem['body']} (particles {first}..{last}) {what}"
     if kind == "unsupported":
         if "body" in problem:
             first, last = problem["particles"]
@@ -145,8 +163,72 @@ def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
     normals, rows, on_floor = fixed_contacts(positions, radii, bodies, container, i, j,
                                              normal, tol)
     held = supported(normals, rows, on_floor.size, on_floor)
+    notes = []
+    starts = np.asarray(packing.body_starts)
+    sizes = np.diff(starts)
+    if np.any(sizes > 1):
+        # rigid clusters: connected, and stable by the kinematic rule (which
+        # replaces the cone test for them: a hanging cluster is stable)
+        clustered = np.flatnonzero(sizes > 1)
+        held[clustered] = True
+        _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, tol,
+                        counts, problems, max_reports, notes)
     _report_unsupported(report, problems, counts, max_reports, bodies, np.flatnonzero(~held))
-    return ValidationReport(n, counts, problems, max_overlap)
+    return ValidationReport(n, counts, problems, max_overlap, notes)
+
+
+def _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, tol, counts,
+                    problems, max_reports, notes):
+    """The checks of multi-particle bodies: ``disconnected`` (its particles
+    not connected by contacts within ``tol``) and ``unstable`` (a feasible
+    fall or pivot lowers its centre of mass,
+    :func:`btr.engine.clusters.cluster_is_stable`)."""
+    from .clumps import connected_components
+    from .engine.clusters import _contacts_2d, stable_2d
+
+    n = radii.shape[0]
+    dim = positions.shape[1]
+    counts.setdefault("disconnected", 0)
+    counts.setdefault("unstable", 0)
+    inside = bodies[i] == bodies[j]
+    labels = connected_components(n, np.stack([i[inside], j[inside]], axis=1))
+    first = labels[starts[clustered]]
+    ends = starts[clustered + 1]
+    for body, start, end, label in zip(clustered, starts[clustered], ends, first):
+        if np.any(labels[start:end] != label):
+            counts["disconnected"] += 1
+            if counts["disconnected"] <= max_reports:
+                problems.append({"kind": "disconnected", "particle": int(start),
+                                 "body": int(body), "particles": [int(start), int(end - 1)]})
+    container = packing.container.for_dim(dim)
+    if dim == 3:
+        try:
+            from .engine.clusters3d import cluster_is_stable3d
+        except ImportError:
+            notes.append("3D cluster stability was not checked (btr.engine.clusters3d "
+                         "is not available)")
+            return
+    # contacts of each cluster with the particles of earlier bodies
+    between = ~inside
+    upper = np.where(bodies[i] > bodies[j], i, j)[between]
+    lower = np.where(bodies[i] > bodies[j], j, i)[between]
+    order = np.argsort(upper, kind="stable")
+    upper, lower = upper[order], lower[order]
+    for body, start, end in zip(clustered, starts[clustered], ends):
+        rows = np.arange(start, end)
+        if dim == 3:
+            stable = cluster_is_stable3d(container, positions, radii, rows, int(start))
+        else:
+            lo, hi = np.searchsorted(upper, [start, end])
+            pairs = [(int(u - start), int(v)) for u, v in zip(upper[lo:hi], lower[lo:hi])]
+            stable = stable_2d(container, positions, radii, rows,
+                               _contacts_2d(container, positions, radii, rows, int(start),
+                                            tol, pairs))
+        if not stable:
+            counts["unstable"] += 1
+            if counts["unstable"] <= max_reports:
+                problems.append({"kind": "unstable", "particle": int(start),
+                                 "body": int(body), "particles": [int(start), int(end - 1)]})
 
 
 def _report_unsupported(report, problems, counts, max_reports, bodies, unsupported):

@@ -20,6 +20,12 @@ def _add_size_options(parser, default_help):
     group.add_argument("--radii", type=real_list_arg, help="comma-separated radii, e.g. 0.5,1.0")
     group.add_argument("--fractions", type=real_list_arg,
                        help="number fractions of --radii (default: equal)")
+    group.add_argument("--clump", default=None, metavar="FILE",
+                       help="deposit rigid clumps of the shape in FILE (one line per "
+                            "particle: x y r, or x y z r with --dim 3; -n counts clumps)")
+    group.add_argument("--no-rotate", action="store_true",
+                       help="keep the clump file's orientation (default: each clump "
+                            "enters with a uniform random rotation)")
 
 
 def _sizes(args, default):
@@ -28,6 +34,19 @@ def _sizes(args, default):
 
     chosen = [name for name in ("radius", "radii") if getattr(args, name) is not None]
     interval = args.rmin is not None or args.rmax is not None
+    if args.clump is not None:
+        if chosen or interval or args.fractions is not None or args.uniform:
+            raise ConfigurationError("--clump takes the radii from its file: give no "
+                                     "other size option")
+
+        def clumps(dim):
+            from ..clumps import Clump, Clumps
+
+            return Clumps(Clump.from_file(args.clump, dim), rotate=not args.no_rotate)
+
+        return clumps
+    if args.no_rotate:
+        raise ConfigurationError("--no-rotate needs --clump")
     if len(chosen) + interval > 1:
         raise ConfigurationError("give only one of --radius, --radii, or --rmin/--rmax")
     if args.fractions is not None and args.radii is None:
@@ -85,6 +104,8 @@ def _run_deposition(args, container, sizes, source):
         raise ConfigurationError("--depth is for 3D boxes (--dim 3)")
     if dim == 2 and args.source_y is not None:
         raise ConfigurationError("--source-y is for 3D deposits (--dim 3)")
+    if callable(sizes):  # clumps: the file is read for the dimension of the run
+        sizes = sizes(dim)
     container = container.for_dim(dim)
     if base is not None and base.container.for_dim(dim) != container:
         raise ConfigurationError(
@@ -109,7 +130,10 @@ def _run_deposition(args, container, sizes, source):
             raise
     if not args.quiet:
         written = args.output + (f" and {png}" if png else "")
-        print(f"deposited {n} particles ({packing.n} in all): wrote {written}")
+        from ..clumps import Clumps
+
+        what = "clumps" if isinstance(sizes, Clumps) else "particles"
+        print(f"deposited {n} {what} ({packing.n} in all): wrote {written}")
     return 0
 
 

@@ -184,7 +184,10 @@ class Deposit(Operation):
     """Deposit ``n`` particles, one after the other (a heap, a layer).
 
     Args:
-        n: number of bodies (>= 0); today every body is one particle.
+        n: number of bodies (>= 0): single particles, or rigid clusters
+            when ``sizes`` makes bodies of several particles (a
+            :class:`~btr.clumps.Clumps` or :class:`~btr.clumps.ExplicitBodies`;
+            they go to :func:`btr.engine.clusters.deposit_bodies`).
         sizes: a :class:`~btr.sizes.SizeDistribution` (default radius 1).
         source: a :class:`~btr.sources.Source`; None: the simulation's
             default (a point source at x = 0 on an unbounded floor, uniform
@@ -238,10 +241,6 @@ class Deposit(Operation):
         new_radii = batch.radii
         if batch.n_bodies != self.n:
             raise ConfigurationError("the size distribution produced invalid radii")
-        if not batch.all_single:
-            raise ConfigurationError(
-                "bodies of several particles cannot be deposited: the engines move "
-                "single particles")
         if not np.all(np.isfinite(new_radii)) or np.any(new_radii <= 0):
             raise ConfigurationError("the size distribution produced invalid radii")
         n = self.n
@@ -249,6 +248,22 @@ class Deposit(Operation):
             raise ConfigurationError(
                 f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
                 f"neither underflow nor overflow)")
+        if not batch.all_single:
+            # rigid clusters: their own kernels (btr.engine.clusters)
+            if self.record_paths:
+                raise ConfigurationError("paths are not recorded for clusters")
+            if not np.all(np.isfinite(batch.offsets)):
+                raise ConfigurationError("the bodies' offsets must be finite")
+            if batch.dim != dim:
+                raise ConfigurationError(
+                    f"the bodies are {batch.dim}D, the simulation is {dim}D")
+            from .clusters import deposit_bodies
+
+            simulation.replace_state(deposit_bodies(
+                simulation, state, batch, source, rng, engine_seed, self.max_events,
+                self.progress))
+            simulation.last_engine = None
+            return done
         # a copy of our own: a source may hand out its stored points (the
         # user's array), and the engine shifts these into its frame in place
         insert_x = np.array(source.sample(new_radii, container, rng, dim),

@@ -1,0 +1,420 @@
+"""Deposits of rigid clusters (bodies of several particles), issue 13.
+
+:class:`~btr.engine.operations.Deposit` routes a batch of bodies that are
+not all single particles here (:func:`deposit_bodies`); the work is done by
+:func:`run_clusters2d` (the kernel :mod:`btr.backend.cluster2d`) or, in 3D,
+``btr.engine.clusters3d.run_clusters3d``, both with the signature of the
+clusters contract::
+
+    run_clusters{2d,3d}(container, positions, radii, n_fixed, body_start,
+                        insert, seed, max_events, progress=False)
+        -> (body_supports (B, d, 2), supports (N - n_fixed, d), events)
+
+:func:`cluster_is_stable` is the kinematic stability test that
+:func:`btr.validate` applies to multi-particle bodies.
+"""
+import math
+
+import numpy as np
+
+from ..backend import codes
+from ..backend.table import AXIS, CYLINDER, MARKER, OFFSET, PLANE, SIDE, TYPE
+from ..backend.tolerances import TOL_CONTACT, TOL_DIRECTION, TOL_LEVEL
+from ..errors import ConfigurationError, DepositionError
+
+#: bodies per compiled call when a progress bar is shown
+_PROGRESS_CHUNK = 200
+
+
+def _planes_only(container, dim):
+    table = container.kernel_table(dim)
+    if np.any(table[:, TYPE] == CYLINDER):
+        raise ConfigurationError(f"clusters cannot be deposited in {container!r} (a curved "
+                                 f"wall): only floors, plane walls and periodic sides")
+    if not np.any((table[:, TYPE] == PLANE) & (table[:, AXIS] == dim - 1)
+                  & (table[:, SIDE] > 0)):
+        raise ConfigurationError(f"{container!r} has no floor")
+    return np.ascontiguousarray(table)
+
+
+def _next_power_of_two(value):
+    return 1 << max(int(value - 1).bit_length(), 10)
+
+
+def run_clusters2d(container, positions, radii, n_fixed, body_start, insert, seed, max_events,
+                   progress=False):
+    """Deposit rigid clusters of disks one after the other (2D).
+
+    Args:
+        container: a btr container (floor, plane walls, periodic x).
+        positions: ``(N, 2)`` float64 (engine frame: floor at y = 0, x in
+            [0, period) for a periodic box); rows ``< n_fixed`` the fixed
+            packing, rows ``>= n_fixed`` the offsets of each new disk from
+            its body's centre of mass (rotated) on entry, its final centre
+            on return (written in place).
+        radii: ``(N,)`` float64.
+        n_fixed: number of fixed rows.
+        body_start: ``(B + 1,)`` int64 first row of each new body;
+            ``body_start[0] = n_fixed``, ``body_start[B] = N``.
+        insert: ``(B,)`` abscissa of each body's centre of mass when it
+            enters (fitted between the walls, folded into the period).
+        seed: uint64 engine seed (tie-breaking draws).
+        max_events: the most events (falls and pivots) of one body.
+        progress: show a progress bar on standard error.
+
+    Returns:
+        ``(body_supports (B, 2, 2) int64, supports (N - n_fixed, 2) int64,
+        events int)``.
+
+    Raises:
+        DepositionError: a body exceeds ``max_events``, makes no progress,
+            or the geometry became inconsistent (an overlap); the message
+            names the body (its index in this batch and its first row).
+    """
+    from ..backend import cluster2d
+
+    table = _planes_only(container, 2)
+    period = float(container.kernel_periods(2)[0])
+    radii = np.ascontiguousarray(radii, dtype=np.float64)
+    body_start = np.ascontiguousarray(body_start, dtype=np.int64)
+    insert = np.ascontiguousarray(insert, dtype=np.float64)
+    n = radii.shape[0]
+    n_bodies = body_start.shape[0] - 1
+    body_supports = np.full((n_bodies, 2, 2), codes.NONE, dtype=np.int64)
+    supports = np.full((n - n_fixed, 2), codes.NONE, dtype=np.int64)
+    if n_bodies == 0:
+        return body_supports, supports, 0
+    rmax = float(radii.max())
+    probe = float(radii.min())
+    h = 2.0 * rmax
+    ncx = 0
+    if period > 0.0:
+        ncx = max(1, int(period // h))
+        h = max(h, period / ncx)
+    head = np.full(_next_power_of_two(n), -1, dtype=np.int64)
+    nxt = np.full(n, -1, dtype=np.int64)
+    # the floor is at y = 0: an empty column is scanned from there
+    coltop = np.zeros(ncx if ncx > 0 else cluster2d.COLTOP_SLOTS)
+    cluster2d.build_grid(positions, radii, n_fixed, head, nxt, h, ncx, coltop, period)
+    largest = int(np.max(np.diff(body_start)))
+    acc = np.zeros(largest, dtype=np.bool_)
+    order = np.zeros(largest, dtype=np.int64)
+    sorted_d = np.zeros(largest)
+    sorted_k = np.zeros(largest, dtype=np.int64)
+    cap = cluster2d.MAX_BODY_CONTACTS
+    ck = np.zeros(cap, dtype=np.int64)
+    cj = np.zeros(cap, dtype=np.int64)
+    cn = np.zeros((cap, 4))
+    counters = np.zeros(3, dtype=np.int64)
+    seed = np.uint64(seed)
+
+    def call(first, last):
+        status, failed, extra = cluster2d.run(
+            positions, radii, n_fixed, body_start[first:last + 1], insert[first:last], table,
+            period, probe, rmax, seed, int(max_events), head, nxt, h, ncx, coltop, acc, order,
+            sorted_d, sorted_k, ck, cj, cn, body_supports[first:last], supports, counters)
+        if status != codes.OK:
+            _raise_for_body(status, first + failed, int(body_start[first + failed]), extra,
+                            max_events)
+
+    if not progress:
+        call(0, n_bodies)
+    else:
+        from tqdm import tqdm
+
+        with tqdm(total=n_bodies, unit="body", desc="depositing", leave=False) as bar:
+            for first in range(0, n_bodies, _PROGRESS_CHUNK):
+                last = min(n_bodies, first + _PROGRESS_CHUNK)
+                call(first, last)
+                bar.update(last - first)
+    return body_supports, supports, int(counters[0])
+
+
+def _raise_for_body(status, body, row, extra, max_events):
+    what = f"cluster {body} (first particle {row})"
+    if status == codes.MAX_EVENTS:
+        raise DepositionError(f"{what} did not come to rest within {max_events} events")
+    if status == codes.OVERLAP:
+        raise DepositionError(f"internal error: {what} overlaps particle {extra}")
+    if status == codes.TOO_MANY_CONTACTS:
+        raise DepositionError(f"{what} has more than {extra} contacts at once")
+    if status == codes.STUCK:
+        raise DepositionError(f"{what} made no progress for many events (event {extra})")
+    raise DepositionError(f"{what} could not be deposited (status {status})")
+
+
+def run_clusters(container, positions, radii, n_fixed, body_start, insert, seed, max_events,
+                 progress=False):
+    """:func:`run_clusters2d` or, for ``(N, 3)`` positions,
+    ``btr.engine.clusters3d.run_clusters3d`` (same arguments)."""
+    if positions.shape[1] == 2:
+        return run_clusters2d(container, positions, radii, n_fixed, body_start, insert, seed,
+                              max_events, progress)
+    try:
+        from .clusters3d import run_clusters3d
+    except ImportError:
+        raise ConfigurationError("3D clusters need btr.engine.clusters3d") from None
+    return run_clusters3d(container, positions, radii, n_fixed, body_start, insert, seed,
+                          max_events, progress)
+
+
+def body_extents(offsets, radii, body_start):
+    """The horizontal extent of each body about its centre of mass: ``(lo,
+    hi)``, each ``(B, d - 1)`` (``lo <= 0 <= hi`` for a body whose centre
+    of mass lies within it)."""
+    dim = offsets.shape[1]
+    starts = body_start[:-1] - body_start[0]
+    lo = np.minimum.reduceat(offsets[:, :dim - 1] - radii[:, None], starts, axis=0)
+    hi = np.maximum.reduceat(offsets[:, :dim - 1] + radii[:, None], starts, axis=0)
+    return lo, hi
+
+
+def insertion_points(source, container, batch, rng, dim):
+    """Where the centre of mass of each body of ``batch`` enters, in the
+    user's frame: ``(B,)`` in 2D, ``(B, 2)`` in 3D.
+
+    Every particle of a body stays inside the walls: uniform rain spreads
+    each body's horizontal extent over the box (as it spreads a particle's
+    diameter); a point source or explicit points give the centre of mass,
+    moved only as far as needed to keep the body off the walls. Periodic
+    axes are folded.
+    """
+    from ..sources import UniformRain
+
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(batch.body)) + 1,
+                             [batch.n_particles]]).astype(np.int64)
+    lo, hi = body_extents(batch.offsets, batch.radii, starts)
+    half = 0.5 * (hi - lo)
+    middle = 0.5 * (hi + lo)
+    n = batch.n_bodies
+    if isinstance(source, UniformRain):
+        width = np.max(half, axis=1)
+        points = np.array(source.sample(width, container, rng, dim), dtype=np.float64)
+        # the rain places the middle of each extent; move to the centre of mass
+        shift = middle[:, 0] if dim == 2 else middle
+        columns = points.reshape(n, dim - 1)
+        shift = shift.reshape(n, dim - 1)
+        for axis, walled in enumerate(container.inset(dim)):
+            if walled:
+                columns[:, axis] -= shift[:, axis]
+    else:
+        points = np.array(source.sample(np.zeros(n), container, rng, dim), dtype=np.float64)
+    return _keep_inside(container, points, lo, hi, dim)
+
+
+def _keep_inside(container, points, lo, hi, dim):
+    """``points`` (centres of mass) moved so that each body's extent lies
+    between the walls; periods folded."""
+    from ..containers import fold
+
+    columns = points.reshape(points.shape[0], dim - 1)
+    for wall in container.walls(dim):
+        if wall.side > 0:
+            low = wall.offset - lo[:, wall.axis]
+            columns[:, wall.axis] = np.maximum(columns[:, wall.axis], low)
+        else:
+            high = wall.offset - hi[:, wall.axis]
+            columns[:, wall.axis] = np.minimum(columns[:, wall.axis], high)
+    for wall in container.walls(dim):
+        if wall.side > 0:
+            other = [w for w in container.walls(dim) if w.axis == wall.axis and w.side < 0]
+            if other and np.any(hi[:, wall.axis] - lo[:, wall.axis]
+                                > other[0].offset - wall.offset):
+                b = int(np.argmax(hi[:, wall.axis] - lo[:, wall.axis]
+                                  - (other[0].offset - wall.offset)))
+                raise ConfigurationError(
+                    f"body {b} ({hi[b, wall.axis] - lo[b, wall.axis]:g} wide) does not fit "
+                    f"between the walls ({other[0].offset - wall.offset:g} apart)")
+    for axis, period in enumerate(container.periods(dim)):
+        if period > 0:
+            columns[:, axis] = fold(columns[:, axis], period)
+    return points
+
+
+def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_events,
+                   progress=False):
+    """Deposit the bodies of ``batch`` onto ``state`` (what
+    :meth:`Deposit.apply <btr.engine.operations.Deposit.apply>` does for a
+    batch that is not all single particles).
+
+    Args:
+        simulation: the :class:`~btr.engine.simulation.Simulation`.
+        state: its current :class:`~btr.engine.operations.ParticleState`.
+        batch: a :class:`~btr.sizes.BodyBatch` (offsets relative to each
+            body's centre of mass, already rotated).
+        source: the resolved :class:`~btr.sources.Source` (one insertion
+            point per body: its centre of mass).
+        rng: the operation's NumPy ``Generator`` (insertion points).
+        engine_seed: uint64 seed of the kernel's draws.
+        max_events: the most events of one body.
+        progress: show a progress bar.
+
+    Returns:
+        The new :class:`~btr.engine.operations.ParticleState`.
+    """
+    from ..packing import body_supports_from_supports
+    from .operations import ParticleState
+
+    dim = simulation.dim
+    container = simulation.container
+    if batch.dim != dim:
+        raise ConfigurationError(f"the bodies are {batch.dim}D, the simulation {dim}D")
+    insert = insertion_points(source, container, batch, rng, dim)
+    first = state.n
+    radii = np.concatenate([state.radii, batch.radii])
+    total = radii.shape[0]
+    container.check_radius(float(radii.max()), dim)
+    origin = simulation.frame_origin(source)
+    positions = np.zeros((total, dim))
+    positions[:first] = state.positions
+    positions[:first, :dim - 1] -= origin
+    positions[first:] = batch.offsets
+    insert = np.ascontiguousarray(insert - (origin[0] if dim == 2 else origin))
+    body = batch.body
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(body)) + 1, [batch.n_particles]])
+    body_start = (starts + first).astype(np.int64)
+    body_supports, supports_new, _ = run_clusters(container, positions, radii, first,
+                                                  body_start, insert, engine_seed, max_events,
+                                                  progress)
+    positions[first:, :dim - 1] += origin
+    if period_axes := [a for a, p in enumerate(container.periods(dim)) if p > 0]:
+        from ..containers import fold
+
+        for axis in period_axes:
+            positions[first:, axis] = fold(positions[first:, axis],
+                                           container.periods(dim)[axis])
+    positions[:first] = state.positions
+    supports = np.concatenate([state.supports, supports_new])
+    old_bodies = state.bodies if state.bodies is not None else np.arange(first, dtype=np.int64)
+    old_body_supports = state.body_supports if state.body_supports is not None else \
+        body_supports_from_supports(state.supports, old_bodies)
+    bodies = np.concatenate([old_bodies, state.n_bodies + body]).astype(np.int64)
+    all_body_supports = np.concatenate([old_body_supports.reshape(-1, dim, 2),
+                                        body_supports]).astype(np.int64)
+    surface = None
+    probe = float(batch.radii.min())
+    if dim == 2:
+        from ..backend import cluster2d
+
+        surface = np.zeros(total, dtype=np.bool_)
+        cluster2d.surface_flags(positions, radii, probe, _planes_only(container, 2), surface)
+    return ParticleState(positions, radii, supports, bodies, all_body_supports, surface,
+                         probe)
+
+
+# -- kinematic stability -------------------------------------------------------------
+def _contacts_2d(container, positions, radii, rows, n_before, tol, pairs=None):
+    """Contacts of the body ``rows`` with particles ``< n_before`` (or the
+    given ``pairs``: (index into rows, other particle)) and the plane
+    boundaries: list of (index into rows, other, normal (2,), contact
+    point)."""
+    period = float(container.kernel_periods(2)[0])
+    out = []
+    if pairs is None:
+        pairs = []
+        if n_before:
+            fixed = positions[:n_before]
+            for a, row in enumerate(rows):
+                dx = positions[row, 0] - fixed[:, 0]
+                if period > 0:
+                    dx = dx - period * np.round(dx / period)
+                d = np.hypot(dx, positions[row, 1] - fixed[:, 1])
+                s = radii[row] + radii[:n_before]
+                pairs.extend((a, int(j)) for j in np.flatnonzero(d <= s * (1.0 + tol)))
+    for a, j in pairs:
+        row = rows[a]
+        dx = positions[row, 0] - positions[j, 0]
+        if period > 0:
+            dx = dx - period * np.round(dx / period)
+        dy = positions[row, 1] - positions[j, 1]
+        normal = np.array([dx, dy]) / math.hypot(dx, dy)
+        out.append((a, int(j), normal, positions[row] - radii[row] * normal))
+    table = container.kernel_table(2)
+    for a, row in enumerate(rows):
+        for entry in table:
+            if int(entry[TYPE]) != PLANE:
+                continue
+            axis = int(entry[AXIS])
+            side = entry[SIDE]
+            coordinate = entry[OFFSET] + side * radii[row]
+            if (positions[row, axis] - coordinate) * side <= tol * radii[row]:
+                normal = np.zeros(2)
+                normal[axis] = side
+                out.append((a, int(entry[MARKER]), normal,
+                            positions[row] - radii[row] * normal))
+    return out
+
+
+def cluster_is_stable(container, positions, radii, rows, n_before, tol=TOL_CONTACT):
+    """Whether the body made of ``rows`` is stable by the kinematic rule of
+    the cluster kernels with respect to particles ``0 .. n_before - 1`` and
+    the container: it touches the floor, or no fall and no pivot (3D: also
+    no hinge) that presses into no contact lowers its centre of mass.
+
+    Args:
+        container: the container.
+        positions: ``(N, d)`` centres (user frame).
+        radii: ``(N,)``.
+        rows: int array, the rows of the body.
+        n_before: the particles fixed before it.
+        tol: relative gap below which two surfaces touch.
+
+    Returns:
+        bool. 3D delegates to ``btr.engine.clusters3d.cluster_is_stable3d``
+        (ConfigurationError when it is not available).
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
+    rows = np.asarray(rows, dtype=np.int64)
+    if positions.shape[1] == 3:
+        try:
+            from .clusters3d import cluster_is_stable3d
+        except ImportError:
+            raise ConfigurationError("3D cluster stability needs btr.engine.clusters3d") \
+                from None
+        return bool(cluster_is_stable3d(container, positions, radii, rows, n_before))
+    return stable_2d(container, positions, radii, rows,
+                     _contacts_2d(container, positions, radii, rows, n_before, tol))
+
+
+def stable_2d(container, positions, radii, rows, contacts):
+    """:func:`cluster_is_stable` in 2D from the body's contacts with what
+    was fixed before it: ``contacts`` a list of ``(index into rows, other
+    particle or boundary marker, unit normal (2,) towards the body's
+    particle, contact point)``."""
+    if any(other == codes.FLOOR for _, other, _, _ in contacts):
+        return True
+    if not any(normal[1] > TOL_DIRECTION for _, _, normal, _ in contacts):
+        return False  # it can fall
+    weights = radii[rows] ** 2
+    body = positions[rows].copy()
+    period = float(container.kernel_periods(2)[0])
+    if period > 0:  # unfold the body about its first particle
+        dx = body[:, 0] - body[0, 0]
+        body[:, 0] = body[0, 0] + dx - period * np.round(dx / period)
+    g = weights @ body / weights.sum()
+    for _, other, normal, _ in contacts:
+        if other < 0 or normal[1] <= TOL_DIRECTION:
+            continue
+        p = positions[other].copy()
+        if period > 0:
+            p[0] = g[0] + (p[0] - g[0]) - period * np.round((p[0] - g[0]) / period)
+        u = g - p
+        speed = abs(u[0]) / math.hypot(*u)
+        if speed <= TOL_LEVEL:
+            senses = [] if u[1] < 0 else [1.0, -1.0]
+        else:
+            senses = [-1.0 if u[0] > 0 else 1.0]
+        for sense in senses:
+            feasible = True
+            for b, other_b, normal_b, _ in contacts:
+                if other_b == other:
+                    continue
+                v = body[b] - p
+                rate = sense * (-v[1] * normal_b[0] + v[0] * normal_b[1])
+                if rate < -TOL_DIRECTION * math.hypot(*v):
+                    feasible = False
+                    break
+            if feasible:
+                return False
+    return True
