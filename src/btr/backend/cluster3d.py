@@ -591,7 +591,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
         gz = (counters[1] + 2) * cz_side + below + 2.0 * rmax_fixed
         draws = 0
         events = 0
-        known = -1
+        known = 0  # it enters above every fixed sphere: no contact yet
         still = 0
         status = codes.OK
         while True:
@@ -647,6 +647,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 if ncy > 0:
                     iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
                 level = -1
+                found = 0
                 for ix in range(ix_lo, ix_hi + 1):
                     for iy in range(iy_lo, iy_hi + 1):
                         base = column_key(fold(ix, ncx), fold(iy, ncy))
@@ -663,12 +664,15 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                             while j >= 0:
                                 jx = ox + min_image(xyzr[j, 0] - ox, period_x)
                                 jy = oy + min_image(xyzr[j, 1] - oy, period_y)
+                                near = False
                                 for a in range(n_acc):
                                     k = acc_rows[a]
                                     s = brad[k] + xyzr[j, 3]
                                     hx = bpos[k, 0] - jx
                                     hy = bpos[k, 1] - jy
                                     h2 = hx * hx + hy * hy
+                                    if h2 <= s * s * (1.0 + 4.0 * TOL_CONTACT):
+                                        near = True
                                     if h2 < s * s:
                                         dz = bpos[k, 2] - xyzr[j, 2]
                                         # a contact at or below the sphere's
@@ -677,6 +681,14 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                                             step = dz - math.sqrt(s * s - h2)
                                             if step < drop:
                                                 drop = larger(step, 0.0)
+                                if near:
+                                    # a candidate for the contacts at the end
+                                    # (every sphere the fall can end on is
+                                    # under the fall: gathered from these)
+                                    if found == buf_ids.shape[0]:
+                                        return codes.BUFFER_FULL, b, 0
+                                    buf_ids[found] = j
+                                    found += 1
                                 j = links[j, 0]
                     level -= 1
                 if drop <= 0.0:
@@ -684,7 +696,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 else:
                     still = 0
                 gz -= drop
-                known = -1
+                known = found
             else:
                 ax = motion[1]
                 ay = motion[2]
