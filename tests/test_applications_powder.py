@@ -247,3 +247,19 @@ def test_the_observer_sees_every_cycle_and_a_run_continues():
     powder.run(1, observer=lambda record, packing: seen.append((record["cycle"], packing.n)))
     assert seen == [(0, 600), (1, 600), (2, 600)]
     assert powder.cycles_done == 2
+
+
+def test_paper_figures_10_and_11_from_a_small_run(tmp_path):
+    from btr.paper.powder import PAPER_FIT, figure10, figure11, paper_heights
+
+    fig10 = figure10(tmp_path / "fig10.png", n=800, width=60.0, block=5.0, cycles=2)
+    assert (tmp_path / "fig10.png").stat().st_size > 1000
+    assert set(fig10["packing_fraction"]) == {0, 2}
+    assert all(count > 0 for count in fig10["surface_particles"].values())
+    fig11 = figure11(tmp_path / "fig11.png", n=800, width=60.0, block=5.0, cycles=5)
+    assert (tmp_path / "fig11.png").stat().st_size > 1000
+    assert len(fig11["heights"]) == 6
+    # the paper's fit scales with N / L: the paper's own system gives its numbers
+    assert paper_heights(0.0, 6_000_000, 8000.0) == pytest.approx(PAPER_FIT[0] - PAPER_FIT[1])
+    assert paper_heights(0.0, 3_000_000, 8000.0) == pytest.approx(
+        (PAPER_FIT[0] - PAPER_FIT[1]) / 2)

@@ -3,9 +3,9 @@
 The paper's system is N = 6·10^6 particles, R uniform in (0.9, 1.1), in a
 box L = 8000 wide, blocks of 50 mean diameters, initial clusters of 3, 18
 cycles (``--full``). The default is a reduced system with the same shape of
-the heap (N grows as L^2, so that the height stays about L) and the same
-number of blocks across the box (the block side scaled with L): a minute or
-two on one core.
+the heap (N / L^2 as in the paper, so that the height stays about L) and the
+paper's blocks of 50 mean diameters: N = 6·10^4, L = 800 (8 blocks across
+instead of 80), about a minute on one core.
 """
 import math
 
@@ -24,10 +24,10 @@ PAPER_WIDTH = 8000.0
 PAPER_BLOCK = 50.0
 #: the paper's fit of Fig. 11, <h> = A - B exp(-n / tau), for PAPER_N and PAPER_WIDTH
 PAPER_FIT = (9450.0, 5000.0, 6.0)
-#: the default reduced system: the paper's N / L^2 and L / l
-DEFAULT_WIDTH = 400.0
+#: the default reduced system: the paper's N / L^2 and block side
+DEFAULT_WIDTH = 800.0
 DEFAULT_N = int(round(PAPER_N * (DEFAULT_WIDTH / PAPER_WIDTH) ** 2))
-DEFAULT_BLOCK = PAPER_BLOCK * DEFAULT_WIDTH / PAPER_WIDTH
+DEFAULT_BLOCK = PAPER_BLOCK
 
 
 def run_powder(n=DEFAULT_N, width=DEFAULT_WIDTH, block=DEFAULT_BLOCK, cycles=18,
