@@ -259,6 +259,8 @@ def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_event
     container = simulation.container
     if batch.dim != dim:
         raise ConfigurationError(f"the bodies are {batch.dim}D, the simulation {dim}D")
+    if dim == 2:
+        _planes_only(container, 2)  # before fitting the bodies between walls
     insert = insertion_points(source, container, batch, rng, dim)
     first = state.n
     radii = np.concatenate([state.radii, batch.radii])

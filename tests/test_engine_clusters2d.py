@@ -1,0 +1,265 @@
+"""2D rigid clusters through the engine: one-particle clusters against the
+single-disk engine, clusters on a floor, in a groove, in a corner, hanging
+and released at the equator, seeds, errors."""
+import math
+
+import numpy as np
+import pytest
+
+import btr
+from btr.backend import codes
+from btr.engine.clusters import cluster_is_stable, run_clusters2d
+
+
+def kernel(container, fixed, fixed_radii, bodies, inserts, seed=1, max_events=10_000):
+    """Run the kernel on ``fixed`` disks and ``bodies`` (list of (radii,
+    offsets) about their centre of mass); returns (positions, radii,
+    body_supports, supports)."""
+    fixed = np.asarray(fixed, dtype=float).reshape(-1, 2)
+    radii = [np.asarray(fixed_radii, dtype=float)]
+    rows = [fixed]
+    starts = [fixed.shape[0]]
+    for body_radii, offsets in bodies:
+        body_radii = np.asarray(body_radii, dtype=float)
+        offsets = np.asarray(offsets, dtype=float)
+        w = body_radii ** 2
+        offsets = offsets - w @ offsets / w.sum()
+        radii.append(body_radii)
+        rows.append(offsets)
+        starts.append(starts[-1] + len(body_radii))
+    positions = np.concatenate(rows)
+    radii = np.concatenate(radii)
+    body_supports, supports, _ = run_clusters2d(
+        container, positions, radii, fixed.shape[0], np.array(starts), np.array(inserts,
+                                                                                 dtype=float),
+        np.uint64(seed), max_events)
+    return positions, radii, body_supports, supports
+
+
+def centre_of_mass(positions, radii):
+    w = radii ** 2
+    return w @ positions / w.sum()
+
+
+# -- one-particle clusters are single disks ------------------------------------------
+def single_engine_and_kernel(container, sizes, source, n, seed):
+    sim = btr.Simulation(container, seed=seed)
+    rng = np.random.default_rng(sim.seed_sequence(0))
+    engine_seed = sim.seed_sequence(1).generate_state(1, dtype=np.uint64)[0]
+    radii = sizes.sample(n, rng)
+    insert = np.array(source.sample(radii, container, rng, 2), dtype=float)
+    origin = sim.frame_origin(source)[0]
+    packing = sim.deposit(n, sizes, source).packing
+    positions = np.zeros((n, 2))
+    _, supports, _ = run_clusters2d(container, positions, radii, 0, np.arange(n + 1),
+                                    insert - origin, engine_seed, 10 ** 6)
+    positions[:, 0] += origin
+    return packing, positions, supports
+
+
+@pytest.mark.parametrize("container, sizes, source, tol", [
+    (btr.Box(20.0), btr.Monodisperse(0.5), btr.UniformRain(), 1e-11),
+    (btr.PeriodicBox(20.0), btr.Monodisperse(0.5), btr.UniformRain(), 1e-11),
+    (btr.OpenFloor(), btr.Monodisperse(0.5), btr.PointSource(0.0), 1e-11),
+    (btr.OpenFloor(), btr.EqualMassPerRadius(0.5, 1.0), btr.PointSource(3.0), 1e-10),
+    # a disk in a nearly flat groove (normals 177 degrees apart) amplifies
+    # round-off of 1e-16 to 1e-6; the supports stay identical
+    (btr.Box(20.0), btr.EqualMassPerRadius(0.5, 1.0), btr.UniformRain(), 1e-5),
+])
+def test_one_particle_clusters_are_the_single_disk_engine(container, sizes, source, tol):
+    """Same supports (exact ties on equal disks included: the same keyed
+    draws), positions within round-off."""
+    packing, positions, supports = single_engine_and_kernel(container, sizes, source, 1500, 3)
+    np.testing.assert_array_equal(supports, packing.supports)
+    np.testing.assert_allclose(positions, packing.positions, rtol=0, atol=tol)
+
+
+# -- simple scenes -------------------------------------------------------------------------
+def test_dimer_on_a_flat_floor():
+    positions, radii, body_supports, supports = kernel(
+        btr.Box(10.0), np.zeros((0, 2)), [], [([0.5, 0.5], [[0, 0], [1, 0]])], [5.0])
+    np.testing.assert_allclose(positions, [[4.5, 0.5], [5.5, 0.5]], atol=1e-14)
+    assert body_supports[0, 0, 1] == codes.FLOOR
+    assert list(supports[:, 0]) == [codes.FLOOR, codes.FLOOR]
+
+
+def test_tilted_dimer_touching_the_floor_is_fixed():
+    """The floor holds a cluster that touches it (as a single disk)."""
+    offsets = [[0, 0], [math.cos(0.3), math.sin(0.3)]]
+    positions, radii, body_supports, _ = kernel(
+        btr.Box(10.0), np.zeros((0, 2)), [], [([0.5, 0.5], offsets)], [5.0])
+    assert positions[0, 1] == pytest.approx(0.5, abs=1e-14)
+    assert positions[1, 1] == pytest.approx(0.5 + math.sin(0.3), abs=1e-12)
+    assert tuple(body_supports[0, 0]) == (0, codes.FLOOR)
+
+
+def test_triangle_in_a_groove():
+    """A triangle pointing down lands symmetrically in the groove of two
+    disks: two supports, centre of mass above the groove."""
+    h = math.sqrt(3) / 2
+    positions, radii, body_supports, _ = kernel(
+        btr.Box(10.0), [[4.5, 0.5], [5.5, 0.5]], [0.5, 0.5],
+        [([0.5, 0.5, 0.5], [[0, 0], [-0.5, h], [0.5, h]])], [5.0])
+    assert positions[2, 0] == pytest.approx(5.0, abs=1e-12)
+    assert positions[2, 1] == pytest.approx(0.5 + h, abs=1e-12)
+    assert sorted(body_supports[0, :, 1]) == [0, 1]
+    assert cluster_is_stable(btr.Box(10.0), positions, radii, np.arange(2, 5), 2)
+
+
+def test_dimer_pivots_off_a_disk_to_the_floor():
+    """A dimer lands with one disk on a fixed disk and pivots down until the
+    other disk reaches the floor."""
+    positions, radii, body_supports, _ = kernel(
+        btr.Box(10.0), [[0.5, 0.5]], [0.5], [([0.5, 0.5], [[0, 0], [1, 0]])], [1.6])
+    a, b = positions[1], positions[2]
+    assert np.linalg.norm(a - positions[0]) == pytest.approx(1.0, abs=1e-12)
+    assert b[1] == pytest.approx(0.5, abs=1e-12)
+    assert np.linalg.norm(a - b) == pytest.approx(1.0, abs=1e-12)
+    assert b[1] < a[1]
+
+
+@pytest.mark.parametrize("container", [btr.Box(10.0)])
+def test_cluster_in_a_corner(container):
+    """A chain poured at the wall: fitted inside, it lands on the floor
+    against the wall."""
+    sim = btr.Simulation(container, seed=1)
+    chain = btr.Clump([0.5, 0.5, 0.5], [[0, 0], [1, 0], [1.5, math.sqrt(3) / 2]])
+    packing = sim.deposit(1, btr.Clumps(chain, rotate=False), btr.PointSource(-5.0)).packing
+    assert packing.positions[:, 0].min() == pytest.approx(0.5, abs=1e-12)
+    assert packing.positions[:, 1].min() == pytest.approx(0.5, abs=1e-12)
+    assert btr.validate(packing).ok
+
+
+def test_dimer_pivots_into_the_wall():
+    """A tall dimer falls on a disk next to the wall and pivots towards the
+    wall until its upper disk touches it: held by the disk and the wall."""
+    offsets = [[0, 0], [-0.3, math.sqrt(1 - 0.09)]]
+    positions, radii, body_supports, _ = kernel(
+        btr.Box(10.0), [[1.5, 0.5]], [0.5], [([0.5, 0.5], offsets)], [1.1])
+    held = set(body_supports[0, :, 1].tolist())
+    assert codes.WALL_X_LOW in held or codes.FLOOR in held
+    assert positions[1:, 0].min() >= 0.5 - 1e-12
+
+
+def hook():
+    """A hook: disk A at the origin, an arm hanging from its right."""
+    offsets = [[0, 0]] + [[1, -k] for k in range(5)]
+    return [0.5] * 6, offsets
+
+
+def test_hanging_cluster():
+    """A hook caught on a lone fixed disk pivots until its centre of mass is
+    directly below the disk, and stays there (the hanging rule)."""
+    radii, offsets = hook()
+    w = np.asarray(radii) ** 2
+    g = w @ np.asarray(offsets, float) / w.sum()
+    insert = 0.1 + g[0]  # disk A lands just right of the top of P
+    positions, all_radii, body_supports, _ = kernel(
+        btr.Box(20.0), [[0.0 + 10.0, 10.0]], [0.5], [(radii, offsets)], [insert + 10.0])
+    g_end = centre_of_mass(positions[1:], all_radii[1:])
+    assert g_end[0] == pytest.approx(10.0, abs=1e-9)
+    assert g_end[1] < 10.0
+    assert tuple(body_supports[0, 0]) == (1, 0)
+    assert tuple(body_supports[0, 1]) == (codes.NONE, codes.NONE)
+    assert np.linalg.norm(positions[1] - positions[0]) == pytest.approx(1.0, abs=1e-12)
+    assert cluster_is_stable(btr.Box(20.0), positions, all_radii, np.arange(1, 7), 1)
+
+
+def test_release_at_the_equator():
+    """A horizontal bar caught by its end disk on a lone disk pivots until
+    that disk reaches the fixed disk's equator, then falls to the floor: it
+    lands rotated by exactly the angle of the first contact."""
+    radii = [0.5] * 4
+    offsets = [[k, 0] for k in range(4)]
+    positions, all_radii, body_supports, _ = kernel(
+        btr.Box(20.0), [[10.0, 10.0]], [0.5], [(radii, offsets)], [10.1 + 1.5])
+    first_angle = math.atan2(math.sqrt(1 - 0.01), 0.1)  # of A on P at landing
+    bar = positions[4] - positions[1]
+    assert math.atan2(bar[1], bar[0]) == pytest.approx(-first_angle, abs=1e-12)
+    assert positions[1, 0] == pytest.approx(11.0, abs=1e-12)  # released at P's equator
+    assert positions[1:, 1].min() == pytest.approx(0.5, abs=1e-12)
+    assert codes.FLOOR in body_supports[0, :, 1]
+
+
+def test_seed_reproducibility_bitwise():
+    chain = btr.Clump([0.5, 0.4, 0.5], [[0, 0], [0.9, 0], [1.8, 0]])
+
+    def run(seed):
+        sim = btr.Simulation(btr.PeriodicBox(30.0), seed=seed)
+        sim.deposit(300, btr.EqualMassPerRadius(0.5, 1.0))
+        return sim.deposit(200, btr.Clumps(chain)).packing
+
+    a, b, c = run(4), run(4), run(5)
+    assert np.array_equal(a.positions, b.positions)
+    assert np.array_equal(a.body_supports, b.body_supports)
+    assert not np.array_equal(a.positions, c.positions)
+    assert btr.validate(a).ok
+
+
+def test_balanced_dimer_on_a_top_draws_its_side():
+    """A vertical dimer exactly on top of a disk is balanced: it pivots to
+    a side drawn from the seed; both sides occur."""
+    sides = set()
+    for seed in range(12):
+        positions, _, _, _ = kernel(btr.Box(10.0), [[5.0, 0.5]], [0.5],
+                                    [([0.5, 0.5], [[0, 0], [0, 1]])], [5.0], seed=seed)
+        sides.add(np.sign(positions[1:, 0].mean() - 5.0))
+    assert sides == {-1.0, 1.0}
+
+
+def test_rerun_and_onto_with_clusters(tmp_path):
+    chain = btr.Clump([0.5, 0.5], [[0, 0], [1, 0]])
+    sim = btr.Simulation(btr.Box(15.0), seed=2)
+    sim.deposit(100, btr.Monodisperse(0.5))
+    sim.deposit(50, btr.Clumps(chain))
+    sim.deposit(30, btr.Monodisperse(0.6))
+    packing = sim.packing
+    assert np.array_equal(btr.rerun(packing).positions, packing.positions)
+    path = tmp_path / "c.npz"
+    packing.save(path)
+    loaded = btr.load(path)
+    assert np.array_equal(loaded.clusters, packing.bodies)
+    assert loaded.n_bodies == 100 + 50 + 30
+    with np.load(path) as data:
+        assert np.array_equal(data["clusters"], packing.bodies)
+    more = btr.Simulation(btr.Box(15.0), seed=3, packing=loaded).deposit(
+        20, btr.Clumps(chain)).packing
+    assert more.n_bodies == 200 and btr.validate(more).ok
+    assert np.array_equal(btr.rerun(more).positions, more.positions)
+
+
+def test_explicit_bodies_at_insertion_points():
+    offsets = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [5, 0], [6, 0]], dtype=float)
+    batch = btr.BodyBatch(np.full(6, 0.5), offsets, [0, 0, 0, 0, 1, 1])
+    sim = btr.Simulation(btr.Box(12.0), seed=1)
+    packing = sim.deposit(2, btr.ExplicitBodies(batch), btr.InsertionPoints([3.0, 8.0])).packing
+    assert packing.n_bodies == 2
+    np.testing.assert_allclose(packing.positions[:4].mean(axis=0), [3.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(packing.positions[4:].mean(axis=0), [8.0, 0.5], atol=1e-12)
+    assert np.array_equal(btr.rerun(packing).positions, packing.positions)
+
+
+def test_bodies_keep_inside_the_walls():
+    chain = btr.Clump([0.5] * 5, [[k, 0] for k in range(5)])
+    sim = btr.Simulation(btr.Box(6.0), seed=1)
+    packing = sim.deposit(30, btr.Clumps(chain)).packing
+    assert packing.positions[:, 0].min() >= 0.5 - 1e-9
+    assert packing.positions[:, 0].max() <= 5.5 + 1e-9
+    assert btr.validate(packing).ok
+    with pytest.raises(btr.ConfigurationError, match="does not fit"):
+        btr.Simulation(btr.Box(3.0), seed=1).deposit(1, btr.Clumps(chain, rotate=False))
+
+
+def test_event_bound_names_the_cluster():
+    chain = btr.Clump([0.5, 0.5], [[0, 0], [1, 0]])
+    sim = btr.Simulation(btr.Box(10.0), seed=1)
+    sim.deposit(50, btr.Monodisperse(0.5))
+    with pytest.raises(btr.DepositionError, match=r"cluster \d+ \(first particle \d+\)"):
+        sim.deposit(20, btr.Clumps(chain), max_events=1)
+    assert sim.n == 50
+
+
+def test_drum_is_refused():
+    chain = btr.Clump([0.5, 0.5], [[0, 0], [1, 0]])
+    with pytest.raises(btr.ConfigurationError, match="curved"):
+        btr.Simulation(btr.Drum(10.0), seed=1).deposit(3, btr.Clumps(chain))
