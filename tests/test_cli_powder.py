@@ -25,8 +25,8 @@ def run(argv, capsys):
 ])
 def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, capsys, extra, message):
     target = tmp_path / "powder.npz"
-    code, out, err = run(["powder", "-n", "100", "--width", "60", "--block", "5",
-                          "-o", str(target), *extra], capsys)
+    code, _, err = run(["powder", "-n", "100", "--width", "60", "--block", "5",
+                        "-o", str(target), *extra], capsys)
     assert code == 2
     assert message in err and err.count("\n") == 1
     assert not target.exists()

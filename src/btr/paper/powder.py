@@ -26,7 +26,7 @@ PAPER_BLOCK = 50.0
 PAPER_FIT = (9450.0, 5000.0, 6.0)
 #: the default reduced system: the paper's N / L^2 and block side
 DEFAULT_WIDTH = 800.0
-DEFAULT_N = int(round(PAPER_N * (DEFAULT_WIDTH / PAPER_WIDTH) ** 2))
+DEFAULT_N = round(PAPER_N * (DEFAULT_WIDTH / PAPER_WIDTH) ** 2)
 DEFAULT_BLOCK = PAPER_BLOCK
 
 
