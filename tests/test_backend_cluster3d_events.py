@@ -168,3 +168,21 @@ def test_wall_contact_does_not_hold_and_a_corner_does():
     # a dimer standing in the corner of two walls on the floor is held
     corner = np.array([[0.5, 0.5, 0.5], [0.5, 0.5, 1.5]])
     assert cluster_is_stable3d(walls, corner, radii, np.array([0, 1]), 0)
+
+
+@pytest.mark.parametrize("probe", [0.5, 1.0])
+def test_accessible_spheres_of_a_large_body_use_its_cell_list(probe):
+    # a lump of 8^3 lattice sites, 80 % filled: more than 32 spheres, so the
+    # body's own cell list is used; each sphere's answer must equal that of
+    # the all-pairs test on its 32 nearest spheres (which hold every cap)
+    rng = np.random.default_rng(1)
+    sites = np.array([[i, j, k] for i in range(8) for j in range(8) for k in range(8)], float)
+    centres = 2.0 * sites[rng.random(len(sites)) < 0.8] + rng.normal(scale=0.01, size=(1, 3))
+    radii = np.full(len(centres), 0.98)
+    whole = accessible_rows(centres, radii, np.array([0, len(centres)]), probe)
+    for i in range(len(centres)):
+        near = np.argsort(np.linalg.norm(centres - centres[i], axis=1), kind="stable")[:32]
+        alone = accessible_rows(centres[near], radii[near], np.array([0, 32]), probe)
+        assert alone[0] == whole[i]
+    if probe == 1.0:
+        assert 0 < whole.sum() < len(centres)  # the inner spheres are buried

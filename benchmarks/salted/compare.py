@@ -5,7 +5,8 @@ of heights (exact sphere-slab volumes) and the time per clump.
 
 SALTED_DIR holds SALTED's outputs (src/positions/positions<shape>_s<seed>,
 x y z R per line) and times.txt (written by run_salted.sh); BTR_DIR holds
-<shape>_s<seed>.npz files of run_btr.py. The window is in radii of 30
+<shape>_s<seed>.npz files of run_btr.py. Times are CPU seconds (user time
+of SALTED, process time of btr; the median over repeated runs of SALTED). The window is in radii of 30
 (default [10, 40]); the box is 3000 x 3000 in both codes.
 """
 import glob
@@ -35,8 +36,9 @@ def main():
     path = os.path.join(salted_dir, "times.txt")
     if os.path.exists(path):
         for line in open(path):
-            tag, seconds = line.split()
-            times.setdefault(tag, []).append(float(seconds))
+            fields = line.split()
+            # tag, wall-clock [, user CPU] seconds: CPU when recorded
+            times.setdefault(fields[0], []).append(float(fields[-1]))
     print(f"window z in [{z0 / RADIUS:g}, {z1 / RADIUS:g}] radii; box {WIDTH:g} x {WIDTH:g}, periodic")
     print(f"{'shape':10s} {'seed':>4s} {'N':>6s} {'phi SALTED':>10s} {'phi btr':>8s} {'diff':>7s} "
           f"{'SALTED ms/clump':>15s} {'btr ms/clump':>12s} {'speed-up':>8s}")
@@ -52,7 +54,7 @@ def main():
         if os.path.exists(salted):
             table = np.loadtxt(salted)
             phi_salted = slab_fraction(table[:, 2], table[:, 3], z0, z1)
-        ms_btr = 1e3 * float(data["seconds"]) / n
+        ms_btr = 1e3 * float(data["cpu"] if "cpu" in data else data["seconds"]) / n
         ms_salted = 1e3 * float(np.median(times[tag])) / n if tag in times else float("nan")
         print(f"{name:10s} {seed:>4s} {n:6d} {phi_salted:10.4f} {phi_btr:8.4f} "
               f"{phi_btr - phi_salted:+7.4f} {ms_salted:15.3f} {ms_btr:12.3f} "

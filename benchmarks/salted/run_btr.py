@@ -5,8 +5,8 @@
 
 Uses the 3D cluster driver directly (btr.engine.clusters3d.run_clusters3d):
 uniformly random rotations (scipy), insertion points uniform in the box.
-Prints the wall-clock time of the deposit (the driver call, after a warm-up
-of the compiled kernel on a small run).
+Prints the wall-clock and CPU time of the deposit (the driver call, after a
+warm-up of the compiled kernel on a small run).
 """
 import sys
 import time
@@ -36,14 +36,15 @@ def deposit(name, n, seed):
     offsets, radii, body_start, insert = bodies(name, n, seed)
     positions = offsets.copy()
     start = time.perf_counter()
+    cpu = time.process_time()
     run_clusters3d(btr.PeriodicBox(WIDTH), positions, radii, 0, body_start, insert, seed,
                    10 ** 6)
-    return positions, radii, time.perf_counter() - start
+    return positions, radii, time.perf_counter() - start, time.process_time() - cpu
 
 
 if __name__ == "__main__":
     name, n, seed, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
     deposit(name, 20, seed)  # warm-up: load the compiled kernel
-    positions, radii, seconds = deposit(name, n, seed)
-    np.savez(out, positions=positions, radii=radii, seconds=seconds, shape=name, n=n)
-    print(f"{name} n={n} seed={seed}: {seconds:.3f} s")
+    positions, radii, seconds, cpu = deposit(name, n, seed)
+    np.savez(out, positions=positions, radii=radii, seconds=seconds, cpu=cpu, shape=name, n=n)
+    print(f"{name} n={n} seed={seed}: {seconds:.3f} s wall, {cpu:.3f} s CPU")

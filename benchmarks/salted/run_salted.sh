@@ -10,7 +10,7 @@
 # used unchanged: a periodic box of 25 x 25 cells of 120 = 3000 x 3000, its
 # built-in shapes of spheres of radius 30 (minus a jitter of at most 0.012).
 # Outputs: WORKDIR/src/positions/positions<tag> (x y z R per sphere) and
-# WORKDIR/times.txt (wall-clock seconds per run).
+# WORKDIR/times.txt (per run: tag, wall-clock and user CPU seconds).
 set -e
 WORK=${1:-/tmp/salted}
 N=${2:-10000}
@@ -26,12 +26,11 @@ make GSL_INCLUDE_PATH=/usr/include GSL_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu de
 #   3 per side: 13 spheres); 2: cube (2 per side: 8 spheres on the corners)
 run() {
     tag=$1; shift
-    start=$(date +%s.%N)
-    ./deposit 0.01 "$SEED" "$@" "$N" 1 "$tag" > "$WORK/log_$tag.txt"
-    end=$(date +%s.%N)
-    echo "$tag $(echo "$end - $start" | bc)" >> "$WORK/times.txt"
+    # wall-clock and user CPU seconds (the machine may be shared: compare CPU)
+    /usr/bin/time -f "%e %U" -o "$WORK/time_$tag.txt" \
+        ./deposit 0.01 "$SEED" "$@" "$N" 1 "$tag" > "$WORK/log_$tag.txt"
+    echo "$tag $(cat "$WORK/time_$tag.txt")" >> "$WORK/times.txt"
 }
 run "hexapod_s$SEED" 2 1
 run "cube8_s$SEED" 2 2
 run "spiky13_s$SEED" 3 1
-run "single_s$SEED" 1 0

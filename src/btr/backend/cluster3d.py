@@ -139,11 +139,47 @@ def descends(dx, dy, dz, wx, wy, wz):
 
 
 @jit
+def _body_cells(offsets, lo, hi, side, order, cell_start, shape):
+    """A cell list of the rows ``lo .. hi-1``: ``order`` (hi - lo,) rows sorted
+    by cell, ``cell_start`` (cells + 1,), cells of ``side``; ``shape`` (3,)
+    receives the cells per axis; returns the lower corner (3,)."""
+    corner = np.empty(3)
+    for axis in range(3):
+        low = 1e300
+        high = -1e300
+        for i in range(lo, hi):
+            low = smaller(low, offsets[i, axis])
+            high = larger(high, offsets[i, axis])
+        corner[axis] = low
+        shape[axis] = int((high - low) / side) + 1
+    count = shape[0] * shape[1] * shape[2]
+    cell_of = np.empty(hi - lo, dtype=np.int64)
+    for c in range(count + 1):
+        cell_start[c] = 0
+    for i in range(lo, hi):
+        ix = int((offsets[i, 0] - corner[0]) / side)
+        iy = int((offsets[i, 1] - corner[1]) / side)
+        iz = int((offsets[i, 2] - corner[2]) / side)
+        c = (ix * shape[1] + iy) * shape[2] + iz
+        cell_of[i - lo] = c
+        cell_start[c + 1] += 1
+    for c in range(count):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:count].copy()
+    for i in range(lo, hi):
+        c = cell_of[i - lo]
+        order[fill[c]] = i
+        fill[c] += 1
+    return corner
+
+
+@jit
 def accessible_spheres(offsets, radii, body_start, probe, out):
     """Set ``out[i]`` (bool) for the rows of each body that a sphere of radius
     ``probe`` can touch from outside the body (exact cap coverage of the
     probe sphere by the body's own exclusion spheres, caps shrunk by 1e-9 so
-    that a probe that just fits counts).
+    that a probe that just fits counts, as in :mod:`btr.backend.coverage3d`).
+    Bodies of more than 32 spheres use a cell list of their own.
 
     Args:
         offsets: (M, 3) sphere centres relative to the body (any frame).
@@ -159,29 +195,79 @@ def accessible_spheres(offsets, radii, body_start, probe, out):
     arcs = np.empty((largest, 2))
     witness = np.empty((0, 3))
     centre = np.empty(3)
+    order = np.empty(largest, dtype=np.int64)
+    shape = np.empty(3, dtype=np.int64)
     for b in range(body_start.shape[0] - 1):
         lo = body_start[b]
         hi = body_start[b + 1]
+        big = hi - lo > 32
+        rmax = 0.0
+        for i in range(lo, hi):
+            rmax = larger(rmax, radii[i])
+        side = 2.0 * (rmax + probe)
+        corner = np.zeros(3)
+        cell_start = np.zeros(1, dtype=np.int64)
+        if big:
+            # the cells of the body's box
+            count_cells = 1
+            for axis in range(3):
+                low = 1e300
+                high = -1e300
+                for i in range(lo, hi):
+                    low = smaller(low, offsets[i, axis])
+                    high = larger(high, offsets[i, axis])
+                count_cells *= int((high - low) / side) + 1
+            cell_start = np.empty(count_cells + 1, dtype=np.int64)
+            corner = _body_cells(offsets, lo, hi, side, order, cell_start, shape)
         for i in range(lo, hi):
             rho = radii[i] + probe
             count = 0
-            for j in range(lo, hi):
-                if j == i or count < 0:
-                    continue
-                dx = offsets[j, 0] - offsets[i, 0]
-                dy = offsets[j, 1] - offsets[i, 1]
-                dz = offsets[j, 2] - offsets[i, 2]
-                rho_j = radii[j] + probe
-                d2 = dx * dx + dy * dy + dz * dz
-                if d2 >= (rho + rho_j) * (rho + rho_j):
-                    continue
-                if d2 <= 0.0:
-                    if rho_j >= rho:
-                        count = -1
-                    continue
-                d = math.sqrt(d2)
-                count = _add_cap(caps, count, dx / d, dy / d, dz / d,
-                                 (rho * rho + d2 - rho_j * rho_j) / (2.0 * rho * d) + 1e-9)
+            if big:
+                ix = int((offsets[i, 0] - corner[0]) / side)
+                iy = int((offsets[i, 1] - corner[1]) / side)
+                iz = int((offsets[i, 2] - corner[2]) / side)
+                x_lo = larger(ix - 1, 0)
+                x_hi = smaller(ix + 1, shape[0] - 1)
+                y_lo = larger(iy - 1, 0)
+                y_hi = smaller(iy + 1, shape[1] - 1)
+                z_lo = larger(iz - 1, 0)
+                z_hi = smaller(iz + 1, shape[2] - 1)
+            else:
+                x_lo = 0
+                x_hi = 0
+                y_lo = 0
+                y_hi = 0
+                z_lo = 0
+                z_hi = 0
+            for cx in range(x_lo, x_hi + 1):
+                for cy in range(y_lo, y_hi + 1):
+                    for cz in range(z_lo, z_hi + 1):
+                        if big:
+                            c = (cx * shape[1] + cy) * shape[2] + cz
+                            first = cell_start[c]
+                            last = cell_start[c + 1]
+                        else:
+                            first = lo
+                            last = hi
+                        for e in range(first, last):
+                            j = order[e] if big else e
+                            if j == i or count < 0:
+                                continue
+                            dx = offsets[j, 0] - offsets[i, 0]
+                            dy = offsets[j, 1] - offsets[i, 1]
+                            dz = offsets[j, 2] - offsets[i, 2]
+                            rho_j = radii[j] + probe
+                            d2 = dx * dx + dy * dy + dz * dz
+                            if d2 >= (rho + rho_j) * (rho + rho_j):
+                                continue
+                            if d2 <= 0.0:
+                                if rho_j >= rho:
+                                    count = -1
+                                continue
+                            d = math.sqrt(d2)
+                            count = _add_cap(caps, count, dx / d, dy / d, dz / d,
+                                             (rho * rho + d2 - rho_j * rho_j)
+                                             / (2.0 * rho * d) + 1e-9)
             for axis in range(3):
                 centre[axis] = offsets[i, axis]
             out[i] = count >= 0 and _usable_point(caps, count, arcs, witness, 0, centre, rho)
