@@ -258,3 +258,17 @@ def test_errors_name_the_cluster():
                        1, 100)
     with pytest.raises(ConfigurationError):
         run_clusters3d(btr.Drum(20.0), offsets.copy(), radii, 0, body_start, points, 1, 100)
+
+
+def test_through_the_simulation_api():
+    # btr.Simulation(..., dim=3).deposit(n, btr.Clumps(shape)) routes to this
+    # driver; the packing validates (including btr.validate's cluster
+    # stability, which calls cluster_is_stable3d) and reruns bit for bit
+    hexapod = btr.Clump(np.full(7, 0.5), HEXAPOD)
+    for container in (btr.PeriodicBox(16.0), btr.Box(12.0)):
+        sim = btr.Simulation(container, seed=3, dim=3)
+        sim.deposit(120, btr.Clumps(hexapod))
+        packing = sim.packing
+        assert packing.positions.shape == (840, 3)
+        assert btr.validate(packing).ok
+        assert np.array_equal(btr.rerun(packing).positions, packing.positions)
