@@ -98,28 +98,72 @@ def accessible(x, y, r, probe, order, out):
     can touch from outside: ``out[k]`` True unless the probe circle of disk
     ``k`` (radius ``r[k] + probe``) is covered by the probe circles of the
     others. ``x``, ``y``, ``r`` (m,); ``order`` (m,) int64 scratch.
-    Returns the number of accessible disks."""
+
+    The disks are sorted into vertical strips of width ``2 (rmax + probe)``
+    and by height within each (a counting sort of a stable sort by y), so
+    each disk meets only the disks of its own and the next strip within
+    that height: the work grows with the number of disks, not with the
+    square of a strip's population. Returns the number of accessible disks.
+    """
     m = x.shape[0]
     rmax = 0.0
+    x_lo = np.inf
+    x_hi = -np.inf
     for k in range(m):
         rmax = larger(rmax, r[k])
-    idx = np.argsort(x)
+        x_lo = smaller(x_lo, x[k])
+        x_hi = larger(x_hi, x[k])
+    reach = 2.0 * (rmax + probe)
+    width = reach
+    if m > 0 and (x_hi - x_lo) / width > 4.0 * m + 16.0:
+        width = (x_hi - x_lo) / (4.0 * m + 16.0)  # sparse: fewer, wider strips
+    nbins = 1
+    if m > 0:
+        nbins = int((x_hi - x_lo) / width) + 2
+    by_y = np.argsort(y, kind="mergesort")
+    start = np.zeros(nbins + 1, dtype=np.int64)
+    strip = np.empty(m, dtype=np.int64)
     for k in range(m):
-        order[k] = idx[k]
+        strip[k] = int((x[k] - x_lo) / width)
+        start[strip[k] + 1] += 1
+    for b in range(nbins):
+        start[b + 1] += start[b]
+    fill = start[:nbins].copy()
+    for a in range(m):
+        k = by_y[a]
+        order[fill[strip[k]]] = k
+        fill[strip[k]] += 1
     masks = np.zeros(m, dtype=np.uint64)
-    count = 0
     for a in range(m):
         k = order[a]
-        reach = r[k] + rmax + 2.0 * probe
-        b = a + 1
-        while b < m and x[order[b]] - x[k] < reach:
-            j = order[b]
-            if masks[k] != FULL or masks[j] != FULL:
-                mk, mj = pair_masks(x[j] - x[k], y[j] - y[k], r[k] + probe, r[j] + probe,
-                                    True, True)
-                masks[k] |= mk
-                masks[j] |= mj
-            b += 1
+        b = strip[k]
+        # the same strip above k, then the next strip within k's height
+        # range (its disks sorted by height: bisect the lowest)
+        for side in range(2):
+            if side == 0:
+                e = a + 1
+                stop = start[b + 1]
+            else:
+                lo = start[b + 1]
+                hi = start[b + 2] if b + 2 <= nbins else lo
+                stop = hi
+                target = y[k] - reach
+                while lo < hi:
+                    mid = (lo + hi) // 2
+                    if y[order[mid]] < target:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                e = lo
+            while e < stop and y[order[e]] - y[k] < reach:
+                j = order[e]
+                if masks[k] != FULL or masks[j] != FULL:
+                    mk, mj = pair_masks(x[j] - x[k], y[j] - y[k], r[k] + probe, r[j] + probe,
+                                        True, True)
+                    masks[k] |= mk
+                    masks[j] |= mj
+                e += 1
+    count = 0
     for k in range(m):
         out[k] = masks[k] != FULL
         if out[k]:
@@ -243,8 +287,8 @@ def run(positions, radii, n_fixed, body_start, insert, table, period, probe, rma
         r1 = body_start[b + 1]
         m = r1 - r0
         # offsets relative to the centre of mass; accessible disks once per body
-        n_acc = accessible(positions[r0:r1, 0], positions[r0:r1, 1], radii[r0:r1], probe,
-                           order[:m], acc[:m])
+        accessible(positions[r0:r1, 0], positions[r0:r1, 1], radii[r0:r1], probe,
+                   order[:m], acc[:m])
         na = 0
         for k in range(m):
             if acc[k]:
@@ -311,6 +355,14 @@ def run(positions, radii, n_fixed, body_start, insert, table, period, probe, rma
                                 hk = k
                                 hj = int(table[row, MARKER])
                                 best_y = fy
+                # from the lowest disk up: its hit bounds the fall of the others
+                for a in range(na):
+                    sorted_d[a] = positions[r0 + sorted_k[a], 1] - radii[r0 + sorted_k[a]]
+                by_height = np.argsort(sorted_d[:na])
+                for a in range(na):
+                    order[a] = sorted_k[by_height[a]]
+                for a in range(na):
+                    sorted_k[a] = order[a]
                 for a in range(na):
                     k = sorted_k[a]
                     row_k = r0 + k
@@ -427,27 +479,57 @@ def run(positions, radii, n_fixed, body_start, insert, table, period, probe, rma
                             t_best = t
                             hk = k
                             hj = marker
-                # fixed disks within reach of the swept annulus
-                reach = reach_out + rmax
-                q_lo = _cell(px - reach, h)
-                q_hi = _cell(px + reach, h)
-                if ncx > 0 and q_hi - q_lo + 1 > ncx:
-                    q_hi = q_lo + ncx - 1
-                y_lo = _cell(py - reach, h)
-                for qx in range(q_lo, q_hi + 1):
-                    kx = _fold_cell(qx, ncx)
-                    y_hi = _cell(smaller(py + reach, coltop[_coltop_slot(qx, ncx, cmask)]), h)
-                    for qy in range(y_lo, y_hi + 1):
-                        j = head[hash_key(kx, qy, hmask)]
-                        while j >= 0:
-                            if j != pivot:
-                                wx = positions[j, 0] - px
-                                if period > 0.0:
-                                    wx = wrap_dx(wx, period)
-                                wy = positions[j, 1] - py
-                                w = math.sqrt(wx * wx + wy * wy)
-                                rj = radii[j]
-                                if w <= reach + rj:
+                # fixed disks within reach of the arcs swept up to the angle
+                # tau, tau doubling until the first event lies within it
+                # (exact: every disk that can be met before tau is in the
+                # box); a pivot that ends after a small turn scans little
+                tau = smaller(t_best, h / larger(reach_out, h))
+                searching = True
+                while searching:
+                    bx_lo = np.inf
+                    bx_hi = -np.inf
+                    by_lo = np.inf
+                    by_hi = -np.inf
+                    for a in range(na):
+                        k = sorted_k[a]
+                        d = sorted_d[a]
+                        a0 = math.atan2(positions[r0 + k, 1] - py, positions[r0 + k, 0] - px)
+                        a1 = a0 + sense * tau
+                        margin = radii[r0 + k] + rmax
+                        for end in range(6):
+                            if end == 0:
+                                angle = a0
+                            elif end == 1:
+                                angle = a1
+                            else:
+                                # an axis direction the arc passes over
+                                angle = (end - 2) * 0.5 * math.pi
+                                if _angle(sense * (angle - a0)) > tau:
+                                    continue
+                            ex = px + d * math.cos(angle)
+                            ey = py + d * math.sin(angle)
+                            bx_lo = smaller(bx_lo, ex - margin)
+                            bx_hi = larger(bx_hi, ex + margin)
+                            by_lo = smaller(by_lo, ey - margin)
+                            by_hi = larger(by_hi, ey + margin)
+                    q_lo = _cell(bx_lo, h)
+                    q_hi = _cell(bx_hi, h)
+                    if ncx > 0 and q_hi - q_lo + 1 > ncx:
+                        q_hi = q_lo + ncx - 1
+                    y_lo = _cell(by_lo, h)
+                    for qx in range(q_lo, q_hi + 1):
+                        kx = _fold_cell(qx, ncx)
+                        y_hi = _cell(smaller(by_hi, coltop[_coltop_slot(qx, ncx, cmask)]), h)
+                        for qy in range(y_lo, y_hi + 1):
+                            j = head[hash_key(kx, qy, hmask)]
+                            while j >= 0:
+                                if j != pivot:
+                                    wx = positions[j, 0] - px
+                                    if period > 0.0:
+                                        wx = wrap_dx(wx, period)
+                                    wy = positions[j, 1] - py
+                                    w = math.sqrt(wx * wx + wy * wy)
+                                    rj = radii[j]
                                     # disks at distance within w -/+ (rj + rmax)
                                     lo = 0
                                     hi = na
@@ -478,7 +560,11 @@ def run(positions, radii, n_fixed, body_start, insert, table, period, probe, rma
                                                 hk = k
                                                 hj = j
                                         a += 1
-                            j = nxt[j]
+                                j = nxt[j]
+                    if t_best <= tau:
+                        searching = False
+                    else:
+                        tau = smaller(2.0 * tau, t_best)
                 # rotate every disk and g by sense * t_best about p
                 cos_t = math.cos(t_best)
                 sin_t = sense * math.sin(t_best)
