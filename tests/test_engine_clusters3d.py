@@ -216,36 +216,30 @@ def single_sphere_case(container, radii, seed, width):
     sim = btr.Simulation(container, seed=seed, dim=3)
     sim.deposit(n, btr.Explicit(radii), btr.InsertionPoints(points), record_paths=10 ** 5)
     positions = np.zeros((n, 3))
-    run_clusters3d(container, positions, np.asarray(radii, float), 0, np.arange(n + 1),
-                   points, seed, 10 ** 5)
+    out = run_clusters3d(container, positions, np.asarray(radii, float), 0, np.arange(n + 1),
+                         points, seed, 10 ** 5)
     grooves = sum(any(e[0] == codes.PATH_GROOVE for e in path) for path in sim.paths.values())
-    return sim.packing, positions, grooves
+    return sim.packing, positions, out, grooves
 
 
 @pytest.mark.parametrize("container", [btr.PeriodicBox(12.0), btr.Box(12.0)],
                          ids=["periodic", "box"])
 @pytest.mark.parametrize("sizes", ["equal", "0.5-1"])
 def test_one_sphere_bodies_give_the_3d_engine_packing(container, sizes):
+    """Within 1e-12 and with the same supports (not bitwise: the kernels
+    compute the same closed forms in other orders)."""
     n = 250
     radii = (np.full(n, 0.5) if sizes == "equal"
              else np.random.default_rng(5).uniform(0.5, 1.0, n))
-    packing, positions, grooves = single_sphere_case(container, radii, 2, 12.0)
+    packing, positions, (body_sup, sup, _), grooves = single_sphere_case(container, radii, 2,
+                                                                          12.0)
     d = np.abs(positions - packing.positions)
     if container.periodic:
         d[:, :2] = np.minimum(d[:, :2], 12.0 - d[:, :2])
     assert d.max() <= 1e-12
     assert grooves > 10  # the hinge (the engine's groove) was exercised
-    # the engine's supports are among the contacts of the same sphere
-    for i in range(n):
-        for s in packing.supports[i]:
-            if s == codes.NONE:
-                continue
-            if s >= 0:
-                e = packing.positions[i] - packing.positions[s]
-                if container.periodic:
-                    e[:2] -= 12.0 * np.round(e[:2] / 12.0)
-                gap = np.linalg.norm(e) - radii[i] - radii[s]
-                assert abs(gap) <= 1e-8
+    assert np.array_equal(sup, packing.supports)
+    assert np.array_equal(body_sup[:, :, 1], packing.supports)
 
 
 def test_errors_name_the_cluster():

@@ -49,6 +49,7 @@ import numpy as np
 from . import codes
 from .coverage3d import _add_cap, _usable_point
 from .jit import jit, jit_inline
+from .motion3d import choose_supports
 from .rng import uniform
 from .scalar import larger, smaller
 from .spatial3d import box_candidates, column_key, fold, grid_insert, min_image
@@ -643,6 +644,9 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
     ct_row = np.empty(CONTACT_CAPACITY, dtype=np.int64)
     ct_c = np.empty((CONTACT_CAPACITY, 3))
     motion = np.empty(9)
+    one_ids = np.empty(CONTACT_CAPACITY, dtype=np.int64)
+    one_n = np.empty((CONTACT_CAPACITY, 3))
+    chosen = np.empty(3, dtype=np.int64)
     rot = np.empty((3, 3))
     q = np.empty((3, 3))
     qn = np.empty((3, 3))
@@ -1055,8 +1059,34 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
         for slot in range(3):
             body_supports[b, slot, 0] = codes.NONE
             body_supports[b, slot, 1] = codes.NONE
+        if size == 1:
+            # a body of one sphere records what the 3D engine records: the
+            # three contacts that hold it with the largest margin, or the floor
+            for i in range(nct):
+                k = ct_k[i]
+                one_ids[i] = ct_obj[i]
+                if ct_obj[i] >= 0:
+                    nx = bpos[k, 0] - ct_c[i, 0]
+                    ny = bpos[k, 1] - ct_c[i, 1]
+                    nz = bpos[k, 2] - ct_c[i, 2]
+                    norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+                    one_n[i, 0] = nx / norm
+                    one_n[i, 1] = ny / norm
+                    one_n[i, 2] = nz / norm
+                else:
+                    axis = int(table[ct_row[i], AXIS])
+                    for e in range(3):
+                        one_n[i, e] = table[ct_row[i], SIDE] if e == axis else 0.0
+            choose_supports(one_ids, one_n, nct, chosen)
+            for slot in range(3):
+                supports[lo - n_fixed, slot] = chosen[slot]
+                if chosen[slot] != codes.NONE:
+                    body_supports[b, slot, 0] = lo
+                    body_supports[b, slot, 1] = chosen[slot]
         used = 0
         for i in range(nct):
+            if size == 1:
+                continue
             k = ct_k[i]
             if used < 3:
                 body_supports[b, used, 0] = lo + k
