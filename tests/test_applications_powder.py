@@ -263,3 +263,13 @@ def test_paper_figures_10_and_11_from_a_small_run(tmp_path):
     assert paper_heights(0.0, 6_000_000, 8000.0) == pytest.approx(PAPER_FIT[0] - PAPER_FIT[1])
     assert paper_heights(0.0, 3_000_000, 8000.0) == pytest.approx(
         (PAPER_FIT[0] - PAPER_FIT[1]) / 2)
+
+
+def test_a_small_3d_powder_run_validates_and_reruns():
+    powder = Powder(300, 15.0, dim=3, block=2.5, initial_cluster=3, seed=1).run(2)
+    packing = powder.packing
+    assert packing.n == 300 and packing.dim == 3
+    assert btr.validate(packing).ok
+    assert np.array_equal(btr.rerun(packing).positions, packing.positions)
+    assert packing.n_bodies == powder.table[-1]["n_fragments"]
+    assert all(0.0 < row["packing_fraction"] < 0.75 for row in powder.table)
