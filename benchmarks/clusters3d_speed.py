@@ -42,8 +42,12 @@ def hexapods(n, seed):
 
 
 def powder(n, block, seed):
-    from btr.applications.powder import (body_batch, fitted_positions, fragment_labels,
-                                         random_rotations)
+    from btr.applications.powder import (
+        body_batch,
+        fitted_positions,
+        fragment_labels,
+        random_rotations,
+    )
 
     width = float(round((n / 25.0) ** 0.5))  # a bed about 30 radii high per 10^6
     box = btr.Box(width, width)

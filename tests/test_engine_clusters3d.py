@@ -92,7 +92,7 @@ def test_floor_holds_a_body_that_touches_it():
     # dimer or trimer stays as it lands, on its lowest sphere
     box = btr.PeriodicBox(20.0)
     for shape in (DIMER, TRIMER):
-        positions, radii, _, (body_sup, sup, events) = deposit(box, shape, 1, 4, 20.0)
+        positions, _radii, _, (body_sup, _sup, events) = deposit(box, shape, 1, 4, 20.0)
         assert np.isclose(positions[:, 2].min(), 0.5, rtol=0, atol=1e-12)
         assert positions[:, 2].max() > 0.6
         assert events == 1 and body_sup[0, 0, 1] == codes.FLOOR
@@ -119,7 +119,7 @@ def test_flat_trimer_comes_to_rest_on_a_triangle_of_spheres():
     # above a pocket): it lands with three contacts at once and is held
     s3 = math.sqrt(3.0)
     fixed = np.array([[5.0, 5.0, 0.5], [6.0, 5.0, 0.5], [5.5, 5.0 + s3 / 2, 0.5]])
-    positions, radii, body_start, (body_sup, sup, events) = deposit(
+    positions, radii, body_start, (body_sup, _sup, events) = deposit(
         btr.PeriodicBox(20.0), TRIMER, 1, 0, 20.0, rotate=False, fixed=fixed,
         fixed_radii=np.full(3, 0.5), insert=[[5.5 + 1e-3, 5.0 + s3 / 6]])
     assert events >= 1
@@ -151,7 +151,7 @@ def test_hanging_hook():
     positions = np.vstack([fixed, offsets])
     g_offset = -hook[0]  # from the hook sphere to the centre of mass
     insert = np.array([[10.0 + g_offset[0] + 0.2, 10.0]])
-    body_sup, sup, events = run_clusters3d(btr.PeriodicBox(40.0), positions, radii, 1,
+    body_sup, _sup, _events = run_clusters3d(btr.PeriodicBox(40.0), positions, radii, 1,
                                            np.array([1, 9]), insert, 1, 10 ** 4)
     assert positions[1:, 2].min() > 5.0  # it did not reach the floor
     contacts = [b for b in body_sup[0, :, 1] if b != codes.NONE]
@@ -170,7 +170,7 @@ def test_dimer_balanced_on_top_of_a_sphere_leaves_by_a_drawn_direction():
     shape = centred([[0, 0, 0], [0, 0, 1]])
     finals = []
     for seed in (1, 2, 3, 1):
-        positions, radii, body_start, _ = deposit(
+        positions, _radii, _body_start, _ = deposit(
             btr.PeriodicBox(20.0), shape, 1, seed, 20.0, rotate=False, fixed=fixed,
             fixed_radii=np.full(1, 0.5), insert=[[10.0, 10.0]])
         assert np.all(positions[1:, 2] <= 0.5 + 1e-12)  # toppled onto the floor
@@ -192,7 +192,7 @@ def test_seed_reproducible_bitwise(shape):
                          ids=["dimer", "trimer", "tetra", "hexapod"])
 def test_beds_are_valid_periodic_and_walled(shape):
     for container, inset in ((btr.PeriodicBox(16.0), 0.0), (btr.Box(16.0, 16.0), 2.0)):
-        positions, radii, body_start, (body_sup, sup, events) = deposit(
+        positions, radii, body_start, (body_sup, sup, _events) = deposit(
             container, shape, 250, 11, 16.0, inset=inset)
         check_bed(container, positions, radii, body_start, 16.0)
         # every body records what holds it

@@ -35,10 +35,11 @@ def main():
     times = {}
     path = os.path.join(salted_dir, "times.txt")
     if os.path.exists(path):
-        for line in open(path):
-            fields = line.split()
-            # tag, wall-clock [, user CPU] seconds: CPU when recorded
-            times.setdefault(fields[0], []).append(float(fields[-1]))
+        with open(path) as lines:
+            for line in lines:
+                fields = line.split()
+                # tag, wall-clock [, user CPU] seconds: CPU when recorded
+                times.setdefault(fields[0], []).append(float(fields[-1]))
     print(f"window z in [{z0 / RADIUS:g}, {z1 / RADIUS:g}] radii; box {WIDTH:g} x {WIDTH:g}, periodic")
     print(f"{'shape':10s} {'seed':>4s} {'N':>6s} {'phi SALTED':>10s} {'phi btr':>8s} {'diff':>7s} "
           f"{'SALTED ms/clump':>15s} {'btr ms/clump':>12s} {'speed-up':>8s}")

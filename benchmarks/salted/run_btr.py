@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from shapes import shape
 
 import btr
 from btr.engine.clusters3d import run_clusters3d
-from shapes import shape
 
 WIDTH = 3000.0
 

@@ -54,8 +54,15 @@ from .rng import uniform
 from .scalar import larger, smaller
 from .spatial3d import box_candidates, column_key, fold, grid_insert, min_image
 from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
-from .tolerances import (MAX_STILL_EVENTS, TOL_CONTACT, TOL_DIRECTION, TOL_LEVEL,
-                         TOL_START, TOL_TANGENT, TOL_TOP)
+from .tolerances import (
+    MAX_STILL_EVENTS,
+    TOL_CONTACT,
+    TOL_DIRECTION,
+    TOL_LEVEL,
+    TOL_START,
+    TOL_TANGENT,
+    TOL_TOP,
+)
 
 TWO_PI = 2.0 * math.pi
 #: contacts one cluster may have at once
@@ -683,7 +690,6 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
         events = 0
         known = 0  # it enters above every fixed sphere: no contact yet
         still = 0
-        status = codes.OK
         while True:
             for k in range(size):
                 for axis in range(3):
@@ -1175,6 +1181,6 @@ def stable_check(positions, radii, rows, n_before, table, period_x, period_y, se
                 ct_row[nct] = row
                 nct += 1
     _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
-    kind, draws = decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, 0,
-                         0, motion)
+    kind, _ = decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, 0, 0,
+                     motion)
     return kind
