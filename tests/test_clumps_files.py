@@ -118,3 +118,16 @@ def test_cli_clump_excludes_size_options(tmp_path, capsys):
     assert main(["box", "--width", "5", "--clump", shape, "--radius", "1", "-o",
                  str(tmp_path / "x.npz")]) == 2
     assert main(["box", "--width", "5", "--no-rotate", "-o", str(tmp_path / "x.npz")]) == 2
+
+
+def test_cli_3d_clumps(tmp_path, capsys):
+    """3D clumps go to the 3D cluster kernel (btr.engine.clusters3d)."""
+    shape = write(tmp_path / "d.txt", "0 0 0 0.5\n1 0 0 0.5\n")
+    out = tmp_path / "d3.npz"
+    assert main(["box", "--dim", "3", "--width", "6", "-n", "15", "--clump", shape, "-o",
+                 str(out), "-q", "--no-png"]) == 0
+    packing = btr.load(out)
+    assert packing.dim == 3 and packing.n_bodies == 15 and packing.n == 30
+    assert btr.validate(packing).ok
+    assert main(["box", "--dim", "3", "--width", "6", "-n", "5", "--clump",
+                 write(tmp_path / "flat.txt", "0 0 0.5\n"), "-o", str(tmp_path / "x.npz")]) == 2

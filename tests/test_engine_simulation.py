@@ -117,7 +117,7 @@ def test_new_particles_are_new_bodies_after_the_initial_ones():
     assert top.initial is bed and top.meta["initial_count"] == 15
 
 
-def test_bodies_of_several_particles_are_refused_by_the_deposit():
+def test_bodies_of_several_particles_are_deposited_as_clusters():
     class Dimers(btr.Monodisperse):
         def sample_bodies(self, n, rng, dim=2):
             offsets = np.zeros((2 * n, dim))
@@ -126,9 +126,11 @@ def test_bodies_of_several_particles_are_refused_by_the_deposit():
                                  np.repeat(np.arange(n), 2))
 
     sim = btr.Simulation(btr.Box(10.0), seed=1)
-    with pytest.raises(btr.ConfigurationError, match="several particles"):
-        sim.deposit(3, Dimers(0.5))
-    assert sim.n == 0 and sim.operations == []
+    # the dimers' offsets are relative to their first disk, not to their
+    # centre of mass: the engine takes them as given (rigid shapes)
+    packing = sim.deposit(3, Dimers(0.5)).packing
+    assert packing.n == 6 and packing.n_bodies == 3
+    assert btr.validate(packing).ok
 
 
 def test_body_batches():

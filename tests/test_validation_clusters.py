@@ -30,7 +30,7 @@ def test_valid_dimer_on_a_disk_and_the_floor():
     p = packing([a, b, c], [0.5, 0.5, 0.5], [0, 1, 1])
     report = btr.validate(p)
     # b rests on a, c is in the air to the right: the dimer pivots down
-    assert not report.ok and report.counts["unstable"] == 1
+    assert not report.ok and report.counts["unsupported"] == 1
     # now put c on the floor: fixed by the floor
     c = b + np.array([math.sqrt(1 - (b[1] - 0.5) ** 2), 0.5 - b[1]])
     assert btr.validate(packing([a, b, c], [0.5] * 3, [0, 1, 1])).ok
@@ -46,7 +46,7 @@ def test_overlap_between_clusters_is_caught():
 def test_floating_cluster_is_caught():
     p = packing([[1, 0.5], [2, 0.5], [5, 3.0], [6, 3.0]], [0.5] * 4, [0, 0, 1, 1])
     report = btr.validate(p)
-    assert report.counts["unstable"] == 1
+    assert report.counts["unsupported"] == 1
     assert any(problem.get("body") == 1 for problem in report.problems)
     assert not cluster_is_stable(BOX, p.positions, p.radii, [2, 3], 2)
 
@@ -56,8 +56,8 @@ def test_cluster_that_can_pivot_down_is_caught():
     p = packing([[3.0, 0.5], [3.3, 0.5 + math.sqrt(1 - 0.09)],
                  [4.3, 0.5 + math.sqrt(1 - 0.09)]], [0.5] * 3, [0, 1, 1])
     report = btr.validate(p)
-    assert report.counts["unstable"] == 1
-    assert "can move down" in "\n".join(report.lines())
+    assert report.counts["unsupported"] == 1
+    assert "fall or pivot lowers" in "\n".join(report.lines())
 
 
 def test_disconnected_cluster_is_caught():
@@ -91,7 +91,7 @@ def test_hanging_cluster_is_valid():
     report = btr.validate(packing(positions, all_radii, [0] + [1] * 6, btr.Box(20.0)))
     # the lone fixed disk P floats (planted as the fixed packing); the hook is fine
     assert report.counts["unsupported"] == 1 and report.problems[-1]["particle"] == 0
-    assert report.counts["unstable"] == 0 and report.counts["disconnected"] == 0
+    assert report.counts["disconnected"] == 0
 
 
 def test_deposited_clumps_validate_and_check_cli(tmp_path, capsys):

@@ -45,7 +45,8 @@ class ValidationReport:
         n: number of particles checked.
         counts: problems per kind (``overlap``, ``below_floor``, ``through_wall``,
             ``outside_cell``, ``unsupported``; for packings with rigid
-            clusters also ``disconnected`` and ``unstable``).
+            clusters also ``disconnected``; an unstable cluster is
+            ``unsupported``).
         problems: up to ``max_reports`` problems per kind, as dicts.
         max_overlap: largest relative overlap found (0 if none).
         notes: what was not checked (e.g. the stability of 3D clusters
@@ -90,15 +91,15 @@ def _describe(problem):
     if kind == "overlap":
         i, j = problem["particles"]
         return f"overlap of particles {i} and {j} by {problem['amount']:.3e} of their radius sum"
-    if kind in ("disconnected", "unstable"):
+    if kind == "disconnected":
         first, last = problem["particles"]
-        what = "is not connected by contacts" if kind == "disconnected" else \
-            "can move down (a feasible fall or pivot lowers its centre of mass)"
-        return f"cluster {problem['body']} (particles {first}..{last}) {what}"
+        return f"cluster {problem['body']} (particles {first}..{last}) is not connected " \
+               f"by contacts"
     if kind == "unsupported":
         if "body" in problem:
             first, last = problem["particles"]
-            return f"body {problem['body']} (particles {first}..{last}) is not supported"
+            return f"body {problem['body']} (particles {first}..{last}) is not supported " \
+                   f"(a feasible fall or pivot lowers its centre of mass)"
         return f"particle {problem['particle']} is not supported"
     return f"particle {problem['particle']}: {kind.replace('_', ' ')} by {problem['amount']:.3e}"
 
@@ -170,9 +171,10 @@ def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
         # rigid clusters: connected, and stable by the kinematic rule (which
         # replaces the cone test for them: a hanging cluster is stable)
         clustered = np.flatnonzero(sizes > 1)
-        held[clustered] = True
-        _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, tol,
-                        counts, problems, max_reports, notes)
+        stable = _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j,
+                                 tol, counts, problems, max_reports, notes)
+        if stable is not None:
+            held[clustered] = stable
     _report_unsupported(report, problems, counts, max_reports, bodies, np.flatnonzero(~held))
     return ValidationReport(n, counts, problems, max_overlap, notes)
 
@@ -180,16 +182,18 @@ def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
 def _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, tol, counts,
                     problems, max_reports, notes):
     """The checks of multi-particle bodies: ``disconnected`` (its particles
-    not connected by contacts within ``tol``) and ``unstable`` (a feasible
-    fall or pivot lowers its centre of mass,
-    :func:`btr.engine.clusters.cluster_is_stable`)."""
+    not connected by contacts within ``tol``) counted here; returns whether
+    each of them is stable (no feasible fall or pivot lowers its centre of
+    mass, :func:`btr.engine.clusters.cluster_is_stable`), reported as
+    ``unsupported`` by the caller, or None if that was not checked (3D
+    without ``btr.engine.clusters3d``: the cone test stands, and a note
+    says so)."""
     from .clumps import connected_components
     from .engine.clusters import _contacts_2d, stable_2d
 
     n = radii.shape[0]
     dim = positions.shape[1]
     counts.setdefault("disconnected", 0)
-    counts.setdefault("unstable", 0)
     inside = bodies[i] == bodies[j]
     labels = connected_components(n, np.stack([i[inside], j[inside]], axis=1))
     first = labels[starts[clustered]]
@@ -206,15 +210,16 @@ def _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, 
             from .engine.clusters3d import cluster_is_stable3d
         except ImportError:
             notes.append("3D cluster stability was not checked (btr.engine.clusters3d "
-                         "is not available)")
-            return
+                         "is not available): the cone test of the contact normals only")
+            return None
     # contacts of each cluster with the particles of earlier bodies
     between = ~inside
     upper = np.where(bodies[i] > bodies[j], i, j)[between]
     lower = np.where(bodies[i] > bodies[j], j, i)[between]
     order = np.argsort(upper, kind="stable")
     upper, lower = upper[order], lower[order]
-    for body, start, end in zip(clustered, starts[clustered], ends):
+    result = np.ones(clustered.size, dtype=bool)
+    for index, (start, end) in enumerate(zip(starts[clustered], ends)):
         rows = np.arange(start, end)
         if dim == 3:
             stable = cluster_is_stable3d(container, positions, radii, rows, int(start))
@@ -224,11 +229,8 @@ def _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, 
             stable = stable_2d(container, positions, radii, rows,
                                _contacts_2d(container, positions, radii, rows, int(start),
                                             tol, pairs))
-        if not stable:
-            counts["unstable"] += 1
-            if counts["unstable"] <= max_reports:
-                problems.append({"kind": "unstable", "particle": int(start),
-                                 "body": int(body), "particles": [int(start), int(end - 1)]})
+        result[index] = stable
+    return result
 
 
 def _report_unsupported(report, problems, counts, max_reports, bodies, unsupported):

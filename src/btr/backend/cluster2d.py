@@ -133,40 +133,47 @@ def accessible(x, y, r, probe, order, out):
         k = by_y[a]
         order[fill[strip[k]]] = k
         fill[strip[k]] += 1
-    masks = np.zeros(m, dtype=np.uint64)
+    # the disks in sorted order, contiguous: the sweep then reads memory in
+    # order (random reads of a large packing miss the cache on every pair)
+    xs = np.empty(m)
+    ys = np.empty(m)
+    rs = np.empty(m)
     for a in range(m):
-        k = order[a]
-        b = strip[k]
+        xs[a] = x[order[a]]
+        ys[a] = y[order[a]]
+        rs[a] = r[order[a]]
+    masks = np.zeros(m, dtype=np.uint64)
+    for k in range(m):
+        b = strip[order[k]]
         # the same strip above k, then the next strip within k's height
         # range (its disks sorted by height: bisect the lowest)
         for side in range(2):
             if side == 0:
-                e = a + 1
+                e = k + 1
                 stop = start[b + 1]
             else:
                 lo = start[b + 1]
                 hi = start[b + 2] if b + 2 <= nbins else lo
                 stop = hi
-                target = y[k] - reach
+                target = ys[k] - reach
                 while lo < hi:
                     mid = (lo + hi) // 2
-                    if y[order[mid]] < target:
+                    if ys[mid] < target:
                         lo = mid + 1
                     else:
                         hi = mid
                 e = lo
-            while e < stop and y[order[e]] - y[k] < reach:
-                j = order[e]
-                if masks[k] != FULL or masks[j] != FULL:
-                    mk, mj = pair_masks(x[j] - x[k], y[j] - y[k], r[k] + probe, r[j] + probe,
-                                        True, True)
+            while e < stop and ys[e] - ys[k] < reach:
+                if masks[k] != FULL or masks[e] != FULL:
+                    mk, mj = pair_masks(xs[e] - xs[k], ys[e] - ys[k], rs[k] + probe,
+                                        rs[e] + probe, True, True)
                     masks[k] |= mk
-                    masks[j] |= mj
+                    masks[e] |= mj
                 e += 1
     count = 0
-    for k in range(m):
-        out[k] = masks[k] != FULL
-        if out[k]:
+    for a in range(m):
+        out[order[a]] = masks[a] != FULL
+        if masks[a] != FULL:
             count += 1
     return count
 
@@ -318,6 +325,22 @@ def run(positions, radii, n_fixed, body_start, insert, table, period, probe, rma
         for k in range(m):
             positions[r0 + k, 0] += gx
             positions[r0 + k, 1] += gy
+        if m > 1:
+            # the centre of mass from the disks (offsets that are not centred
+            # on it, or their rounding, do not bias the decisions)
+            weight = 0.0
+            sum_x = 0.0
+            sum_y = 0.0
+            for k in range(m):
+                w2 = radii[r0 + k] * radii[r0 + k]
+                weight += w2
+                sum_x += w2 * positions[r0 + k, 0]
+                sum_y += w2 * positions[r0 + k, 1]
+            gx = sum_x / weight
+            gy = sum_y / weight
+        else:
+            gx = positions[r0, 0]
+            gy = positions[r0, 1]
         mode = _FALL
         nc = 0
         pivot = -1
