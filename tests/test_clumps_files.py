@@ -1,5 +1,4 @@
 """Clump shapes: files, rotations, round trips, the CLI's --clump."""
-import math
 
 import numpy as np
 import pytest

@@ -3,7 +3,6 @@ and caught, and random small clusters on random beds validate."""
 import math
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
