@@ -266,3 +266,23 @@ def test_through_the_simulation_api():
         assert packing.positions.shape == (840, 3)
         assert btr.validate(packing).ok
         assert np.array_equal(btr.rerun(packing).positions, packing.positions)
+
+
+@pytest.mark.parametrize("container", [btr.PeriodicBox(12.0), btr.Box(12.0)],
+                         ids=["periodic", "box"])
+@pytest.mark.parametrize("shape", [np.zeros((1, 3)), DIMER, TRIMER, TETRA, HEXAPOD],
+                         ids=["single", "dimer", "trimer", "tetra", "hexapod"])
+def test_degenerate_lattice_of_insertion_points(container, shape):
+    # unrotated bodies dropped on a lattice of spacing one diameter: exact
+    # ties everywhere (centres of mass exactly above a sphere, crests,
+    # several simultaneous contacts, a sphere touching two of a body)
+    grid = np.arange(1.0, 11.01, 1.0)
+    points = np.array([[x, y] for x in grid for y in grid])
+    n = 300 if len(shape) < 7 else 150
+    insert = points[np.arange(n) % len(points)]
+    if not container.periodic:
+        reach = np.abs(shape).max() + 0.5
+        insert = np.clip(insert, reach, 12.0 - reach)
+    positions, radii, body_start, _ = deposit(container, shape, n, 1, 12.0, rotate=False,
+                                              insert=insert)
+    check_bed(container, positions, radii, body_start, 12.0)
