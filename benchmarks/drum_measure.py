@@ -1,0 +1,73 @@
+"""The drum measurements of the README (2D, 20 000 disks unless said, half
+full, seed 1), one JSON line per result:
+
+    python benchmarks/drum_measure.py creep    # one step at zero rotation: what moves
+    python benchmarks/drum_measure.py revs     # angle, segregation, wall layer per revolution
+    python benchmarks/drum_measure.py angles   # the free surface and the flowing layer
+                                               # against the step angle
+
+"default" is btr's rule (support order, starts in place), "paper" the
+paper's (height order, lift by a tenth of the drum radius).
+"""
+import json, math, sys, time
+import numpy as np, btr
+from btr.applications.drum import RotatingDrum, drum_for_fill
+from btr.analysis.drum import DrumSurface, RadialSegregation, WallLayer, FlowingLayer
+EQ1 = btr.EqualMassPerRadius(0.1, 1.0)
+def say(**kw):
+    print(json.dumps(kw), flush=True)
+def variant(name, n, sizes, **kw):
+    if name == "paper":   # height order, lift R/10
+        radius = drum_for_fill(sizes.sample(n, np.random.default_rng(np.random.SeedSequence([1, 0, 0]))), 0.5).radius
+        return RotatingDrum(n, sizes, fill=0.5, order="height", lift=0.1 * radius, seed=1, **kw)
+    return RotatingDrum(n, sizes, fill=0.5, order="supports", seed=1, **kw)
+part = sys.argv[1]
+if part == "creep":
+    for n in (3000, 20000):
+        for sname, sizes in (("equal", btr.Monodisperse(0.5)), ("eq1", EQ1)):
+            for order in ("supports", "height"):
+                for lift in ("0", "R/10"):
+                    d = RotatingDrum(n, sizes, fill=0.5, step_angle=0.0, order=order, seed=1)
+                    if lift != "0":
+                        d = RotatingDrum(n, sizes, fill=0.5, step_angle=0.0, order=order, seed=1, lift=0.1 * d.drum.radius)
+                    before = d.packing
+                    d.run(1)
+                    after = d.packing
+                    where = np.empty(n, int); where[before.ids] = np.arange(n)
+                    shift = np.linalg.norm(after.positions - before.positions[where[after.ids]], axis=1) / after.radii
+                    say(part="creep", n=n, sizes=sname, order=order, lift=lift, moved=int((shift > 1e-9).sum()),
+                        moved_01=int((shift > 0.1).sum()), max_shift=float(shift.max()))
+elif part == "revs":
+    for sname, sizes in (("eq1", EQ1), ("equal", btr.Monodisperse(0.3))):
+        for vname in ("default", "paper"):
+            d = variant(vname, 20000, sizes)
+            g0 = RadialSegregation().compute(d.packing)
+            say(part="revs", sizes=sname, variant=vname, rev=0, seg=g0.index, seg_centres=g0.centres_index)
+            for rev in range(3 if sname == "eq1" else 1):
+                t = time.time()
+                d.run(100)
+                p = d.packing
+                s = DrumSurface().compute(p)
+                g = RadialSegregation().compute(p)
+                w = WallLayer().compute(p)
+                say(part="revs", sizes=sname, variant=vname, rev=rev + 1, step_s=(time.time() - t) / 100,
+                    angle=s.angle, seg=g.index, seg_centres=g.centres_index, wall_layer=w.count,
+                    wall_highest=w.highest, lift_short=sum(r["lift_short"] for r in d.records[-100:]),
+                    flowing=float(np.mean([r["flowing"] for r in d.records[-100:]]) / 20000))
+                p.save(f"/tmp/drum_revs_{sname}_{vname}_{rev + 1}.npz")
+elif part == "angles":
+    for vname in ("default", "paper"):
+        for step_angle in (0.9, 1.8, 3.6, 7.2):
+            d = variant(vname, 20000, EQ1, step_angle=step_angle)
+            d.run(int(round(360 / step_angle)))
+            before = d.packing
+            d.run(1)
+            after = d.packing
+            s = DrumSurface().compute(after)
+            out = dict(part="angles", variant=vname, step_angle=step_angle, angle=s.angle,
+                       seg=RadialSegregation().compute(after).index)
+            for th in (0.1, 1.0, 3.0):
+                f = FlowingLayer(before, step_angle, th).compute(after)
+                out[f"flowing_{th}"] = f.fraction
+                out[f"thickness_{th}"] = f.thickness
+            say(**out)
