@@ -54,10 +54,12 @@ from collections import namedtuple
 import numpy as np
 
 from . import codes
-from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
+from .table import AXIS, CYLINDER, HEIGHT, MARKER, OFFSET, PLANE, SIDE, SIZE, TYPE
 from .codes import FALL, ROLL1, ROLL2, STABLE  # noqa: F401  (re-exported for tests)
 from .contacts import (collect_boundaries, collect_particles, count_still, in_contact_set,
                        sort_contacts)
+from .groove3d import (circle_cylinder_hit, groove_end, groove_point, groove_q_coefficients,
+                       groove_release, groove_sphere_hit)
 from .jit import jit, jit_inline
 from .motion3d import (arc_hit, arc_range, choose_supports, decide, first_root,
                        plane_root, progress)
@@ -100,10 +102,11 @@ def scratch_arrays(capacity):
 
 
 @jit_inline
-def _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top, cell, ncx, ncy, period_x,
-                period_y, buf, buf_ids, c_ids, nc):
+def _fall_event(x, y, z, radius, floor_z, reach_max, xyzr, head, links, top, cell, ncx, ncy,
+                period_x, period_y, buf, buf_ids, c_ids, nc):
     """A vertical fall from (x, y, z): the first contact sphere of a
-    candidate below, or the floor (z = radius).
+    candidate below, or the floor (z = ``floor_z``: the radius, or where the
+    line meets the drum wall).
 
     The candidates within a reach of the line are buffered (for the contact
     set at the end point). Returns ``(status, z, m, hit)``: the end height,
@@ -120,7 +123,7 @@ def _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top, cell, ncx, n
     status = codes.OK
     m = 0
     hit = -1
-    best = radius  # the floor
+    best = floor_z  # the floor
     ix_lo = int(math.floor((x - reach_max) / cx))
     ix_hi = int(math.floor((x + reach_max) / cx))
     iy_lo = int(math.floor((y - reach_max) / cy))
@@ -303,6 +306,21 @@ def _arc_boundaries(table, circle, radius, box_lo, box_hi, best_t, c_ids, nc):
     found_coordinate = 0.0
     for row in range(table.shape[0]):
         marker = int(table[row, MARKER])
+        if int(table[row, TYPE]) == CYLINDER:
+            if marker != circle.id_a and marker != circle.id_b:
+                lo = 0.0
+                if in_contact_set(c_ids, nc, marker):
+                    lo = START_PROGRESS  # leaving it: not its start point
+                t, c, s = _cylinder_root(table[row, OFFSET], table[row, HEIGHT],
+                                         table[row, SIZE] - radius, circle, box_lo, box_hi, lo,
+                                         best_t)
+                if t < best_t:
+                    best_t = t
+                    best_c = c
+                    best_s = s
+                    found = row
+                    found_axis = -1  # the drum wall
+            continue
         if int(table[row, TYPE]) != PLANE or marker == circle.id_b:
             continue
         axis = int(table[row, AXIS])
@@ -329,6 +347,151 @@ def _arc_boundaries(table, circle, radius, box_lo, box_hi, best_t, c_ids, nc):
             found_axis = axis
             found_coordinate = coordinate
     return best_t, best_c, best_s, found, found_axis, found_coordinate
+
+
+@jit_inline
+def _cylinder_root(ax, az, rho, circle, box_lo, box_hi, lo, best_t):
+    """Where the circular motion first goes beyond the drum wall (axis at x
+    = ``ax``, height ``az``; the centre within ``rho`` of it) at a progress
+    in [lo, best_t]: ``(progress, cos, sin)``, progress inf if it does not
+    (a quartic in the progress, :func:`btr.backend.groove3d.
+    circle_cylinder_hit`). An arc whose box stays inside the cylinder is not
+    solved for."""
+    far_x = larger(math.fabs(box_lo[0] - ax), math.fabs(box_hi[0] - ax))
+    far_z = larger(math.fabs(box_lo[2] - az), math.fabs(box_hi[2] - az))
+    t = np.inf
+    c = 1.0
+    s = 0.0
+    if far_x * far_x + far_z * far_z >= rho * rho * (1.0 - 1e-9):
+        t = circle_cylinder_hit(circle.ox - ax, circle.oz - az, circle.u1x, circle.u1z,
+                                circle.u2x, circle.u2z, circle.rc, rho, lo, best_t)
+        if t <= 1.0:
+            c = (1.0 - t * t) / (1.0 + t * t)
+            s = 2.0 * t / (1.0 + t * t)
+        elif t < np.inf:
+            w = 1.0 / t
+            c = (w * w - 1.0) / (w * w + 1.0)
+            s = 2.0 * w / (w * w + 1.0)
+    return t, c, s
+
+
+@jit_inline
+def _wall_circle(x, y, z, ax, az, marker, tx, ty, tz):
+    """The circle of a roll on the drum wall alone (axis at x = ``ax``,
+    height ``az``): in the plane y = const about the axis, through the
+    start, in the decided direction t, ending at the lowest line."""
+    u1x = x - ax
+    u1z = z - az
+    rc = math.sqrt(u1x * u1x + u1z * u1z)
+    u1x /= rc
+    u1z /= rc
+    dot = tx * u1x + tz * u1z
+    u2x = tx - dot * u1x
+    u2z = tz - dot * u1z
+    norm = math.sqrt(u2x * u2x + u2z * u2z)
+    u2x /= norm
+    u2z /= norm
+    height = math.sqrt(u1z * u1z + u2z * u2z)
+    c_end = -u1z / height
+    s_end = -u2z / height
+    return Circle(ax, y, az, rc, u1x, 0.0, u1z, u2x, 0.0, u2z, c_end, s_end,
+                  progress(c_end, s_end, 1.0), marker, codes.NONE)
+
+
+@jit_inline
+def _drum_groove_setup(x, y, z, px, py, pz, ax, az, ty):
+    """The groove of the drum wall (axis at x = ``ax``, height ``az``) and
+    the sphere at (px, py, pz), from (x, y, z) in a decided direction whose
+    y component is ``ty``: ``(rho, s, sigma, t0, t_end)``. ``rho`` and ``s``
+    are the start's distances from the axis and from p (the curve passes
+    through the start, keeping its gaps), ``sigma`` the branch (the sign of
+    ``y - y_p``), ``t0`` and ``t_end`` the start and the end of the motion
+    in ``t = tan(phi / 2)``: the lowest line, the end of the branch, or
+    where a support stops pushing."""
+    dxw = x - ax
+    dzw = z - az
+    rho = math.sqrt(dxw * dxw + dzw * dzw)
+    ex = x - px
+    ey = y - py
+    ez = z - pz
+    s = math.sqrt(ex * ex + ey * ey + ez * ez)
+    t0 = dxw / (rho - dzw)
+    sigma = 1.0 if ey >= 0.0 else -1.0
+    if math.fabs(ey) <= 1e-6 * s:
+        # near the branch's end: the branch the decided direction takes (y
+        # moves as sigma dq/dt times the sign of the motion in t)
+        k0, k1, k2 = groove_q_coefficients(ax, az, rho, px, pz, s)
+        slope = k1 + 2.0 * k2 * t0
+        toward = -1.0 if t0 > 0.0 else 1.0
+        if ty * slope * toward < 0.0:
+            sigma = -1.0
+        elif ty * slope * toward > 0.0:
+            sigma = 1.0
+    t_end = groove_end(t0, ax, az, rho, px, pz, s)
+    released = groove_release(t0, t_end, ax, az, rho, px, pz, s)
+    if released == released:
+        t_end = released
+    return rho, s, sigma, t0, t_end
+
+
+@jit_inline
+def _drum_groove_box(ax, az, rho, px, py, pz, s, sigma, t0, t_end):
+    """The bounding box of the drum groove's motion from ``t0`` to
+    ``t_end``: ``(x_lo, x_hi, y_lo, y_hi, z_lo, z_hi)``."""
+    x0, _, z0, _ = groove_point(t0, ax, az, rho, px, py, pz, s, sigma)
+    x1, _, z1, _ = groove_point(t_end, ax, az, rho, px, py, pz, s, sigma)
+    x_lo = smaller(x0, x1)
+    x_hi = larger(x0, x1)
+    lo = smaller(t0, t_end)
+    hi = larger(t0, t_end)
+    if lo <= 1.0 <= hi:
+        x_hi = ax + rho  # sin phi = 1 on the way
+    if lo <= -1.0 <= hi:
+        x_lo = ax - rho
+    x_lo = larger(x_lo, px - s)
+    x_hi = smaller(x_hi, px + s)
+    z_lo = larger(smaller(z0, z1), pz - s)
+    z_hi = smaller(larger(z0, z1), pz + s)
+    y_lo = py if sigma > 0.0 else py - s
+    y_hi = py + s if sigma > 0.0 else py
+    return x_lo, x_hi, y_lo, y_hi, z_lo, z_hi
+
+
+@jit_inline
+def _drum_groove_event(radius, xyzr, period_x, period_y, buf, buf_ids, c_ids, nc, m, id_p, ax,
+                       az, rho, px, py, pz, s, sigma, t0, t_end, x_lo, x_hi, y_lo, y_hi, z_lo,
+                       z_hi):
+    """The drum groove's motion, given the ``m`` candidates buffered within
+    their reach of its box: its first contact with a candidate (a root
+    search, :func:`btr.backend.groove3d.groove_sphere_hit`), or its end.
+    Returns ``(x, y, z, m, hit)`` as :func:`_roll_event`."""
+    best = t_end
+    hit = -1
+    for i in range(m):
+        k = buf_ids[i]
+        qx = px + min_image(xyzr[k, 0] - px, period_x)
+        qy = py + min_image(xyzr[k, 1] - py, period_y)
+        qz = xyzr[k, 2]
+        buf[i, 0] = qx
+        buf[i, 1] = qy
+        buf[i, 2] = qz
+        buf[i, 3] = xyzr[k, 3]
+        if k == id_p:
+            continue
+        sq = radius + xyzr[k, 3]
+        gx = box_gap(x_lo, x_hi, qx, qx)
+        gy = box_gap(y_lo, y_hi, qy, qy)
+        gz = box_gap(z_lo, z_hi, qz, qz)
+        if gx * gx + gy * gy + gz * gz > (sq * (1.0 + TOL_CONTACT)) ** 2:
+            continue  # cannot touch the motion's box
+        reached = groove_sphere_hit(t0, best, in_contact_set(c_ids, nc, k), ax, az, rho, px, py,
+                                    pz, s, sigma, qx, qy, qz, sq)
+        if reached == reached:
+            if reached != best or hit < 0 or k < buf_ids[hit]:
+                best = reached
+                hit = i
+    x, y, z, _ = groove_point(best, ax, az, rho, px, py, pz, s, sigma)
+    return x, y, z, m, hit
 
 
 @jit_inline
@@ -373,13 +536,21 @@ def _roll_event(x, y, z, circle, radius, xyzr, table, period_x, period_y, buf, b
         y = circle.oy + ca * circle.u1y + sb * circle.u2y
         z = circle.oz + ca * circle.u1z + sb * circle.u2z
         if end == END_BOUNDARY:
-            # exactly on the plane
+            # exactly on the plane, or at the drum wall's distance
             if axis == 0:
                 x = coordinate
             elif axis == 1:
                 y = coordinate
-            else:
+            elif axis == 2:
                 z = coordinate
+            else:
+                ax = table[row, OFFSET]
+                az = table[row, HEIGHT]
+                dx = x - ax
+                dz = z - az
+                scale = (table[row, SIZE] - radius) / math.sqrt(dx * dx + dz * dz)
+                x = ax + dx * scale
+                z = az + dz * scale
     return x, y, z, m, hit
 
 
@@ -536,8 +707,20 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
     Returns ``(status, particle, extra)`` as :func:`deposit`.
     """
     recording = path_xyz.shape[0] > 0
+    # the drum wall, if any (one CYLINDER row): its axis, radius and marker
+    drum_row = -1
+    drum_ax = drum_az = drum_size = 0.0
+    drum_marker = codes.NONE
+    for row in range(table.shape[0]):
+        if int(table[row, TYPE]) == CYLINDER:
+            drum_row = row
+            drum_ax = table[row, OFFSET]
+            drum_az = table[row, HEIGHT]
+            drum_size = table[row, SIZE]
+            drum_marker = int(table[row, MARKER])
     for n in range(start, stop):
         radius = radii[n]
+        drum_rho = drum_size - radius
         x = insert_xy[n - first_new, 0]
         y = insert_xy[n - first_new, 1]
         reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
@@ -556,6 +739,12 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
         stable = False
         circle = Circle(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
                         codes.NONE, codes.NONE)
+        # a groove of the drum wall and sphere g_id (centre g_x, g_y, g_z at
+        # distance g_s; the start at g_rho from the axis; branch g_sigma; from
+        # g_t0 to g_end in tan(phi / 2)): not a circle
+        in_drum_groove = False
+        g_id = codes.NONE
+        g_x = g_y = g_z = g_s = g_rho = g_sigma = g_t0 = g_end = 0.0
         # one exit (see btr.backend.contacts): the loop ends on rest or failure
         while events < max_events and status == codes.OK and not stable:
             events += 1
@@ -565,9 +754,29 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
             y_before = y
             z_before = z
             if mode == FALL:
-                status, z, m, hit = _fall_event(x, y, z, radius, reach_max, xyzr, head, links, top,
-                                                cell, ncx, ncy, period_x, period_y, buf, buf_ids,
-                                                c_ids, nc)
+                floor_z = radius
+                if drum_row >= 0:
+                    # where the vertical line meets the lower half of the wall
+                    floor_z = drum_az - math.sqrt(larger(
+                        (drum_rho - (x - drum_ax)) * (drum_rho + (x - drum_ax)), 0.0))
+                status, z, m, hit = _fall_event(x, y, z, radius, floor_z, reach_max, xyzr, head,
+                                                links, top, cell, ncx, ncy, period_x, period_y,
+                                                buf, buf_ids, c_ids, nc)
+            elif in_drum_groove:
+                x_lo, x_hi, y_lo, y_hi, z_lo, z_hi = _drum_groove_box(
+                    drum_ax, drum_az, g_rho, g_x, g_y, g_z, g_s, g_sigma, g_t0, g_end)
+                m = box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max,
+                                   1.0 + TOL_CONTACT, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi,
+                                   g_x, g_y, g_z, cell, ncx, ncy, period_x, period_y)
+                status = codes.OK if m >= 0 else codes.BUFFER_FULL
+                hit = -1
+                if status != codes.OK:
+                    m = buf_ids.shape[0]
+                else:
+                    x, y, z, m, hit = _drum_groove_event(
+                        radius, xyzr, period_x, period_y, buf, buf_ids, c_ids, nc, m, g_id,
+                        drum_ax, drum_az, g_rho, g_x, g_y, g_z, g_s, g_sigma, g_t0, g_end, x_lo,
+                        x_hi, y_lo, y_hi, z_lo, z_hi)
             else:
                 x_lo, x_hi, y_lo, y_hi, z_lo, z_hi = _arc_box(circle)
                 # the ids of the spheres within their reach of the arc's box (called
@@ -594,6 +803,13 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
                 status, nc = collect_boundaries(table, x, y, z, radius, c_ids, c_n, c_s, c_slot,
                                                 nc)
                 extra = nc
+                if drum_row >= 0:
+                    # the drum wall as a sphere of negative radius: its
+                    # contact distance is minus the centre's distance from
+                    # the axis (see motion3d.feasible)
+                    for k in range(nc):
+                        if c_slot[k] < 0 and c_ids[k] == drum_marker:
+                            c_s[k] = -drum_rho
             if status == codes.OK:
                 sort_contacts(c_ids, c_n, c_s, c_slot, nc)
                 kind_done = codes.PATH_FALL
@@ -622,29 +838,50 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
                                     codes.NONE, codes.NONE, x, y, z)
                 elif mode != FALL:
                     # the circle of the roll, from the supports' data in the buffer
-                    # (read here: see _arc_boundaries); a wall is never support a
-                    if c_ids[slot_a] < 0:
-                        slot_a, slot_b = slot_b, slot_a
-                    i = c_slot[slot_a]
-                    rho_a = radius + buf[i, 3]
-                    if mode == ROLL1:
-                        circle = _roll_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2], rho_a,
-                                              c_ids[slot_a], tx, ty, tz)
+                    # (read here: see _arc_boundaries); a wall is never support a,
+                    # but the drum wall carries a roll alone, and its groove with a
+                    # sphere is not a circle
+                    in_drum_groove = False
+                    if mode == ROLL1 and c_s[slot_a] < 0.0:
+                        circle = _wall_circle(x, y, z, drum_ax, drum_az, c_ids[slot_a], tx, ty,
+                                              tz)
+                    elif mode == ROLL2 and (c_s[slot_a] < 0.0 or c_s[slot_b] < 0.0):
+                        if c_s[slot_a] < 0.0:
+                            slot_a, slot_b = slot_b, slot_a
+                        i = c_slot[slot_a]
+                        g_id = c_ids[slot_a]
+                        g_x = buf[i, 0]
+                        g_y = buf[i, 1]
+                        g_z = buf[i, 2]
+                        g_rho, g_s, g_sigma, g_t0, g_end = _drum_groove_setup(
+                            x, y, z, g_x, g_y, g_z, drum_ax, drum_az, ty)
+                        in_drum_groove = True
+                        # its supports, for the recorded path
+                        circle = Circle(g_x, g_y, g_z, g_s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+                                        0.0, g_id, c_ids[slot_b])
                     else:
-                        id_b = c_ids[slot_b]
-                        j = c_slot[slot_b]
-                        wall_level = 0.0
-                        if id_b >= 0:
-                            bx, by, bz, rho_b = buf[j, 0], buf[j, 1], buf[j, 2], radius + buf[j, 3]
+                        if c_ids[slot_a] < 0:
+                            slot_a, slot_b = slot_b, slot_a
+                        i = c_slot[slot_a]
+                        rho_a = radius + buf[i, 3]
+                        if mode == ROLL1:
+                            circle = _roll_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2], rho_a,
+                                                  c_ids[slot_a], tx, ty, tz)
                         else:
-                            bx, by, bz, rho_b = c_n[slot_b, 0], c_n[slot_b, 1], 0.0, 0.0
-                            for row in range(table.shape[0]):
-                                if int(table[row, MARKER]) == id_b:
-                                    side = table[row, SIDE]
-                                    wall_level = (table[row, OFFSET] + side * radius) * side
-                        circle = _groove_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2], rho_a,
-                                                c_ids[slot_a], id_b, bx, by, bz, rho_b, wall_level,
-                                                tx, ty, tz)
+                            id_b = c_ids[slot_b]
+                            j = c_slot[slot_b]
+                            wall_level = 0.0
+                            if id_b >= 0:
+                                bx, by, bz, rho_b = buf[j, 0], buf[j, 1], buf[j, 2], radius + buf[j, 3]
+                            else:
+                                bx, by, bz, rho_b = c_n[slot_b, 0], c_n[slot_b, 1], 0.0, 0.0
+                                for row in range(table.shape[0]):
+                                    if int(table[row, MARKER]) == id_b:
+                                        side = table[row, SIDE]
+                                        wall_level = (table[row, OFFSET] + side * radius) * side
+                            circle = _groove_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2], rho_a,
+                                                    c_ids[slot_a], id_b, bx, by, bz, rho_b, wall_level,
+                                                    tx, ty, tz)
         if status == codes.OK and not stable:
             status = codes.MAX_EVENTS
             extra = events

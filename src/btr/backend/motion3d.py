@@ -149,6 +149,11 @@ def feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, skip1, skip2):
     rounding of 1e-7 to 1e-6, and treating them as pressing declared spheres
     stable that were not (a roll along a row of neighbours). Walls and
     falls, which have no curvature to leave by, keep the strict test.
+
+    A contact with ``c_s < 0`` is the drum wall (a cylinder along y whose
+    axis is at distance ``-c_s`` from the sphere's centre, the normal
+    pointing towards the axis): the constraint of a sphere of negative
+    radius, except that the cylinder is straight along y.
     """
     ok = True
     ww = wx * wx + wy * wy + wz * wz
@@ -170,6 +175,12 @@ def feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, skip1, skip2):
                     curving_in = curvature < -TOL_DIRECTION * ww
                     if slope < -TOL_DIRECTION:
                         curving_in = curvature < slope * slope * (1.0 + 0.5 / TOL_CONTACT) * ww
+                elif c_s[j] < 0.0:
+                    # the drum wall, a cylinder along y of radius -c_s: |P(p - A)|^2 / 2
+                    # (P drops y) has the second derivative ww |P v|^2 + rho (n . w)
+                    # along the path; positive presses through the wall
+                    curving_in = (ww * (vx * vx + vz * vz) - c_s[j] * bend
+                                  > TOL_DIRECTION * ww)
                 else:
                     curving_in = bend > TOL_DIRECTION * math.sqrt(ww)
                 if curving_in:
@@ -181,30 +192,57 @@ def feasible(vx, vy, vz, wx, wy, wz, c_n, c_s, nc, skip1, skip2):
 @jit_inline
 def groove_radius(c_n, c_s, k, j):
     """Radius vector ``w`` (centre of the groove circle of supports k, j to
-    the sphere's centre): the part of ``s_k n_k`` across the groove axis."""
-    if c_s[j] > 0.0 and c_s[k] > 0.0:
-        ex = c_s[k] * c_n[k, 0] - c_s[j] * c_n[j, 0]
-        ey = c_s[k] * c_n[k, 1] - c_s[j] * c_n[j, 1]
-        ez = c_s[k] * c_n[k, 2] - c_s[j] * c_n[j, 2]
-        sphere = k
-    elif c_s[k] > 0.0:
-        ex = c_n[j, 0]
-        ey = c_n[j, 1]
-        ez = c_n[j, 2]
-        sphere = k
+    the sphere's centre): the part of ``s_k n_k`` across the groove axis.
+
+    The groove of a sphere and the drum wall (``c_s < 0``) is not a circle:
+    ``w = -kappa / |kappa|^2`` from the curvature vector ``kappa`` of the
+    curve where the contact sphere (normal curvature ``1 / s`` away from
+    ``n``) meets the cylinder (normal curvature ``|P T|^2 / rho`` towards
+    the axis, ``T`` the tangent, ``P`` dropping y)."""
+    if c_s[k] < 0.0 or c_s[j] < 0.0:
+        sphere = j if c_s[k] < 0.0 else k
+        wall = k if c_s[k] < 0.0 else j
+        tx = c_n[sphere, 1] * c_n[wall, 2] - c_n[sphere, 2] * c_n[wall, 1]
+        ty = c_n[sphere, 2] * c_n[wall, 0] - c_n[sphere, 0] * c_n[wall, 2]
+        tz = c_n[sphere, 0] * c_n[wall, 1] - c_n[sphere, 1] * c_n[wall, 0]
+        tt = tx * tx + ty * ty + tz * tz
+        k_sphere = -1.0 / c_s[sphere]
+        k_wall = (tx * tx + tz * tz) / (tt * -c_s[wall])
+        cosine = (c_n[sphere, 0] * c_n[wall, 0] + c_n[sphere, 1] * c_n[wall, 1]
+                  + c_n[sphere, 2] * c_n[wall, 2])
+        den = 1.0 - cosine * cosine
+        a = (k_sphere - cosine * k_wall) / den
+        b = (k_wall - cosine * k_sphere) / den
+        kk = a * k_sphere + b * k_wall
+        wx = -(a * c_n[sphere, 0] + b * c_n[wall, 0]) / kk
+        wy = -(a * c_n[sphere, 1] + b * c_n[wall, 1]) / kk
+        wz = -(a * c_n[sphere, 2] + b * c_n[wall, 2]) / kk
     else:
-        ex = c_n[k, 0]
-        ey = c_n[k, 1]
-        ez = c_n[k, 2]
-        sphere = j
-    norm = math.sqrt(ex * ex + ey * ey + ez * ez)
-    ex /= norm
-    ey /= norm
-    ez /= norm
-    along = c_n[sphere, 0] * ex + c_n[sphere, 1] * ey + c_n[sphere, 2] * ez
-    rho = c_s[sphere]
-    return (rho * (c_n[sphere, 0] - along * ex), rho * (c_n[sphere, 1] - along * ey),
-            rho * (c_n[sphere, 2] - along * ez))
+        if c_s[j] > 0.0 and c_s[k] > 0.0:
+            ex = c_s[k] * c_n[k, 0] - c_s[j] * c_n[j, 0]
+            ey = c_s[k] * c_n[k, 1] - c_s[j] * c_n[j, 1]
+            ez = c_s[k] * c_n[k, 2] - c_s[j] * c_n[j, 2]
+            sphere = k
+        elif c_s[k] > 0.0:
+            ex = c_n[j, 0]
+            ey = c_n[j, 1]
+            ez = c_n[j, 2]
+            sphere = k
+        else:
+            ex = c_n[k, 0]
+            ey = c_n[k, 1]
+            ez = c_n[k, 2]
+            sphere = j
+        norm = math.sqrt(ex * ex + ey * ey + ez * ez)
+        ex /= norm
+        ey /= norm
+        ez /= norm
+        along = c_n[sphere, 0] * ex + c_n[sphere, 1] * ey + c_n[sphere, 2] * ez
+        rho = c_s[sphere]
+        wx = rho * (c_n[sphere, 0] - along * ex)
+        wy = rho * (c_n[sphere, 1] - along * ey)
+        wz = rho * (c_n[sphere, 2] - along * ez)
+    return wx, wy, wz
 
 
 @jit_inline
@@ -269,7 +307,11 @@ def _steepest_roll(c_ids, c_n, c_s, nc):
     best = TOL_DIRECTION  # a first-order motion must descend faster than this
     for k in range(nc):
         nz = c_n[k, 2]
-        if c_ids[k] < 0 or nz <= TOL_DIRECTION:
+        # the drum wall (c_s < 0) carries a roll along it, down from its
+        # equator; a plane wall never
+        if c_s[k] >= 0.0 and (c_ids[k] < 0 or nz <= TOL_DIRECTION):
+            continue
+        if c_s[k] < 0.0 and nz <= -TOL_DIRECTION:
             continue
         h = math.sqrt(c_n[k, 0] * c_n[k, 0] + c_n[k, 1] * c_n[k, 1])
         if h <= TOL_TOP or h <= best:
@@ -425,7 +467,9 @@ def decide(c_ids, c_n, c_s, nc, seed, particle, draw):
     Returns ``(mode, slot a, slot b, tx, ty, tz, draws used)``: the motion
     (:data:`codes.FALL`, ``ROLL1``, ``ROLL2`` or ``STABLE``), the contact
     slots of the supports of a roll and the unit direction of its start.
-    A sphere touching the floor is stable; one that no contact pushes up
+    A sphere touching the floor (or the lowest line of the drum wall, a
+    contact with ``c_s < 0``: see :func:`feasible`) is stable; one that no
+    contact pushes up
     falls; otherwise the steepest feasible roll, else the steepest groove,
     else a random way off a top or crest, else stable.
 
@@ -448,6 +492,14 @@ def decide(c_ids, c_n, c_s, nc, seed, particle, draw):
             on_floor = True
         if c_n[k, 2] > TOL_DIRECTION:
             pushes = True
+        if c_s[k] < 0.0:
+            # the drum wall: it holds a sphere on its equator (a fall there
+            # would go through it at second order), and on its lowest line
+            # it is a floor (level along y: neutral, taken as stable)
+            if c_n[k, 2] > -TOL_DIRECTION:
+                pushes = True
+            if c_n[k, 2] > 0.0 and math.fabs(c_n[k, 0]) <= TOL_TOP:
+                on_floor = True
     if on_floor:
         mode = STABLE
     elif pushes:
@@ -472,6 +524,9 @@ def choose_supports(c_ids, c_n, nc, out):
     for k in range(nc):
         if c_ids[k] == codes.FLOOR:
             out[0] = codes.FLOOR
+            return
+        if c_ids[k] == codes.DRUM_WALL and c_n[k, 2] > 0.0 and math.fabs(c_n[k, 0]) <= TOL_TOP:
+            out[0] = codes.DRUM_WALL  # its lowest line, a floor
             return
     best = -np.inf
     for a in range(nc):
