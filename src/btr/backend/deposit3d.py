@@ -102,11 +102,14 @@ def scratch_arrays(capacity):
 
 
 @jit_inline
-def _fall_event(x, y, z, radius, floor_z, reach_max, xyzr, head, links, top, cell, ncx, ncy,
-                period_x, period_y, buf, buf_ids, c_ids, nc):
+def _fall_event(x, y, z, radius, floor_z, entry, reach_max, xyzr, head, links, top, cell, ncx,
+                ncy, period_x, period_y, buf, buf_ids, c_ids, nc):
     """A vertical fall from (x, y, z): the first contact sphere of a
     candidate below, or the floor (z = ``floor_z``: the radius, or where the
-    line meets the drum wall).
+    line meets the drum wall). ``entry``: the fall starts where the sphere
+    enters the drum, on its upper wall; a candidate whose contact sphere
+    holds that start blocks the entry (status OVERLAP, its buffer slot as
+    the hit).
 
     The candidates within a reach of the line are buffered (for the contact
     set at the end point). Returns ``(status, z, m, hit)``: the end height,
@@ -185,6 +188,10 @@ def _fall_event(x, y, z, radius, floor_z, reach_max, xyzr, head, links, top, cel
                 if top_z <= z and (top_z > best or (
                         top_z == best and hit >= 0 and k < buf_ids[hit])):
                     best = top_z
+                    hit = i
+                elif entry and status == codes.OK and top_z > z \
+                        and pz - math.sqrt(s * s - d2) < z - TOL_CONTACT * s:
+                    status = codes.OVERLAP
                     hit = i
         iz -= 1
     return status, best, m, hit
@@ -420,7 +427,7 @@ def _drum_groove_setup(x, y, z, px, py, pz, ax, az, ty):
     if math.fabs(ey) <= 1e-6 * s:
         # near the branch's end: the branch the decided direction takes (y
         # moves as sigma dq/dt times the sign of the motion in t)
-        k0, k1, k2 = groove_q_coefficients(ax, az, rho, px, pz, s)
+        _, k1, k2 = groove_q_coefficients(ax, az, rho, px, pz, s)
         slope = k1 + 2.0 * k2 * t0
         toward = -1.0 if t0 > 0.0 else 1.0
         if ty * slope * toward < 0.0:
@@ -429,7 +436,7 @@ def _drum_groove_setup(x, y, z, px, py, pz, ax, az, ty):
             sigma = 1.0
     t_end = groove_end(t0, ax, az, rho, px, pz, s)
     released = groove_release(t0, t_end, ax, az, rho, px, pz, s)
-    if released == released:
+    if not math.isnan(released):
         t_end = released
     return rho, s, sigma, t0, t_end
 
@@ -486,7 +493,7 @@ def _drum_groove_event(radius, xyzr, period_x, period_y, buf, buf_ids, c_ids, nc
             continue  # cannot touch the motion's box
         reached = groove_sphere_hit(t0, best, in_contact_set(c_ids, nc, k), ax, az, rho, px, py,
                                     pz, s, sigma, qx, qy, qz, sq)
-        if reached == reached:
+        if not math.isnan(reached):
             if reached != best or hit < 0 or k < buf_ids[hit]:
                 best = reached
                 hit = i
@@ -755,13 +762,23 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
             z_before = z
             if mode == FALL:
                 floor_z = radius
+                entry = False
                 if drum_row >= 0:
-                    # where the vertical line meets the lower half of the wall
-                    floor_z = drum_az - math.sqrt(larger(
+                    # where the vertical line meets the lower half of the wall;
+                    # a sphere enters at the top of the drum (the upper half)
+                    half_chord = math.sqrt(larger(
                         (drum_rho - (x - drum_ax)) * (drum_rho + (x - drum_ax)), 0.0))
-                status, z, m, hit = _fall_event(x, y, z, radius, floor_z, reach_max, xyzr, head,
-                                                links, top, cell, ncx, ncy, period_x, period_y,
-                                                buf, buf_ids, c_ids, nc)
+                    floor_z = drum_az - half_chord
+                    if z == np.inf:
+                        z = drum_az + half_chord
+                        entry = True
+                status, z, m, hit = _fall_event(x, y, z, radius, floor_z, entry, reach_max, xyzr,
+                                                head, links, top, cell, ncx, ncy, period_x,
+                                                period_y, buf, buf_ids, c_ids, nc)
+                if status == codes.OVERLAP:
+                    # the entry is blocked: the detail names the sphere that
+                    # blocks it as -2 - id (an overlap found later is >= 0)
+                    m = -2 - buf_ids[hit]
             elif in_drum_groove:
                 x_lo, x_hi, y_lo, y_hi, z_lo, z_hi = _drum_groove_box(
                     drum_ax, drum_az, g_rho, g_x, g_y, g_z, g_s, g_sigma, g_t0, g_end)
@@ -872,16 +889,17 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
                             j = c_slot[slot_b]
                             wall_level = 0.0
                             if id_b >= 0:
-                                bx, by, bz, rho_b = buf[j, 0], buf[j, 1], buf[j, 2], radius + buf[j, 3]
+                                bx, by, bz = buf[j, 0], buf[j, 1], buf[j, 2]
+                                rho_b = radius + buf[j, 3]
                             else:
                                 bx, by, bz, rho_b = c_n[slot_b, 0], c_n[slot_b, 1], 0.0, 0.0
                                 for row in range(table.shape[0]):
                                     if int(table[row, MARKER]) == id_b:
                                         side = table[row, SIDE]
                                         wall_level = (table[row, OFFSET] + side * radius) * side
-                            circle = _groove_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2], rho_a,
-                                                    c_ids[slot_a], id_b, bx, by, bz, rho_b, wall_level,
-                                                    tx, ty, tz)
+                            circle = _groove_circle(x, y, z, buf[i, 0], buf[i, 1], buf[i, 2],
+                                                    rho_a, c_ids[slot_a], id_b, bx, by, bz, rho_b,
+                                                    wall_level, tx, ty, tz)
         if status == codes.OK and not stable:
             status = codes.MAX_EVENTS
             extra = events

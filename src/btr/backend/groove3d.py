@@ -128,7 +128,7 @@ def _roots_between(c0, c1, c2, c3, c4, lo, hi, nb, b1, b2, b3):
             root = a
         elif (fa > 0.0) != (fb > 0.0) or fb == 0.0:
             root = _bisect(c0, c1, c2, c3, c4, a, b, fa)
-        if root == root and root != last:
+        if not math.isnan(root) and root != last:
             if count == 0:
                 r1 = root
             elif count == 1:
@@ -368,7 +368,7 @@ def groove_sphere_hit(t0, t_end, leaving, ax, az, rho, px, py, pz, s, sigma, qx,
         left = t0
         for i in range(n + 1):
             right = _ordered(t0, t_end, r1, r2, r3, r4, i, n) if i < n else t_end
-            if right != left and found != found:
+            if right != left and math.isnan(found):
                 mid = 0.5 * (left + right)
                 x, y, z, _ = groove_point(mid, ax, az, rho, px, py, pz, s, sigma)
                 ex = x - qx
@@ -422,12 +422,13 @@ def groove_release(t0, t_end, ax, az, rho, px, pz, s):
             hit = math.nan
             for i in range(n + 1):
                 right = _ordered(t0, t_end, r1, r2, r3, r4, i, n) if i < n else t_end
-                if right != left and hit != hit and left != t0:
+                if right != left and math.isnan(hit) and left != t0:
                     mid = 0.5 * (left + right)
                     if poly4(c0, c1, c2, c3, c4, mid) < 0.0:
                         hit = left
                 left = right
-            if hit == hit:
-                if found != found or (t0 > t_end and hit > found) or (t0 < t_end and hit < found):
+            if not math.isnan(hit):
+                earlier = (t0 > t_end and hit > found) or (t0 < t_end and hit < found)
+                if math.isnan(found) or earlier:
                     found = hit
     return found

@@ -10,6 +10,7 @@ import numpy as np
 from ..backend import codes, deposit3d
 from ..backend.paths import PathBuffer
 from ..backend.spatial3d import Grid, grid_build
+from ..errors import DepositionError
 from .paths import PathRecorder
 from .status import raise_for_status
 
@@ -88,6 +89,11 @@ class Engine3D(PathRecorder):
             if status == codes.BUFFER_FULL:
                 self.buffer_capacity *= 2
                 scratch = deposit3d.scratch_arrays(self.buffer_capacity)
+            elif status == codes.OVERLAP and extra <= -2:
+                x, y = insert_xy[particle - first_new]
+                raise DepositionError(
+                    f"particle {particle} cannot enter the drum at x = {x:g}, y = {y:g}: the "
+                    f"drum is full there (particle {-2 - extra} reaches the top of the drum)")
             else:
                 raise_for_status(status, particle, extra, max_events)
 
