@@ -295,14 +295,14 @@ def test_a_sphere_beside_another_on_the_wall_slides_round_it_to_the_lowest_line(
 
 
 def test_drum_trace_without_fixing_gives_each_rest_on_the_unchanged_packing():
-    container = btr.Drum(5.0)
+    container = btr.Drum(6.0)
     sim = btr.Simulation(container, seed=2, dim=3)
-    sim.deposit(150, btr.Uniform(0.5, 1.0), btr.UniformRain())
+    sim.deposit(120, btr.Uniform(0.5, 1.0), btr.UniformRain())
     base = sim.packing
     rng = np.random.default_rng(1)
     batch = 10
     radii = np.concatenate([base.radii, rng.uniform(0.5, 1.0, batch)])
-    xy = np.column_stack([rng.uniform(-3.9, 3.9, batch), rng.uniform(0.0, 10.0, batch)])
+    xy = np.column_stack([rng.uniform(-4.9, 4.9, batch), rng.uniform(0.0, 12.0, batch)])
     engine = _engine(container.for_dim(3), base.positions, radii)
     rests = np.zeros((batch, 6))
     _run(engine, xy, fix=False, rests=rests)
