@@ -44,6 +44,17 @@ buffers ids, and the exact tests run on the few buffered spheres. Ties are
 decided by id, never by the order of the chains, so the result does not
 depend on how the grid is walked.
 
+The drum wall (a CYLINDER row: a cylinder along y) is the constraint of a
+fixed sphere of negative radius: the contact set gives it the contact
+distance ``-(R - r)`` (see :func:`~btr.backend.motion3d.feasible`). A
+sphere enters at the top of the drum (its upper wall at the entry's x) and
+falls onto the lower wall in closed form; a roll on the wall alone is a
+circle about the axis in the plane y = const, to the lowest line, where the
+wall is a floor; circles meet the wall at the roots of a quartic; the
+groove of the wall and a sphere, not a circle, is parametrised by the angle
+about the axis, its events solved by the bracketed root searches of
+:mod:`btr.backend.groove3d`.
+
 Coordinates: floor at z = 0; the boundaries and periods are those of the
 table (:mod:`btr.backend.boundaries`); periodic axes store x, y in [0,
 period).
@@ -313,7 +324,8 @@ def _arc_boundaries(table, circle, radius, box_lo, box_hi, best_t, c_ids, nc):
     found_coordinate = 0.0
     for row in range(table.shape[0]):
         marker = int(table[row, MARKER])
-        if int(table[row, TYPE]) == CYLINDER:
+        row_type = int(table[row, TYPE])
+        if row_type == CYLINDER:
             if marker != circle.id_a and marker != circle.id_b:
                 lo = 0.0
                 if in_contact_set(c_ids, nc, marker):
@@ -328,7 +340,7 @@ def _arc_boundaries(table, circle, radius, box_lo, box_hi, best_t, c_ids, nc):
                     found = row
                     found_axis = -1  # the drum wall
             continue
-        if int(table[row, TYPE]) != PLANE or marker == circle.id_b:
+        if row_type != PLANE or marker == circle.id_b:
             continue
         axis = int(table[row, AXIS])
         side = table[row, SIDE]

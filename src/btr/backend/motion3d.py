@@ -307,11 +307,10 @@ def _steepest_roll(c_ids, c_n, c_s, nc):
     best = TOL_DIRECTION  # a first-order motion must descend faster than this
     for k in range(nc):
         nz = c_n[k, 2]
-        # the drum wall (c_s < 0) carries a roll along it, down from its
-        # equator; a plane wall never
-        if c_s[k] >= 0.0 and (c_ids[k] < 0 or nz <= TOL_DIRECTION):
-            continue
-        if c_s[k] < 0.0 and nz <= -TOL_DIRECTION:
+        # a plane wall never carries a roll alone; the drum wall (c_s < 0)
+        # does, down from its equator
+        if (c_ids[k] < 0 or nz <= TOL_DIRECTION) \
+                and not (c_s[k] < 0.0 and nz > -TOL_DIRECTION):
             continue
         h = math.sqrt(c_n[k, 0] * c_n[k, 0] + c_n[k, 1] * c_n[k, 1])
         if h <= TOL_TOP or h <= best:
