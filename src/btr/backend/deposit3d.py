@@ -707,6 +707,13 @@ def _groove_circle(x, y, z, ax, ay, az, rho_a, id_a, id_b, bx, by, bz, rho_b, wa
                   id_b)
 
 
+@jit_inline
+def _can_move_towards_axis(x, axis_x, radius):
+    """Whether an entry at ``x`` may still move a quarter radius towards the
+    drum's axis at ``axis_x``."""
+    return math.fabs(x - axis_x) > 0.25 * radius
+
+
 @jit
 def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, supports, xyzr, head,
           links, top, cell, ncx, ncy, table, period_x, period_y, seed, max_events, buf,
@@ -744,6 +751,23 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
         y = insert_xy[n - first_new, 1]
         reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
         z = np.inf
+        if drum_row >= 0:
+            # where the packing reaches the drum wall above (x, y) (near the
+            # wall, where a turned bed stands against it), the sphere enters
+            # at the nearest x towards the axis where it fits, in steps of a
+            # quarter radius, as in 2D; every step brings x closer to the axis
+            blocked = True
+            while blocked and _can_move_towards_axis(x, drum_ax, radius):
+                x_w = wrap_x(x, period_x)
+                half_chord = math.sqrt(larger(
+                    (drum_rho - (x_w - drum_ax)) * (drum_rho + (x_w - drum_ax)), 0.0))
+                probe_status, _, _, _ = _fall_event(
+                    x_w, wrap_x(y, period_y), drum_az + half_chord, radius,
+                    drum_az - half_chord, True, reach_max, xyzr, head, links, top, cell, ncx,
+                    ncy, period_x, period_y, buf, buf_ids, c_ids, 0)
+                blocked = probe_status == codes.OVERLAP
+                if blocked:
+                    x = x - 0.25 * radius if x > drum_ax else x + 0.25 * radius
         path_count[2] = path_count[0]
         if recording:
             record_path(path_xyz, path_info, path_count, n, codes.PATH_START, codes.NONE,
