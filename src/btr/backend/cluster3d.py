@@ -287,9 +287,12 @@ def rotation_feasible(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, ax, ay, az,
     """Whether the rotation about the axis through ``(ax, ay, az)`` along the
     unit vector ``(wx, wy, wz)`` presses into no contact other than those with
     the obstacles ``keep_a`` and ``keep_b`` (sphere ids, or boundary markers
-    for ``keep_b``), which it keeps. A contact is opened when the slope of
-    its gap is at least ``TOL_TANGENT``; a tangent one (within that) when
-    the motion curves away from it (second derivative >= 0)."""
+    for ``keep_b``), which it keeps. A sphere contact is opened when the
+    slope of its gap is at least ``TOL_TANGENT``, a tangent one (within
+    that) when the motion curves away from it (second derivative >= 0); for
+    a wall the band is ``TOL_LEVEL`` (a pivot that presses a wall at a slope
+    of 1e-9 crept along it in steps of 1e-6 instead of taking the hinge on
+    the sphere and the wall)."""
     ok = True
     for i in range(nct):
         obj = ct_obj[i]
@@ -329,9 +332,13 @@ def rotation_feasible(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, ax, ay, az,
             else:
                 slope = side * vz / speed
                 curvature = side * accz
-        if slope < -TOL_TANGENT:
+        # a wall is strict (as in the 3D engine): a motion that presses into it
+        # by more than rounding is refused; else a sphere contact within
+        # TOL_TANGENT of tangent is decided by the curvature
+        band = TOL_TANGENT if obj >= 0 else TOL_LEVEL
+        if slope < -band:
             ok = False
-        elif slope < TOL_TANGENT and curvature < 0.0:
+        elif slope < band and curvature < 0.0:
             ok = False
     return ok
 
