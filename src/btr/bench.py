@@ -753,3 +753,58 @@ def run_powder_benchmark(systems=POWDER_SYSTEMS, blocks=POWDER_BLOCKS, cycles=3,
             "parameters": {"systems": [list(s) for s in systems], "blocks": list(blocks),
                            "cycles": cycles, "seed": seed},
             "runs": runs}
+
+
+#: drum sizes of ``btr bench --drum`` (particles), 2D and 3D
+DRUM_SIZES = {2: (10_000, 100_000), 3: (10_000,)}
+
+
+def run_drum_benchmark(sizes=None, dim=2, steps=5, seed=1, log=None):
+    """Time the rotating drum (:class:`btr.applications.drum.RotatingDrum`):
+    the fill and the steps, against N, half full, default rule.
+
+    Args:
+        sizes: particle counts (default :data:`DRUM_SIZES` of ``dim``).
+        dim: 2 (eq. (1) radii in (0.1, 1)) or 3 (radii uniform in (0.5, 1)).
+        steps: steps timed per size (>= 1; the median is reported).
+        seed: seed of every run.
+        log: called with a progress line after each size.
+
+    Returns:
+        dict with ``machine``, ``parameters`` and ``runs``: per N the drum
+        radius, ``fill_seconds``, ``step_seconds`` (each step),
+        ``median_step_seconds``, ``us_per_particle_step`` and the
+        extrapolated ``revolution_seconds`` (100 steps).
+    """
+    import statistics
+
+    from .applications.drum import RotatingDrum
+    from .sizes import EqualMassPerRadius, Uniform
+
+    steps = count(steps, "steps", minimum=1)
+    sizes = DRUM_SIZES[dim] if sizes is None else tuple(count(n, "drum size", minimum=1)
+                                                         for n in sizes)
+    radii = EqualMassPerRadius(0.1, 1.0) if dim == 2 else Uniform(0.5, 1.0)
+    RotatingDrum(300, radii, dim=dim, seed=seed).run(1)   # compile, outside the timing
+    runs = []
+    for n in sizes:
+        start = time.perf_counter()
+        drum = RotatingDrum(n, radii, dim=dim, seed=seed)
+        fill = time.perf_counter() - start
+        times = []
+        for _ in range(steps):
+            start = time.perf_counter()
+            drum.run(1)
+            times.append(time.perf_counter() - start)
+        median = statistics.median(times)
+        runs.append({"n": n, "drum_radius": drum.drum.radius, "fill_seconds": fill,
+                     "step_seconds": times, "median_step_seconds": median,
+                     "us_per_particle_step": 1e6 * median / n,
+                     "revolution_seconds": 100 * median})
+        if log is not None:
+            log(f"drum {dim}D N={n}: fill {fill:.2f} s, step {median:.3f} s (median of "
+                f"{steps}), a revolution of 100 steps {100 * median:.0f} s")
+    return {"machine": machine_info(),
+            "parameters": {"dim": dim, "steps": steps, "seed": seed, "sizes": radii.to_dict(),
+                           "fill": 0.5},
+            "runs": runs}

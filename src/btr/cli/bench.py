@@ -12,6 +12,8 @@ def cmd_bench(args):
     def log(line):  # progress goes to stderr, so that --json output stays clean
         print(line, file=sys.stderr, flush=True)
 
+    if args.drum is not None or args.powder is not None:
+        return _application_bench(args, bench, log)
     if args.png:
         check_writable(args.png, picture=True)
     result = bench.run_benchmark(max_n=args.max_n, min_n=args.min_n, repeats=args.repeats,
@@ -23,6 +25,31 @@ def cmd_bench(args):
         print(json.dumps(result, indent=2))
     else:
         print(bench.format_table(result))
+    return 0
+
+
+def _application_bench(args, bench, log):
+    """``btr bench --drum N`` / ``--powder N``: the applications' timings."""
+    results = {}
+    if args.drum is not None:
+        results["drum"] = bench.run_drum_benchmark(args.drum or None, dim=args.dim,
+                                                   seed=args.seed, log=log)
+    if args.powder is not None:
+        systems = [(n, 2.6 * n ** 0.5) for n in args.powder] or bench.POWDER_SYSTEMS
+        results["powder"] = bench.run_powder_benchmark(systems=systems, seed=args.seed,
+                                                       log=log)
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        for record in results.get("drum", {}).get("runs", []):
+            print(f"drum {args.dim}D N={record['n']}: radius {record['drum_radius']:.1f}, fill "
+                  f"{record['fill_seconds']:.2f} s, step {record['median_step_seconds']:.3f} s "
+                  f"({record['us_per_particle_step']:.2f} us per particle), revolution "
+                  f"{record['revolution_seconds']:.0f} s")
+        for record in results.get("powder", {}).get("runs", []):
+            print(f"powder 2D N={record['n']} L={record['width']:g} l={record['block']:g}: "
+                  f"cycle {record['median_cycle_seconds']:.2f} s "
+                  f"({record['us_per_particle_cycle']:.2f} us per particle)")
     return 0
 
 
@@ -46,4 +73,10 @@ def add_parsers(sub):
     bench.add_argument("--no-compile", action="store_true",
                        help="skip the cold-start compile measurement")
     bench.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    bench.add_argument("--drum", type=count_arg, nargs="*", default=None, metavar="N",
+                       help="time the rotating drum instead (fill and steps; default sizes "
+                            "1e4 and 1e5 in 2D, 1e4 in 3D)")
+    bench.add_argument("--powder", type=count_arg, nargs="*", default=None, metavar="N",
+                       help="time the powder's cycles instead (2D, a box 2.6 sqrt(N) wide, "
+                            "blocks of 5 and 10 diameters; default N = 6000 and 24000)")
     bench.set_defaults(func=cmd_bench)
