@@ -5,8 +5,13 @@ import numpy as np
 import pytest
 
 import btr
-from btr.analysis.drum import (DrumSurface, FlowingLayer, RadialSegregation, WallLayer,
-                               tracer_orbits)
+from btr.analysis.drum import (
+    DrumSurface,
+    FlowingLayer,
+    RadialSegregation,
+    WallLayer,
+    tracer_orbits,
+)
 from btr.applications.drum import rotate
 
 RADIUS = 50.0

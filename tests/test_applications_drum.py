@@ -5,8 +5,13 @@ import numpy as np
 import pytest
 
 import btr
-from btr.applications.drum import (DrumRotation, RotatingDrum, drum_for_fill, filled_fraction,
-                                   rotate)
+from btr.applications.drum import (
+    DrumRotation,
+    RotatingDrum,
+    drum_for_fill,
+    filled_fraction,
+    rotate,
+)
 
 EQ1 = btr.EqualMassPerRadius(0.3, 1.0)
 

@@ -1,7 +1,8 @@
 """The drum's kernels: the support order and the lift check, against brute
 force."""
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from btr.backend.drum import lift_shortfall, support_order, support_rows
 

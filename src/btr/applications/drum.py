@@ -60,6 +60,7 @@ Example:
     >>> btr.validate(drum.packing).ok
     True
 """
+import contextlib
 import math
 
 import numpy as np
@@ -218,12 +219,7 @@ class DrumRotation(Operation):
         lift = 0.0 if self.lift is None else self.lift
         done = DrumRotation(self.steps, self.step_angle, lift, self.order, self.first_step,
                             self.max_events)
-        bar = None
-        if self.progress and self.steps:
-            from tqdm import tqdm
-
-            bar = tqdm(total=self.steps, unit="step", desc="rotating", leave=False)
-        try:
+        with _steps_bar(self.steps, self.progress) as advance:
             for k in range(self.steps):
                 step = self.first_step + k
                 seed = np.random.SeedSequence(
@@ -237,11 +233,7 @@ class DrumRotation(Operation):
                 record["step"] = step + 1
                 if self.observer is not None:
                     self.observer(step + 1, state, record)
-                if bar is not None:
-                    bar.update(1)
-        finally:
-            if bar is not None:
-                bar.close()
+                advance()
         return done
 
 
@@ -409,17 +401,12 @@ class RotatingDrum:
         observers run) :attr:`packing` is complete and replayable.
         """
         steps = count(steps, "step count")
-        bar = None
-        if progress and steps:
-            from tqdm import tqdm
-
-            bar = tqdm(total=steps, unit="step", desc="rotating", leave=False)
         records = []
 
         def keep(step, state, record):
             records.append(record)
 
-        try:
+        with _steps_bar(steps, progress) as advance:
             for _ in range(steps):
                 self.simulation.apply(DrumRotation(1, self.step_angle, self.lift, self.order,
                                                    first_step=self.step,
@@ -428,11 +415,7 @@ class RotatingDrum:
                 self.records.append(records[-1])
                 for observer in self._observers:
                     observer(self, records[-1])
-                if bar is not None:
-                    bar.update(1)
-        finally:
-            if bar is not None:
-                bar.close()
+                advance()
         return self
 
     @property
@@ -446,6 +429,19 @@ class RotatingDrum:
         return type(packing)(packing.positions, packing.radii, packing.supports, meta,
                              lambda: packing.surface, initial=packing.initial,
                              ids=packing.stored_ids)
+
+
+@contextlib.contextmanager
+def _steps_bar(total, show):
+    """A progress bar over ``total`` drum steps on standard error (tqdm) when
+    ``show``; yields the function that advances it by one step."""
+    if not (show and total):
+        yield lambda: None
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, unit="step", desc="rotating", leave=False) as bar:
+        yield lambda: bar.update(1)
 
 
 def _fill_rng(seed):

@@ -15,8 +15,8 @@ def _snapshot_folder(output):
 
 def cmd_drum(args):
     """``btr drum``: fill a drum, turn it, write the packing (and snapshots)."""
-    from ..applications.drum import DEFAULT_STEP_ANGLE_DEG, RotatingDrum
     from ..analysis.drum import DrumSurface, RadialSegregation
+    from ..applications.drum import DEFAULT_STEP_ANGLE_DEG, RotatingDrum
     from ..containers import Drum
     from ..packing import load
     from ..sizes import EqualMassPerRadius, EqualVolumePerRadius
@@ -44,13 +44,14 @@ def cmd_drum(args):
         revolutions = 1.0 if args.revolutions is None else args.revolutions
         if step_angle == 0.0:
             raise ConfigurationError("with --step-angle 0 give the number of --steps")
-        steps = int(round(revolutions * 360.0 / abs(step_angle)))
+        steps = round(revolutions * 360.0 / abs(step_angle))
     if args.every is not None and args.every == 0:
         raise ConfigurationError("--every must be positive")
     if args.fill is not None and not 0.0 < args.fill <= 1.0:
         raise ConfigurationError(f"--fill must lie in (0, 1], got {args.fill:g}")
     progress = not args.quiet and sys.stderr.isatty()
-    options = dict(step_angle=step_angle, lift=args.lift, order=args.order, seed=args.seed)
+    options = {"step_angle": step_angle, "lift": args.lift, "order": args.order,
+               "seed": args.seed}
     if args.onto:
         given = [name for name, value in (("-n", args.count), ("--drum-radius", args.drum_radius),
                                           ("--fill", args.fill), ("--depth", args.depth),

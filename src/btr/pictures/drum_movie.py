@@ -11,7 +11,6 @@ import os
 
 import numpy as np
 from matplotlib import colormaps
-from matplotlib.animation import PillowWriter, writers
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
@@ -20,6 +19,7 @@ from matplotlib.patches import Circle
 from .._atomic import atomic_path
 from .._checks import count
 from ..errors import ConfigurationError
+from .movie import movie_writer
 
 TRACER_COLOR = "#d62728"
 
@@ -52,15 +52,7 @@ def drum_movie(folder, path, *, fps=12, tracers=0, width_px=800, seed=0):
     fps = count(fps, "fps", minimum=1)
     width_px = count(width_px, "width_px", minimum=64)
     tracers = count(tracers, "tracers")
-    extension = os.path.splitext(os.fspath(path))[1].lower()
-    if extension == ".gif":
-        writer = PillowWriter(fps=fps)
-    elif extension == ".mp4":
-        if not writers.is_available("ffmpeg"):
-            raise ConfigurationError("an .mp4 movie needs ffmpeg; write a .gif instead")
-        writer = writers["ffmpeg"](fps=fps)
-    else:
-        raise ConfigurationError(f"a movie is .gif or .mp4, not {extension or 'no extension'!r}")
+    writer = movie_writer(path, fps)
     first = load(files[0])
     container = first.container.for_dim(first.dim)
     axis = container.rotation_axis()

@@ -47,6 +47,19 @@ def _colors(packing, color_by):
     return colormaps["viridis"](0.15 + 0.7 * values)
 
 
+def movie_writer(path, fps):
+    """The matplotlib writer for a movie at ``path``: ``.gif`` (Pillow) or
+    ``.mp4`` (ffmpeg, which must be on the PATH); ConfigurationError else."""
+    extension = os.path.splitext(os.fspath(path))[1].lower()
+    if extension == ".gif":
+        return PillowWriter(fps=fps)
+    if extension == ".mp4":
+        if not writers.is_available("ffmpeg"):
+            raise ConfigurationError("an .mp4 movie needs ffmpeg; write a .gif instead")
+        return writers["ffmpeg"](fps=fps)
+    raise ConfigurationError(f"a movie is .gif or .mp4, not {extension or 'no extension'!r}")
+
+
 def movie(packing, path, *, frames=60, fps=12, color_by=None, width_px=800, view=None,
           elevation_deg=None, azimuth_deg=None, shade=True):
     """Write an animation of the packing growing in deposition order.
@@ -87,15 +100,7 @@ def movie(packing, path, *, frames=60, fps=12, color_by=None, width_px=800, view
     fps = count(fps, "fps", minimum=1)
     width_px = count(width_px, "width_px", minimum=64)
     path = os.fspath(path)
-    extension = os.path.splitext(path)[1].lower()
-    if extension == ".gif":
-        writer = PillowWriter(fps=fps)
-    elif extension == ".mp4":
-        if not writers.is_available("ffmpeg"):
-            raise ConfigurationError("an .mp4 movie needs ffmpeg; write a .gif instead")
-        writer = writers["ffmpeg"](fps=fps)
-    else:
-        raise ConfigurationError(f"a movie is .gif or .mp4, not {extension or 'no extension'!r}")
+    writer = movie_writer(path, fps)
     stops = np.unique(np.round(np.linspace(0, packing.n, frames + 1)).astype(int))
     dpi = 100
     if packing.dim == 2:
