@@ -8,6 +8,11 @@
   specification: one vertex cell per particle so that ParaView shows the
   points, point arrays ``radius``, ``id`` and ``type``, and the box as field
   data;
+* ``lammps-data``: a LAMMPS data file for ``atom_style sphere`` that
+  ``read_data`` (LAMMPS, LIGGGHTS) starts a DEM run from: see
+  :func:`write_lammps_data`;
+* ``text``: ``x y z r`` lines under ``#`` comments, read by Yade's
+  ``ymport.text`` and most DEM codes: see :func:`write_text`;
 * ``contacts``: the contact network as CSV, one row per contact: particle
   ``i``, partner ``j`` (a particle, or a marker of :mod:`btr.backend.codes`
   for the floor and the walls), ``support`` (1 if the engine recorded the
@@ -26,13 +31,18 @@ container's periodic axes; other extents are those of the particles, from
 the floor up. The
 ``type`` of a particle is its radius class (1, 2, ...) when there are at most
 eight distinct radii, else 1. Files are written to a temporary name and
-renamed, so an interrupted export leaves no partial file.
+renamed, so an interrupted export leaves no partial file. The DEM formats
+(``lammps-data``, ``text``) are written in chunks of :data:`CHUNK_ROWS`
+particles, so that 10^6 particles and more do not double the memory.
 """
 import os
 
 import numpy as np
 
+from .. import __version__
 from .._atomic import atomic_open
+from .._checks import count, positive_finite
+from ..containers import Cylinder
 from ..errors import ConfigurationError
 
 MAX_TYPES = 8
@@ -198,14 +208,289 @@ def write_vtk(packing, path):
         stream.write(b"\n</AppendedData>\n</VTKFile>\n")
 
 
+# ---------------------------------------------------------------------------
+# DEM start files: the LAMMPS data file and plain x y z r text
+
+#: particles formatted per chunk by the DEM writers (bounds the extra memory)
+CHUNK_ROWS = 16384
+#: open sides (an open floor's horizontals, the top) get this many largest
+#: diameters of room beyond the particles
+MARGIN_DIAMETERS = 2.0
+#: default number of radius classes of ``types="radius"``
+DEFAULT_TYPE_BINS = 8
+
+
+def radius_classes(radii, bins=DEFAULT_TYPE_BINS):
+    """The radius classes of ``types="radius"``: one class per distinct radius
+    when there are at most ``bins`` of them (in increasing radius), else
+    ``bins`` classes of equal width in radius over ``[rmin, rmax]`` (a radius
+    on an inner edge goes to the class above it, ``rmax`` to the last).
+
+    Args:
+        radii: ``(N,)`` radii.
+        bins: the largest number of classes (>= 1).
+
+    Returns:
+        ``(edges, distinct)``: ``edges`` is ``(K, 2)`` float64, the smallest
+        and largest radius of class k + 1 (``lo == hi`` for a distinct
+        radius); ``distinct`` is True when each class is one radius.
+
+    >>> radius_classes(np.array([0.5, 1.0, 0.5]))[0].tolist()
+    [[0.5, 0.5], [1.0, 1.0]]
+    >>> radius_classes(np.linspace(0.5, 1.0, 101), bins=2)[0].tolist()
+    [[0.5, 0.75], [0.75, 1.0]]
+    """
+    bins = count(bins, "the number of type bins", minimum=1)
+    if radii.size == 0:
+        return np.zeros((0, 2)), True
+    distinct = np.unique(radii)
+    if distinct.size <= bins:
+        return np.stack([distinct, distinct], axis=1), True
+    lo, hi = float(distinct[0]), float(distinct[-1])
+    inner = lo + (hi - lo) * np.arange(bins + 1) / bins
+    inner[-1] = hi
+    return np.stack([inner[:-1], inner[1:]], axis=1), False
+
+
+def classify_radii(radii, edges, distinct):
+    """The type (1..K) of each radius in ``radii`` (a chunk) for the classes
+    ``edges, distinct`` of :func:`radius_classes`, ``(n,)`` int64."""
+    if distinct:
+        return np.searchsorted(edges[:, 0], radii).astype(np.int64) + 1
+    classes = np.searchsorted(edges[1:, 0], radii, side="right").astype(np.int64) + 1
+    return np.minimum(classes, edges.shape[0])
+
+
+def dem_box(packing):
+    """The simulation box of a DEM start file, from the container.
+
+    The axes are LAMMPS's: x and y are the packing's horizontals in 3D and
+    z its vertical; a 2D packing becomes LAMMPS 2D (x horizontal, y
+    vertical, z = 0 in a periodic slab one largest diameter thick, as
+    ``dimension 2`` needs). Per axis:
+
+    * periodic (the container's periods): ``[0, period]``, boundary ``p``;
+    * bounded by walls (planes) or a drum wall (cylinder): the walls'
+      positions, ``f``;
+    * open (an open floor's horizontals): the particles' extent plus
+      :data:`MARGIN_DIAMETERS` largest diameters each side, ``m``
+      (shrink-wrapped with these bounds as a minimum, so that a grain
+      rolling off a heap's foot is not lost);
+    * vertical: from the floor (0) or the drum's lowest point, ``f``, to the
+      drum's top (``f``) or the particles' top plus the margin, shrink-wrapped
+      (``m``): boundary ``fm``.
+
+    Returns:
+        dict with ``lo`` (3,), ``hi`` (3,) float64, ``boundary`` (three
+        LAMMPS boundary words), ``dimension`` (2 or 3), ``walls`` (a list of
+        ``fix wall/gran`` wall arguments: ``"zplane 0 NULL"``, ``"xplane 0
+        20"``, or ``"region cylinder y ..."`` for a drum, whose region is
+        given as the arguments of LAMMPS's ``region ... cylinder``) and
+        ``gravity`` (the unit vector of gravity, three numbers).
+    """
+    dim = packing.dim
+    container = packing.container.for_dim(dim)
+    radii = packing.radii
+    rmax = float(radii.max()) if packing.n else 0.5
+    margin = MARGIN_DIAMETERS * 2.0 * rmax
+    names = "xyz"
+    vertical = dim - 1  # the LAMMPS axis of the vertical: y in 2D, z in 3D
+    lo, hi = np.zeros(3), np.zeros(3)
+    boundary = ["p", "p", "p"]
+    walls = []
+    positions = packing.positions
+    periods = container.periods(dim)
+    bounded = [periods[axis] > 0 for axis in range(dim - 1)] + [False]
+    for axis in range(dim - 1):
+        if periods[axis] > 0:
+            lo[axis], hi[axis] = 0.0, float(periods[axis])
+    vertical_lo = vertical_hi = None
+    planes = {}
+    for boundary_item in container.boundaries(dim):
+        if isinstance(boundary_item, Cylinder):
+            centre = (boundary_item.centre_x, boundary_item.centre_height)
+            lo[0], hi[0] = centre[0] - boundary_item.radius, centre[0] + boundary_item.radius
+            vertical_lo = centre[1] - boundary_item.radius
+            vertical_hi = centre[1] + boundary_item.radius
+            bounded[0] = True
+            boundary[0] = "f"
+            # LAMMPS: "cylinder y c1 c2" has c1 = x, c2 = z; "cylinder z" c1 = x, c2 = y
+            along = "y" if dim == 3 else "z"
+            walls.append(f"region cylinder {along} {centre[0]:.17g} {centre[1]:.17g} "
+                         f"{boundary_item.radius:.17g} INF INF side in")
+            continue
+        planes.setdefault(boundary_item.axis, []).append(boundary_item)
+    for axis, members in sorted(planes.items(), key=lambda item: -1 if item[0] == vertical
+                                else item[0]):
+        low = [p.offset for p in members if p.side > 0]
+        high = [p.offset for p in members if p.side < 0]
+        if axis == vertical:
+            vertical_lo = max(low) if low else vertical_lo
+            words = (f"{max(low):.17g}" if low else "NULL", f"{min(high):.17g}" if high else "NULL")
+        else:
+            lo[axis] = max(low) if low else lo[axis]
+            hi[axis] = min(high) if high else hi[axis]
+            bounded[axis] = bool(low and high)
+            boundary[axis] = "f"
+            words = (f"{max(low):.17g}" if low else "NULL", f"{min(high):.17g}" if high else "NULL")
+        walls.append(f"{names[axis]}plane {words[0]} {words[1]}")
+    for axis in range(dim - 1):
+        if not bounded[axis]:
+            column = positions[:, axis]
+            lo[axis] = float((column - radii).min()) - margin if packing.n else -margin
+            hi[axis] = float((column + radii).max()) + margin if packing.n else margin
+            boundary[axis] = "m"
+    top = float((positions[:, -1] + radii).max()) if packing.n else 0.0
+    lo[vertical] = 0.0 if vertical_lo is None else vertical_lo
+    if vertical_hi is not None:
+        hi[vertical] = max(vertical_hi, top)
+        boundary[vertical] = "f"
+    else:
+        hi[vertical] = top + margin
+        boundary[vertical] = "fm"
+    if dim == 2:
+        lo[2], hi[2] = -rmax, rmax
+        boundary[2] = "p"
+    gravity = [0, 0, 0]
+    gravity[vertical] = -1
+    return {"lo": lo, "hi": hi, "boundary": boundary, "dimension": dim, "walls": walls,
+            "gravity": gravity}
+
+
+def _title(packing):
+    noun = "spheres" if packing.dim == 3 else "disks"
+    return (f"btr {__version__} packing: {packing.n} {noun} ({packing.dim}D), "
+            f"container {packing.container.for_dim(packing.dim)!r}")
+
+
+def _rows(packing, columns, formats):
+    """Formatted text of the packing's rows, one chunk of :data:`CHUNK_ROWS` at
+    a time: ``columns(start, stop)`` returns the ``(n, k)`` float64 columns
+    of the chunk; ``formats`` are k ``%`` formats."""
+    line = " ".join(formats) + "\n"
+    for start in range(0, packing.n, CHUNK_ROWS):
+        stop = min(packing.n, start + CHUNK_ROWS)
+        block = columns(start, stop)
+        yield (line * block.shape[0]) % tuple(block.ravel().tolist())
+
+
+def _xyz_chunk(packing, start, stop):
+    """Centres of rows ``start:stop`` in three coordinates (z = 0 in 2D)."""
+    out = np.zeros((stop - start, 3))
+    out[:, : packing.dim] = packing.positions[start:stop]
+    return out
+
+
+def write_lammps_data(packing, path, types="one", density=1.0, type_bins=DEFAULT_TYPE_BINS):
+    """A LAMMPS data file for ``atom_style sphere`` (``read_data`` of LAMMPS
+    and LIGGGHTS), streamed in chunks and written atomically.
+
+    The ``Atoms`` section holds ``id type diameter density x y z`` per
+    particle: ``id`` is the particle's identity plus one
+    (:attr:`~btr.packing.Packing.ids`: the row, or the drum's stored
+    identity), ``diameter`` twice the radius. The box is
+    :func:`dem_box`. Comment lines after the title say how to run it:
+    ``# dimension 2|3`` (2D: use ``dimension 2`` and ``fix enforce2d``),
+    ``# boundary ...`` (the three words for LAMMPS's ``boundary``),
+    ``# gravity ...`` (the direction for ``fix gravity ... vector``),
+    ``# wall ...`` (one line per boundary: the wall arguments of ``fix
+    wall/gran``; ``region cylinder ...`` for a drum, for ``fix
+    wall/gran/region``), ``# type K ...`` (the radius class of each type)
+    and ``# density ...``. :func:`btr.io.lammps.read_data_notes` parses them.
+
+    Args:
+        packing: the packing.
+        path: output file.
+        types: ``"one"`` (every particle type 1) or ``"radius"`` (by radius
+            class: :func:`radius_classes` with ``type_bins``).
+        density: mass per volume of every particle (> 0; LAMMPS gives a
+            particle of diameter d the mass density * pi d^3 / 6 in 3D;
+            2D runs: see the module docstring of :mod:`btr.io.lammps`).
+        type_bins: the largest number of radius classes.
+    """
+    density = positive_finite(density, "the density")
+    type_bins = count(type_bins, "the number of type bins", minimum=1)
+    if types not in ("one", "radius"):
+        raise ConfigurationError(f"types must be 'one' or 'radius', got {types!r}")
+    if types == "radius":
+        edges, distinct = radius_classes(packing.radii, type_bins)
+    else:
+        edges = np.array([[packing.radii.min(), packing.radii.max()]]) if packing.n \
+            else np.zeros((1, 2))
+        distinct = False
+    n_types = max(1, edges.shape[0])
+    box = dem_box(packing)
+    notes = [f"# dimension {box['dimension']}" + (" (use dimension 2 and fix enforce2d)"
+                                                  if box["dimension"] == 2 else ""),
+             "# boundary " + " ".join(box["boundary"]),
+             "# gravity " + " ".join(str(g) for g in box["gravity"])]
+    notes += [f"# wall {wall}" for wall in box["walls"]]
+    for k, (low, high) in enumerate(edges):
+        notes.append(f"# type {k + 1} radius {low:.17g}"
+                     + ("" if low == high else f" to {high:.17g}"))
+    notes.append(f"# density {density:.17g}")
+    names = "xyz"
+    bounds = "\n".join(f"{box['lo'][k]:.17g} {box['hi'][k]:.17g} {names[k]}lo {names[k]}hi"
+                       for k in range(3))
+    header = (f"{_title(packing)}; LAMMPS atom_style sphere\n" + "\n".join(notes)
+              + f"\n\n{packing.n} atoms\n{n_types} atom types\n\n{bounds}\n\nAtoms # sphere\n\n")
+    ids = packing.ids
+
+    def columns(start, stop):
+        radii = packing.radii[start:stop]
+        block = np.empty((stop - start, 7))
+        block[:, 0] = ids[start:stop] + 1
+        block[:, 1] = classify_radii(radii, edges, distinct) if types == "radius" else 1
+        block[:, 2] = 2.0 * radii
+        block[:, 3] = density
+        block[:, 4:] = _xyz_chunk(packing, start, stop)
+        return block
+
+    with atomic_open(path, "w") as stream:
+        stream.write(header)
+        for text in _rows(packing, columns, ("%d", "%d") + ("%.17g",) * 5):
+            stream.write(text)
+
+
+def write_text(packing, path):
+    """``x y z r`` per line under ``#`` comment lines (title, box bounds and
+    boundary words as in :func:`dem_box`): Yade's ``ymport.text`` and most
+    DEM codes read it. z is vertical in 3D; a 2D packing is written as in the
+    LAMMPS data file (x, vertical y, z = 0). Streamed in chunks, atomic."""
+    box = dem_box(packing)
+    names = "xyz"
+    bounds = " ".join(f"{names[k]} {box['lo'][k]:.17g} {box['hi'][k]:.17g}" for k in range(3))
+    header = (f"# {_title(packing)}\n# box {bounds}; boundary {' '.join(box['boundary'])}\n"
+              "# x y z r\n")
+
+    def columns(start, stop):
+        block = np.empty((stop - start, 4))
+        block[:, :3] = _xyz_chunk(packing, start, stop)
+        block[:, 3] = packing.radii[start:stop]
+        return block
+
+    with atomic_open(path, "w") as stream:
+        stream.write(header)
+        for text in _rows(packing, columns, ("%.17g",) * 4):
+            stream.write(text)
+
+
 #: format name -> (writer, usual extension)
 FORMATS = {"xyz": (write_xyz, ".xyz"), "lammps": (write_lammps, ".dump"),
+           "lammps-data": (write_lammps_data, ".data"), "text": (write_text, ".txt"),
            "vtk": (write_vtk, ".vtu"), "contacts": (write_contacts, ".csv")}
+#: the formats that take options, and which
+OPTIONS = {"lammps-data": ("types", "density", "type_bins")}
 
 
-def export(packing, path, file_format):
-    """Write ``packing`` to ``path`` in ``file_format`` (one of :data:`FORMATS`)."""
+def export(packing, path, file_format, **options):
+    """Write ``packing`` to ``path`` in ``file_format`` (one of :data:`FORMATS`);
+    ``options`` go to the writer of a format that takes them (:data:`OPTIONS`:
+    ``types``, ``density`` and ``type_bins`` of :func:`write_lammps_data`)."""
     if file_format not in FORMATS:
         raise ConfigurationError(
             f"unknown format {file_format!r}; choose one of {', '.join(FORMATS)}")
-    FORMATS[file_format][0](packing, path)
+    unknown = sorted(set(options) - set(OPTIONS.get(file_format, ())))
+    if unknown:
+        raise ConfigurationError(f"format {file_format!r} takes no option {unknown[0]!r}")
+    FORMATS[file_format][0](packing, path, **options)
