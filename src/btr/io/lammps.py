@@ -26,7 +26,7 @@ the mass LAMMPS gives them from the file's density.
 
 >>> model = contact_model(0.5)
 >>> model.split()[:2]
-['hertz/material', '1000000']
+['hertz/material', '1000000.0']
 """
 import ctypes
 import dataclasses
@@ -167,10 +167,11 @@ def contact_model(friction, young=YOUNG, poisson=POISSON, restitution=RESTITUTIO
     friction = float(friction)
     if not friction >= 0 or not np.isfinite(friction):
         raise ConfigurationError(f"friction must be >= 0, got {friction!r}")
-    return (f"hertz/material {positive_finite(young, 'Young modulus'):.17g} "
-            f"{positive_finite(restitution, 'restitution'):.17g} {poisson:.17g} "
-            f"tangential mindlin NULL {TANGENTIAL_DAMPING:.17g} {friction:.17g} "
-            "damping tsuji")
+    young = positive_finite(young, "Young modulus")
+    restitution = positive_finite(restitution, "restitution")
+    # repr: the shortest text that reads back as the same double
+    return (f"hertz/material {young!r} {restitution!r} {float(poisson)!r} "
+            f"tangential mindlin NULL {TANGENTIAL_DAMPING!r} {friction!r} damping tsuji")
 
 
 def setup_commands(data_path, friction=0.5, timestep=TIMESTEP, gravity=1.0):
@@ -219,6 +220,8 @@ class Settling:
         kinetic: translational plus rotational kinetic energy per particle
             after the run (lj units).
         seconds: wall-clock time of the LAMMPS run (setup included).
+        cpu_seconds: CPU time of this process during the run (the honest
+            cost on a shared machine).
     """
 
     initial: np.ndarray
@@ -228,6 +231,7 @@ class Settling:
     steps: int
     kinetic: float
     seconds: float
+    cpu_seconds: float
 
     @property
     def displacement(self):
@@ -288,7 +292,7 @@ def settle(packing, steps=20000, friction=0.5, timestep=TIMESTEP, types="one", w
         folder = scratch if workdir is None else os.fspath(workdir)
         data = os.path.join(folder, "packing.data")
         write_lammps_data(packing, data, types=types)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         instance = lammps.lammps(cmdargs=["-log", log or "none", "-screen", "none", "-nocite"])
         try:
             instance.commands_list(setup_commands(data, friction, timestep))
@@ -298,7 +302,7 @@ def settle(packing, steps=20000, friction=0.5, timestep=TIMESTEP, types="one", w
             atoms = int(instance.get_natoms())
         finally:
             instance.close()
-        seconds = time.perf_counter() - start
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     initial = np.asarray(packing.positions, dtype=float)
     final = np.full(initial.shape, np.nan)
     radii = np.full(packing.n, np.nan)
@@ -313,7 +317,7 @@ def settle(packing, steps=20000, friction=0.5, timestep=TIMESTEP, types="one", w
         if period > 0:
             delta = final[:, axis] - initial[:, axis]
             final[:, axis] -= period * np.round(delta / period)
-    return Settling(initial, final, radii, atoms, steps, kinetic, seconds)
+    return Settling(initial, final, radii, atoms, steps, kinetic, seconds, cpu)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -328,6 +332,7 @@ class Pour:
         kinetic: kinetic energy per particle at the end (lj units).
         settled: True if the threshold was reached.
         seconds: wall-clock time of the LAMMPS run.
+        cpu_seconds: CPU time of this process during the run.
         positions: ``(atoms, 3)`` centres at the end; ``radii`` ``(atoms,)``.
     """
 
@@ -337,6 +342,7 @@ class Pour:
     kinetic: float
     settled: bool
     seconds: float
+    cpu_seconds: float
     positions: np.ndarray
     radii: np.ndarray
 
@@ -389,7 +395,7 @@ def pour(n, width, depth=None, diameter=1.0, friction=0.5, timestep=TIMESTEP,
         f"fix source all pour {n} 1 {int(seed)} region source diam one {diameter:.17g} "
         f"dens 1 1 vol {volume_fraction:.17g} 200",
         *KINETIC_COMPUTES, f"thermo {int(check_every)}"]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     instance = lammps.lammps(cmdargs=["-log", log or "none", "-screen", "none", "-nocite"])
     try:
         instance.commands_list(commands)
@@ -404,9 +410,9 @@ def pour(n, width, depth=None, diameter=1.0, friction=0.5, timestep=TIMESTEP,
             if atoms == n and kinetic < threshold:
                 settled = True
                 break
-        seconds = time.perf_counter() - start
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
         _, x, radius = _atoms(instance, 3)
         atoms = int(instance.get_natoms())
     finally:
         instance.close()
-    return Pour(n, atoms, steps, kinetic, settled, seconds, x, radius)
+    return Pour(n, atoms, steps, kinetic, settled, seconds, cpu, x, radius)
