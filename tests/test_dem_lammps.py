@@ -103,3 +103,27 @@ def test_setup_commands_follow_the_file(tmp_path):
     assert "fix flat all enforce2d" in commands
     assert any(c.startswith("fix wall1 all wall/gran granular hertz/material")
                and c.endswith("xplane 0 20") and " 0.1 damping tsuji" in c for c in commands)
+
+
+def test_compare_reports_the_settling():
+    from btr.io.lammps import compare
+
+    packing = btr.Simulation(btr.Box(10.0), seed=7, dim=3).deposit(
+        700, btr.Monodisperse(0.5)).packing
+    report = compare(packing, steps=2000, friction=0.1, margin_diameters=1.0)
+    assert report["atoms"] == packing.n and report["friction"] == 0.1
+    assert 0.0 <= report["movers"] <= 1.0 and report["mean_disp"] < 0.5
+    assert report["max_disp"] >= report["median_disp"] >= 0.0
+    assert report["window"] is not None
+    assert 0.5 < report["fraction_btr"] < 0.65 and 0.5 < report["fraction_dem"] < 0.7
+    # BTR's rule gives each bulk sphere at least its three supports and three above
+    assert report["contacts_btr"] > 5.0 and report["contacts_dem"] > 3.0
+
+
+def test_pour_fills_the_box_and_settles():
+    from btr.io.lammps import pour
+
+    result = pour(100, 5.0, threshold=1e-3, check_every=500, max_steps=40000)
+    assert result.atoms == 100 and result.settled and result.kinetic < 1e-3
+    top = float((result.positions[:, 2] + result.radii).max())
+    assert 1.5 < top < 6.0  # 100 spheres of diameter 1 on 25 square units: ~2.3 high

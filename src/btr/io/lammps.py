@@ -416,3 +416,96 @@ def pour(n, width, depth=None, diameter=1.0, friction=0.5, timestep=TIMESTEP,
     finally:
         instance.close()
     return Pour(n, atoms, steps, kinetic, settled, seconds, cpu, x, radius)
+
+
+#: a centre that moves more than this many of its radii counts as a mover
+MOVER_RADII = 0.5
+
+
+def _coordination(packing, positions, tol=1e-7):
+    """Contacts per particle (particles, floor and walls) of ``packing``'s
+    particles at ``positions``: gaps of at most ``tol`` of the radius sum,
+    overlaps included (DEM contacts overlap), ``(N,)`` int64."""
+    from ..neighbors import contact_pairs
+
+    container = packing.container.for_dim(packing.dim)
+    radii = packing.radii
+    i, j, _, _, _ = contact_pairs(positions, radii, container, tol)
+    counts = np.bincount(i, minlength=packing.n) + np.bincount(j, minlength=packing.n)
+    for plane in container.boundaries(packing.dim):
+        counts += plane.distance(positions) <= radii * (1.0 + tol)
+    return counts
+
+
+def compare(packing, steps=20000, friction=0.5, timestep=TIMESTEP, margin_diameters=2.0):
+    """How far a BTR packing is from mechanics: settle it in LAMMPS
+    (:func:`settle`) and compare before and after.
+
+    The bulk window is :func:`btr.analysis.bulk_window` of the BTR packing
+    with ``margin_diameters`` (the same window after the run); contacts
+    count particles, the floor and walls with gaps of at most 1e-7 of the
+    radius sum, overlaps included. A mover is a particle whose centre moved
+    more than :data:`MOVER_RADII` of its radius. "Surface" is btr's surface
+    flag (:attr:`btr.packing.Packing.surface`: still touchable by a further
+    particle).
+
+    Returns:
+        dict of plain numbers: ``n``, ``atoms`` (after the run), ``steps``,
+        ``friction``, ``kinetic`` (per particle at the end), ``seconds``,
+        ``cpu_seconds``; displacements in radii of each particle:
+        ``mean_disp``, ``max_disp``, ``median_disp``; ``movers`` (fraction);
+        ``surface`` (fraction of particles flagged), ``movers_surface``
+        (fraction of the movers that are surface particles),
+        ``mover_rate_surface`` and ``mover_rate_bulk`` (fraction of the
+        surface / other particles that move), ``mean_disp_surface`` and
+        ``mean_disp_bulk``; ``fraction_btr``, ``fraction_dem`` (bulk
+        packing fraction), ``contacts_btr``, ``contacts_dem`` (mean contacts
+        per particle in the bulk window), ``contacts_all_btr``,
+        ``contacts_all_dem`` (over all particles), ``drop`` (mean vertical
+        displacement of the particles, in radii, positive downwards).
+    """
+    from ..analysis import PackingFraction, bulk_window
+    from ..containers import fold
+    from ..packing import Packing
+
+    result = settle(packing, steps=steps, friction=friction, timestep=timestep)
+    radii = packing.radii
+    moved = result.displacement / radii
+    surface = np.asarray(packing.surface, dtype=bool)
+    movers = moved > MOVER_RADII
+    final = np.array(result.final)
+    container = packing.container.for_dim(packing.dim)
+    for axis, period in enumerate(container.periods(packing.dim)):
+        if period > 0:
+            final[:, axis] = fold(final[:, axis], period)
+    after = Packing(final, radii, packing.supports, packing.meta)
+    window = bulk_window(packing, margin_diameters)
+    out = {"n": packing.n, "atoms": result.atoms, "steps": result.steps,
+           "friction": float(friction), "kinetic": result.kinetic, "seconds": result.seconds,
+           "cpu_seconds": result.cpu_seconds, "mean_disp": float(moved.mean()),
+           "median_disp": float(np.median(moved)), "max_disp": float(moved.max()),
+           "movers": float(movers.mean()), "surface": float(surface.mean()),
+           "movers_surface": float(surface[movers].mean()) if movers.any() else float("nan"),
+           "mover_rate_surface": float(movers[surface].mean()) if surface.any() else float("nan"),
+           "mover_rate_bulk": float(movers[~surface].mean()) if (~surface).any() else float("nan"),
+           "mean_disp_surface": float(moved[surface].mean()) if surface.any() else float("nan"),
+           "mean_disp_bulk": float(moved[~surface].mean()) if (~surface).any() else float("nan"),
+           "drop": float(((result.initial[:, -1] - result.final[:, -1]) / radii).mean()),
+           "window": None if window is None else [float(v) for v in window]}
+    before_contacts = _coordination(packing, packing.positions)
+    after_contacts = _coordination(packing, final)
+    out["contacts_all_btr"] = float(before_contacts.mean())
+    out["contacts_all_dem"] = float(after_contacts.mean())
+    if window is None:
+        out.update(fraction_btr=float("nan"), fraction_dem=float("nan"),
+                   contacts_btr=float("nan"), contacts_dem=float("nan"))
+        return out
+    out["fraction_btr"] = PackingFraction(window=window).compute(packing).fraction
+    out["fraction_dem"] = PackingFraction(window=window).compute(after).fraction
+    inside = np.ones(packing.n, dtype=bool)
+    for axis in range(packing.dim):
+        inside &= (packing.positions[:, axis] >= window[2 * axis]) \
+            & (packing.positions[:, axis] <= window[2 * axis + 1])
+    out["contacts_btr"] = float(before_contacts[inside].mean())
+    out["contacts_dem"] = float(after_contacts[inside].mean())
+    return out
