@@ -38,7 +38,7 @@ def parse_data(path):
         elif len(words) == 4 and words[2].endswith("lo"):
             bounds[words[2][0]] = (float(words[0]), float(words[1]))
         k += 1
-    assert lines[k] == "Atoms # sphere" and lines[k + 1] == ""
+    assert lines[k] == "Atoms" and lines[k + 1] == ""
     rows = [line.split() for line in lines[k + 2:] if line]
     assert all(len(row) == 7 for row in rows)
     atoms = np.array([[float(v) for v in row] for row in rows]).reshape(-1, 7)

@@ -385,8 +385,9 @@ def write_lammps_data(packing, path, types="one", density=1.0, type_bins=DEFAULT
     """A LAMMPS data file for ``atom_style sphere`` (``read_data`` of LAMMPS
     and LIGGGHTS), streamed in chunks and written atomically.
 
-    The ``Atoms`` section holds ``id type diameter density x y z`` per
-    particle: ``id`` is the particle's identity plus one
+    The ``Atoms`` section (the bare keyword, without the ``# sphere`` hint
+    of newer LAMMPS, so that older readers such as LIGGGHTS's take it too)
+    holds ``id type diameter density x y z`` per particle: ``id`` is the particle's identity plus one
     (:attr:`~btr.packing.Packing.ids`: the row, or the drum's stored
     identity), ``diameter`` twice the radius. The box is
     :func:`dem_box`. Comment lines after the title say how to run it:
@@ -433,7 +434,7 @@ def write_lammps_data(packing, path, types="one", density=1.0, type_bins=DEFAULT
     bounds = "\n".join(f"{box['lo'][k]:.17g} {box['hi'][k]:.17g} {names[k]}lo {names[k]}hi"
                        for k in range(3))
     header = (f"{_title(packing)}; LAMMPS atom_style sphere\n" + "\n".join(notes)
-              + f"\n\n{packing.n} atoms\n{n_types} atom types\n\n{bounds}\n\nAtoms # sphere\n\n")
+              + f"\n\n{packing.n} atoms\n{n_types} atom types\n\n{bounds}\n\nAtoms\n\n")
     ids = packing.ids
 
     def columns(start, stop):
