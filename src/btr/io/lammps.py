@@ -50,6 +50,9 @@ RESTITUTION = 0.5
 TANGENTIAL_DAMPING = 1.0
 #: timestep (lj time units)
 TIMESTEP = 5.0e-4
+#: rolling resistance (``rolling sds``, only where asked for): stiffness and damping
+ROLLING_STIFFNESS = 1000.0
+ROLLING_DAMPING = 100.0
 #: neighbour-list skin, in largest diameters
 SKIN_DIAMETERS = 0.3
 #: the total translational and rotational kinetic energies, and the thermo output
@@ -160,10 +163,15 @@ def read_data_notes(path):
     return notes
 
 
-def contact_model(friction, young=YOUNG, poisson=POISSON, restitution=RESTITUTION):
+def contact_model(friction, young=YOUNG, poisson=POISSON, restitution=RESTITUTION,
+                  rolling=None):
     """The granular model words of ``pair_coeff`` and ``fix wall/gran``:
     Hertz from the material, Tsuji damping, Mindlin tangential contacts with
-    friction coefficient ``friction``."""
+    friction coefficient ``friction``; ``rolling``, if given, is a rolling
+    resistance coefficient mu_r, with LAMMPS's ``rolling sds`` model
+    (stiffness :data:`ROLLING_STIFFNESS`, damping :data:`ROLLING_DAMPING`).
+    Without it (the default) spheres roll freely, as in the settling
+    tests."""
     friction = float(friction)
     if not friction >= 0 or not np.isfinite(friction):
         raise ConfigurationError(f"friction must be >= 0, got {friction!r}")
@@ -171,18 +179,21 @@ def contact_model(friction, young=YOUNG, poisson=POISSON, restitution=RESTITUTIO
     restitution = positive_finite(restitution, "restitution")
     # repr: the shortest text that reads back as the same double
     return (f"hertz/material {young!r} {restitution!r} {float(poisson)!r} "
-            f"tangential mindlin NULL {TANGENTIAL_DAMPING!r} {friction!r} damping tsuji")
+            f"tangential mindlin NULL {TANGENTIAL_DAMPING!r} {friction!r} damping tsuji"
+            + ("" if rolling is None else
+               f" rolling sds {ROLLING_STIFFNESS!r} {ROLLING_DAMPING!r} {float(rolling)!r}"))
 
 
-def setup_commands(data_path, friction=0.5, timestep=TIMESTEP, gravity=1.0):
+def setup_commands(data_path, friction=0.5, timestep=TIMESTEP, gravity=1.0, rolling=None):
     """LAMMPS commands that read a btr data file and set up the settling:
     the box and boundary of the file's notes, the granular pair style, the
     floor and walls of the container (``fix wall/gran``; a drum's cylinder
     with ``fix wall/gran/region``), gravity, ``fix nve/sphere`` (and ``fix
-    enforce2d`` in 2D). A list of strings for ``lammps.commands_list``."""
+    enforce2d`` in 2D); ``rolling`` as in :func:`contact_model`. A list of
+    strings for ``lammps.commands_list``."""
     notes = read_data_notes(data_path)
     dim = notes["dimension"]
-    model = contact_model(friction)
+    model = contact_model(friction, rolling=rolling)
     rmax = max(hi for _, hi in notes["types"]) if notes["types"] else 0.5
     gx, gy, gz = notes.get("gravity", [0.0, 0.0, -1.0])
     commands = ["units lj", f"dimension {dim}", "atom_style sphere",
@@ -260,7 +271,7 @@ def _kinetic(instance, n):
 
 
 def settle(packing, steps=20000, friction=0.5, timestep=TIMESTEP, types="one", workdir=None,
-           log=None):
+           log=None, rolling=None):
     """Hand ``packing`` to LAMMPS and let it settle under gravity.
 
     Writes the packing as a LAMMPS data file (:func:`btr.io.export.
@@ -276,6 +287,8 @@ def settle(packing, steps=20000, friction=0.5, timestep=TIMESTEP, types="one", w
         types: ``"one"`` or ``"radius"`` (as in the data file).
         workdir: folder for the data file (kept) or None (removed).
         log: LAMMPS log file, or None for none.
+        rolling: rolling resistance coefficient (:func:`contact_model`), or
+            None for free rolling.
 
     Returns:
         :class:`Settling`.
@@ -295,7 +308,7 @@ def settle(packing, steps=20000, friction=0.5, timestep=TIMESTEP, types="one", w
         start, cpu = time.perf_counter(), time.process_time()
         instance = lammps.lammps(cmdargs=["-log", log or "none", "-screen", "none", "-nocite"])
         try:
-            instance.commands_list(setup_commands(data, friction, timestep))
+            instance.commands_list(setup_commands(data, friction, timestep, rolling=rolling))
             instance.command(f"run {steps}")
             kinetic = _kinetic(instance, packing.n)
             ids, x, radius = _atoms(instance, dim)
@@ -437,7 +450,8 @@ def _coordination(packing, positions, tol=1e-7):
     return counts
 
 
-def compare(packing, steps=20000, friction=0.5, timestep=TIMESTEP, margin_diameters=2.0):
+def compare(packing, steps=20000, friction=0.5, timestep=TIMESTEP, margin_diameters=2.0,
+            rolling=None):
     """How far a BTR packing is from mechanics: settle it in LAMMPS
     (:func:`settle`) and compare before and after.
 
@@ -447,7 +461,7 @@ def compare(packing, steps=20000, friction=0.5, timestep=TIMESTEP, margin_diamet
     radius sum, overlaps included. A mover is a particle whose centre moved
     more than :data:`MOVER_RADII` of its radius. "Surface" is btr's surface
     flag (:attr:`btr.packing.Packing.surface`: still touchable by a further
-    particle).
+    particle). ``rolling`` as in :func:`contact_model`.
 
     Returns:
         dict of plain numbers: ``n``, ``atoms`` (after the run), ``steps``,
@@ -468,7 +482,7 @@ def compare(packing, steps=20000, friction=0.5, timestep=TIMESTEP, margin_diamet
     from ..containers import fold
     from ..packing import Packing
 
-    result = settle(packing, steps=steps, friction=friction, timestep=timestep)
+    result = settle(packing, steps=steps, friction=friction, timestep=timestep, rolling=rolling)
     radii = packing.radii
     moved = result.displacement / radii
     surface = np.asarray(packing.surface, dtype=bool)
@@ -481,7 +495,7 @@ def compare(packing, steps=20000, friction=0.5, timestep=TIMESTEP, margin_diamet
     after = Packing(final, radii, packing.supports, packing.meta)
     window = bulk_window(packing, margin_diameters)
     out = {"n": packing.n, "atoms": result.atoms, "steps": result.steps,
-           "friction": float(friction), "kinetic": result.kinetic, "seconds": result.seconds,
+           "friction": float(friction), "rolling": rolling, "kinetic": result.kinetic, "seconds": result.seconds,
            "cpu_seconds": result.cpu_seconds, "mean_disp": float(moved.mean()),
            "median_disp": float(np.median(moved)), "max_disp": float(moved.max()),
            "movers": float(movers.mean()), "surface": float(surface.mean()),
