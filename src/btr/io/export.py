@@ -326,13 +326,13 @@ def dem_box(packing):
         high = [p.offset for p in members if p.side < 0]
         if axis == vertical:
             vertical_lo = max(low) if low else vertical_lo
-            words = (f"{max(low):.17g}" if low else "NULL", f"{min(high):.17g}" if high else "NULL")
         else:
             lo[axis] = max(low) if low else lo[axis]
             hi[axis] = min(high) if high else hi[axis]
             bounded[axis] = bool(low and high)
             boundary[axis] = "f"
-            words = (f"{max(low):.17g}" if low else "NULL", f"{min(high):.17g}" if high else "NULL")
+        # fix wall/gran takes NULL for a side without a wall
+        words = (f"{max(low):.17g}" if low else "NULL", f"{min(high):.17g}" if high else "NULL")
         walls.append(f"{names[axis]}plane {words[0]} {words[1]}")
     for axis in range(dim - 1):
         if not bounded[axis]:
