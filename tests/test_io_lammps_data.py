@@ -184,7 +184,8 @@ def test_text_format_is_x_y_z_r(tmp_path, box3d, box2d):
     assert lines[0].startswith("# btr") and lines[2] == "# x y z r"
     table = np.loadtxt(tmp_path / "b.txt", comments="#")
     assert table.shape == (box3d.n, 4)
-    assert np.array_equal(table[:, :3], box3d.positions) and np.array_equal(table[:, 3], box3d.radii)
+    assert np.array_equal(table[:, :3], box3d.positions)
+    assert np.array_equal(table[:, 3], box3d.radii)
     export(box2d, tmp_path / "d.txt", "text")
     table = np.loadtxt(tmp_path / "d.txt", comments="#")
     assert np.array_equal(table[:, :2], box2d.positions) and np.all(table[:, 2] == 0)

@@ -6,7 +6,8 @@ pour`` of the same number of spheres of diameter 1 into the same box, with
 the contact model of ``btr.io.lammps`` (Hertz-Mindlin, friction 0.5,
 E = 1e6, restitution 0.5, timestep 5e-4), run until the kinetic energy
 per particle (translational plus rotational) is below ``--threshold``
-(:func:`btr.io.lammps.pour`; wall clock and CPU time of the process). One LAMMPS run per N (minutes each).
+(:func:`btr.io.lammps.pour`; wall clock and CPU time of the process).
+One LAMMPS run per N (minutes each).
 
     nice -n 19 python benchmarks/dem/time_vs_pour.py 5000 --json out.json
 

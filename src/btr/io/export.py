@@ -387,7 +387,8 @@ def write_lammps_data(packing, path, types="one", density=1.0, type_bins=DEFAULT
 
     The ``Atoms`` section (the bare keyword, without the ``# sphere`` hint
     of newer LAMMPS, so that older readers such as LIGGGHTS's take it too)
-    holds ``id type diameter density x y z`` per particle: ``id`` is the particle's identity plus one
+    holds ``id type diameter density x y z`` per particle: ``id`` is the
+    particle's identity plus one
     (:attr:`~btr.packing.Packing.ids`: the row, or the drum's stored
     identity), ``diameter`` twice the radius. The box is
     :func:`dem_box`. Comment lines after the title say how to run it:

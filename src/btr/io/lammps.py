@@ -495,7 +495,8 @@ def compare(packing, steps=20000, friction=0.5, timestep=TIMESTEP, margin_diamet
     after = Packing(final, radii, packing.supports, packing.meta)
     window = bulk_window(packing, margin_diameters)
     out = {"n": packing.n, "atoms": result.atoms, "steps": result.steps,
-           "friction": float(friction), "rolling": rolling, "kinetic": result.kinetic, "seconds": result.seconds,
+           "friction": float(friction), "rolling": rolling, "kinetic": result.kinetic,
+           "seconds": result.seconds,
            "cpu_seconds": result.cpu_seconds, "mean_disp": float(moved.mean()),
            "median_disp": float(np.median(moved)), "max_disp": float(moved.max()),
            "movers": float(movers.mean()), "surface": float(surface.mean()),
