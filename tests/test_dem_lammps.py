@@ -127,3 +127,16 @@ def test_pour_fills_the_box_and_settles():
     assert result.atoms == 100 and result.settled and result.kinetic < 1e-3
     top = float((result.positions[:, 2] + result.radii).max())
     assert 1.5 < top < 6.0  # 100 spheres of diameter 1 on 25 square units: ~2.3 high
+
+
+def test_drum_wall_holds_the_grains():
+    """A drum file: LAMMPS's cylinder region (fix wall/gran/region) holds
+    spheres resting at the drum's lowest line; without it they would fall
+    out of the box and be lost."""
+    n = 4
+    positions = np.stack([np.zeros(n), 1.0 + 2.0 * np.arange(n), np.full(n, 0.5)], axis=1)
+    drum = btr.Packing(positions, np.full(n, 0.5), np.full((n, 3), -1),
+                       {"container": btr.Drum(4.0, 8.0).to_dict()})
+    result = settle(drum, steps=2000)
+    assert result.atoms == n
+    assert np.all(np.abs(result.final - positions) < 0.01)
