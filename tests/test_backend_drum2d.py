@@ -3,35 +3,14 @@ wall, the candidate buffer of a roll along the wall."""
 import math
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from trace2d import engine_onto, trace
 
 import btr
 from btr.backend import codes, deposit2d
 from btr.backend.coverage2d import FULL, NBINS, boundary_mask, outside_circle_mask
-from btr.backend.paths import PathBuffer
 from btr.engine.engine2d import Engine2D
-
-
-def _engine(base, radii, container):
-    total = radii.shape[0]
-    positions = np.zeros((total, 2))
-    positions[:base.n] = base.positions
-    supports = np.full((total, 2), codes.NONE, dtype=np.int64)
-    supports[:base.n] = base.supports
-    return Engine2D(container, positions, radii, supports, base.n, float(radii[base.n:].min()),
-                    float(radii.max()), np.uint64(3))
-
-
-def _trace(engine, insert_x, fix, rests):
-    state, coverage, grid = engine._state()
-    paths = PathBuffer(engine.path_xyz, engine.path_info, engine.path_count)
-    first = engine.n_fixed
-    return deposit2d.trace(first, first + insert_x.shape[0], fix, insert_x, np.empty(0), first,
-                           *state,
-                           *coverage, *grid, *engine._columns(), engine.bounds.table,
-                           float(engine.bounds.periods[0]), engine.rmax, engine.seed, 100_000,
-                           *deposit2d.make_scratch(engine.col_ids.shape[1]), *paths,
-                           np.zeros(3, dtype=np.int64), rests)
 
 
 def test_drum_trace_without_fixing_gives_each_rest_on_the_unchanged_packing():
@@ -46,18 +25,18 @@ def test_drum_trace_without_fixing_gives_each_rest_on_the_unchanged_packing():
     insert_x = rng.uniform(-19.0, 19.0, batch)
     insert_x[:2] = (-19.4, 19.4)
     rests = np.zeros((batch, 4))
-    engine = _engine(base, radii, container)
-    status, particle, _ = _trace(engine, insert_x, False, rests)
+    engine = engine_onto(base, radii, container)
+    status, particle, _ = trace(engine, insert_x, False, rests)
     assert (status, particle) == (codes.OK, base.n + batch)
     assert np.all(engine.positions[base.n:] == 0.0)  # nothing was fixed
     for k in range(batch):
-        alone = _engine(base, np.concatenate([base.radii, radii[base.n + k:base.n + k + 1]]),
+        alone = engine_onto(base, np.concatenate([base.radii, radii[base.n + k:base.n + k + 1]]),
                         container)
-        status, _, _ = _trace(alone, insert_x[k:k + 1], True, np.zeros((0, 4)))
+        status, _, _ = trace(alone, insert_x[k:k + 1], True, np.zeros((0, 4)))
         assert status == codes.OK
         np.testing.assert_array_equal(rests[k, :2], alone.positions[base.n])
         np.testing.assert_array_equal(rests[k, 2:], alone.supports[base.n])
-    sequential = _engine(base, radii, container)
+    sequential = engine_onto(base, radii, container)
     sequential.run(insert_x, base.n, base.n + batch, 100_000)
     np.testing.assert_array_equal(rests[0, :2], sequential.positions[base.n])
     assert np.any(sequential.supports[base.n:] == codes.DRUM_WALL)

@@ -40,6 +40,19 @@ from .errors import ConfigurationError
 _AXIS_NAMES = "xyz"
 
 
+def _row(kind, marker, axis, side, offset, size=0.0, height=0.0):
+    """A row of the kernels' boundary table (layout: :mod:`btr.backend.table`)."""
+    out = np.zeros(table.ROW_LENGTH)
+    out[table.TYPE] = kind
+    out[table.MARKER] = marker
+    out[table.AXIS] = axis
+    out[table.SIDE] = side
+    out[table.OFFSET] = offset
+    out[table.SIZE] = size
+    out[table.HEIGHT] = height
+    return out
+
+
 class Plane:
     """An axis-aligned plane boundary.
 
@@ -91,13 +104,7 @@ class Plane:
 
     def row(self):
         """This boundary as a row of the kernels' table."""
-        out = np.zeros(table.ROW_LENGTH)
-        out[table.TYPE] = self.kind
-        out[table.MARKER] = self.marker
-        out[table.AXIS] = self.axis
-        out[table.SIDE] = self.side
-        out[table.OFFSET] = self.offset
-        return out
+        return _row(self.kind, self.marker, self.axis, self.side, self.offset)
 
     def __repr__(self):
         return (f"Plane(axis={self.axis}, offset={self.offset!r}, side={self.side:+.0f}, "
@@ -164,15 +171,8 @@ class Cylinder:
 
     def row(self):
         """This boundary as a row of the kernels' table."""
-        out = np.zeros(table.ROW_LENGTH)
-        out[table.TYPE] = self.kind
-        out[table.MARKER] = self.marker
-        out[table.AXIS] = self.axis
-        out[table.SIDE] = self.side
-        out[table.OFFSET] = self.centre_x
-        out[table.SIZE] = self.radius
-        out[table.HEIGHT] = self.centre_height
-        return out
+        return _row(self.kind, self.marker, self.axis, self.side, self.centre_x, self.radius,
+                    self.centre_height)
 
     def __repr__(self):
         return (f"Cylinder(radius={self.radius!r}, centre_x={self.centre_x!r}, "
