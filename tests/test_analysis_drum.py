@@ -90,3 +90,17 @@ def test_analysis_drum_refuses_other_containers():
     box = btr.Simulation(btr.Box(10.0), seed=1).deposit(30, btr.Monodisperse(0.5)).packing
     with pytest.raises(btr.ConfigurationError, match="drum"):
         RadialSegregation().compute(box)
+
+
+def test_analysis_drum_info_and_analyze_on_a_drum_file(tmp_path):
+    from btr.analysis import analyze, info
+
+    drum = btr.RotatingDrum(2000, btr.EqualMassPerRadius(0.3, 1.0), fill=0.5, seed=4).run(3)
+    packing = drum.packing
+    report = analyze(packing)
+    # the bulk window lies inside the bed: the rule's bulk fraction, 4 contacts
+    assert 0.75 < report["packing_fraction_bulk"] < 0.88
+    assert abs(report["mean_contacts_bulk"] - 4.0) < 0.1
+    assert report["surface_angle_deg"] == DrumSurface().compute(packing).angle
+    assert report["segregation_index"] == RadialSegregation().compute(packing).index
+    assert info(packing)["mean_contacts"] > 3.5

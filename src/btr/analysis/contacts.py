@@ -10,27 +10,27 @@ def boundary_contacts(packing, tol=1e-7):
     """Contacts of particles with the boundaries of the container (the floor,
     walls).
 
-    A particle touches a boundary when its gap to the boundary's plane is at
-    most ``tol`` times its radius.
+    A particle touches a boundary when its gap to the boundary (a plane, or
+    a drum's wall) is at most ``tol`` times its radius.
 
     Returns:
         ``(particle, marker, gap, normal)``: ``(M,)`` particle indices,
         ``(M,)`` support markers of :mod:`btr.backend.codes` (floor, walls),
-        ``(M,)`` centre-to-plane distances and ``(M, d)`` unit vectors from
-        the centre towards the plane, in the order of
+        ``(M,)`` centre-to-boundary distances and ``(M, d)`` unit vectors from
+        the centre towards the boundary, in the order of
         ``container.boundaries(dim)`` (the floor first).
     """
     positions = packing.positions
     radii = packing.radii
     dim = packing.dim
     found = []
-    for plane in packing.container.for_dim(dim).boundaries(dim):
-        gap = np.abs(positions[:, plane.axis] - plane.offset)
+    for boundary in packing.container.for_dim(dim).boundaries(dim):
+        gap = np.abs(boundary.distance(positions))
         touching = np.flatnonzero(np.abs(gap - radii) <= tol * radii)
-        # from the centre towards the plane: against the normal into the container
-        normal = np.zeros((touching.size, dim))
-        normal[:, plane.axis] = -plane.side
-        found.append((touching, np.full(touching.size, plane.marker), gap[touching], normal))
+        # from the centre towards the boundary: against the normal into the container
+        normal = -np.array(boundary.normal_at(positions[touching]), dtype=float)
+        found.append((touching, np.full(touching.size, boundary.marker), gap[touching],
+                      normal))
     return tuple(np.concatenate(parts) for parts in zip(*found))
 
 

@@ -4,6 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..errors import ConfigurationError
 from .contacts import Contacts
 from .heap_shape import HeapShape
 from .packing_fraction import PackingFraction
@@ -79,6 +80,25 @@ def bulk_summary(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
             "mean_support_links_bulk": _finite(contacts.mean_support_links_bulk)}
 
 
+def _drum_measures(packing):
+    """The drum's free surface, radial segregation and wall layer
+    (:mod:`btr.analysis.drum`), where the bed is large enough for them."""
+    from .drum import DrumSurface, RadialSegregation, WallLayer
+
+    out = {}
+    try:
+        surface = DrumSurface().compute(packing)
+    except ConfigurationError:
+        return out
+    out["surface_angle_deg"] = surface.angle
+    out["wall_layer"] = WallLayer().compute(packing).count
+    if packing.n >= 3:
+        segregation = RadialSegregation().compute(packing)
+        out["segregation_index"] = segregation.index
+        out["segregation_centres_index"] = segregation.centres_index
+    return out
+
+
 def analyze(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
     """A JSON-ready dict of the analyses that apply to ``packing``.
 
@@ -114,6 +134,8 @@ def analyze(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
     out["mean_contacts_bulk"] = _finite(contacts.mean_bulk)
     out["mean_contacts"] = _finite(contacts.mean)
     out["mean_height"] = SurfaceHeight().compute(packing).mean_height
+    if packing.container.rotation_axis() is not None:
+        out.update(_drum_measures(packing))
     rmax = float(packing.radii.max())
     shape = None
     if not packing.container.bounded:  # a heap on an unbounded floor

@@ -7,10 +7,32 @@ from .._checks import finite
 from ..errors import ConfigurationError
 from .surface import SurfaceHeight
 
-
 #: 3D heaps: the bulk window is the square inscribed in the disk of this
 #: fraction of the base radius around the axis
 HEAP_CORE_3D = 0.45
+
+
+def _bulk_window_drum(packing, margin_diameters):
+    """A drum's bulk window: the square (3D: the square prism along the
+    axis, over the whole period) of side 0.4 drum radii centred on the bed's
+    centre of mass, which for a bed of a third to two thirds of the drum
+    lies inside the bed; None when it comes within the margin of the wall.
+    """
+    container = packing.container.for_dim(packing.dim)
+    axis = container.rotation_axis()
+    plane = packing.positions[:, [0, packing.dim - 1]]
+    weights = packing.radii ** packing.dim
+    cx, cz = np.average(plane, axis=0, weights=weights)
+    half = 0.2 * container.radius
+    margin = margin_diameters * 2.0 * float(packing.radii.max())
+    corner = math.hypot(abs(cx - axis[0]) + half, abs(cz - axis[1]) + half)
+    if corner > container.radius - margin:
+        return None
+    cx, cz = float(cx), float(cz)
+    if packing.dim == 2:
+        return (cx - half, cx + half, cz - half, cz + half)
+    depth = float(container.periods(3)[1])
+    return (cx - half, cx + half, 0.0, depth, cz - half, cz + half)
 
 
 def bulk_window(packing, margin_diameters=5.0):
@@ -50,6 +72,8 @@ def bulk_window(packing, margin_diameters=5.0):
         raise ConfigurationError(f"the bulk margin must be >= 0, got {margin_diameters!r}")
     if packing.n == 0:
         return None
+    if packing.container.rotation_axis() is not None:
+        return _bulk_window_drum(packing, margin_diameters)
     if packing.dim == 3:
         return _bulk_window_3d(packing, margin_diameters)
     margin = margin_diameters * 2.0 * float(packing.radii.max())
