@@ -131,3 +131,13 @@ def test_applications_drum_bad_input():
         RotatingDrum(10, EQ1, step_angle=float("nan"))
     with pytest.raises(btr.ConfigurationError, match="needs a drum"):
         btr.Simulation(btr.Box(10.0)).apply(DrumRotation(1))
+
+
+def test_applications_drum_particles_added_later_get_new_ids():
+    packing = RotatingDrum(300, EQ1, fill=0.4, seed=2).run(2).packing
+    more = btr.Simulation(packing.container, seed=3, packing=packing)
+    more.deposit(20, EQ1, btr.sources.CrossSectionRain())
+    ids = more.packing.ids
+    np.testing.assert_array_equal(ids[:300], packing.ids)
+    assert ids[300:].tolist() == list(range(300, 320))
+    assert btr.validate(more.packing).ok

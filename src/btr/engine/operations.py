@@ -296,8 +296,12 @@ class Deposit(Operation):
             body_supports = np.concatenate(
                 [state.body_supports,
                  body_supports_from_supports(supports, bodies, start=first)])
+        ids = None  # the row index, unless an operation reordered the particles
+        if state.ids is not None:
+            ids = np.concatenate([state.ids, int(state.ids.max(initial=-1)) + 1
+                                  + np.arange(n, dtype=np.int64)])
         simulation.replace_state(ParticleState(positions, radii, supports, bodies,
-                                               body_supports, surface, probe))
+                                               body_supports, surface, probe, ids=ids))
         simulation.paths = paths
         simulation.last_engine = engine
         return done
