@@ -5,7 +5,7 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from trace2d import engine_onto, trace
+from trace2d import rests_without_fixing
 
 import btr
 from btr.backend import codes, deposit2d
@@ -24,21 +24,7 @@ def test_drum_trace_without_fixing_gives_each_rest_on_the_unchanged_packing():
     # spread over the drum, the walls included (rolls along them)
     insert_x = rng.uniform(-19.0, 19.0, batch)
     insert_x[:2] = (-19.4, 19.4)
-    rests = np.zeros((batch, 4))
-    engine = engine_onto(base, radii, container)
-    status, particle, _ = trace(engine, insert_x, False, rests)
-    assert (status, particle) == (codes.OK, base.n + batch)
-    assert np.all(engine.positions[base.n:] == 0.0)  # nothing was fixed
-    for k in range(batch):
-        alone = engine_onto(base, np.concatenate([base.radii, radii[base.n + k:base.n + k + 1]]),
-                        container)
-        status, _, _ = trace(alone, insert_x[k:k + 1], True, np.zeros((0, 4)))
-        assert status == codes.OK
-        np.testing.assert_array_equal(rests[k, :2], alone.positions[base.n])
-        np.testing.assert_array_equal(rests[k, 2:], alone.supports[base.n])
-    sequential = engine_onto(base, radii, container)
-    sequential.run(insert_x, base.n, base.n + batch, 100_000)
-    np.testing.assert_array_equal(rests[0, :2], sequential.positions[base.n])
+    _, sequential = rests_without_fixing(base, radii, insert_x, container)
     assert np.any(sequential.supports[base.n:] == codes.DRUM_WALL)
 
 
