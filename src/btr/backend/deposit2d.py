@@ -67,7 +67,7 @@ from .jit import jit, jit_inline
 from .paths import record_path
 from .rng import uniform
 from .scalar import larger, smaller
-from .spatial2d import (column_insert, column_of, column_remove, column_span,
+from .spatial2d import (column_insert, column_of, column_remove, column_span, last_at_or_below,
                         fold_column, hash_cell, hash_insert, hash_key, wrap_dx, wrap_x)
 from .tolerances import (MAX_CONTACTS, OVERLAP_GUARD, TOL_CONTACT, TOL_DIRECTION, TOL_LEVEL,
                          TOL_START_CHORD)
@@ -464,9 +464,10 @@ def _fall_target(x, y, radius, floor_y, c_ids, nc, col_data, col_ids, col_count,
     c_lo, c_hi = column_span(col_x0, col_w, ncol, period, x - radius - rmax, x + radius + rmax)
     for c in range(c_lo, c_hi + 1):
         cc = fold_column(c, ncol, period)
-        for slot in range(col_count[cc]):
-            # sorted by decreasing height: nothing further down can touch the
-            # particle once it is above them by a reach
+        # from the top down: what lies a reach above y is above the particle
+        # (skipped below anyway), and nothing further down can touch it once
+        # it is above them by a reach
+        for slot in range(last_at_or_below(col_data, cc, col_count[cc], y + reach_max), -1, -1):
             cy = col_data[cc, slot, 1]
             if cy + reach_max < best:
                 break
@@ -586,15 +587,13 @@ def _roll_target(x, y, radius, px, py, rho, dirx, partner, c_ids, nc, col_data, 
     else:
         c_lo, c_hi = column_span(col_x0, col_w, ncol, period, px - rho - radius - rmax,
                                  x + radius + rmax)
-    # columns are sorted by decreasing height: skip above, stop below the arc
+    # columns are searched from the top down: skip above, stop below the arc
     y_top = y + (radius + rmax) * (1.0 + TOL_CONTACT)
     y_bottom = py - (radius + rmax) * (1.0 + TOL_CONTACT)
     for c in range(c_lo, c_hi + 1):
         cc = fold_column(c, ncol, period)
-        for slot in range(col_count[cc]):
+        for slot in range(last_at_or_below(col_data, cc, col_count[cc], y_top), -1, -1):
             cy = col_data[cc, slot, 1]
-            if cy > y_top:
-                continue
             if cy < y_bottom:
                 break
             s = radius + col_data[cc, slot, 2]
@@ -726,10 +725,8 @@ def _wall_roll_target(x, y, radius, ax, ay, rho, dirx, c_ids, nc, col_data, col_
         y_top = ay + y_high + reach_max
         y_bottom = ay + y_low - reach_max
         cc = fold_column(c, ncol, period)
-        for slot in range(col_count[cc]):
+        for slot in range(last_at_or_below(col_data, cc, col_count[cc], y_top), -1, -1):
             cy = col_data[cc, slot, 1]
-            if cy > y_top:
-                continue
             if cy < y_bottom:
                 break
             s = radius + col_data[cc, slot, 2]

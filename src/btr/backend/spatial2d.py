@@ -31,7 +31,7 @@ Columns.__doc__ = """The surface columns.
 
 Attributes:
     data: ``(ncol, capacity, 3)`` float64, ``(x, y, radius)`` of the surface
-        particles of each column, sorted by decreasing y.
+        particles of each column, sorted by increasing y (the highest last).
     ids: ``(ncol, capacity)`` int64, their particle indices.
     count: ``(ncol,)`` int32, the number of particles in each column.
     x0: abscissa of the left edge of column 0 (length units).
@@ -119,18 +119,43 @@ def column_span(col_x0, col_w, ncol, period, x_lo, x_hi):
 
 
 @jit_inline
+def last_at_or_below(col_data, c, count, y):
+    """The highest slot of column ``c`` (``count`` slots, sorted by increasing
+    height) whose centre is at or below ``y``; -1 if none is.
+
+    Searches visit a column from its top down. A bisection finds where to
+    start: a search that starts inside a tall column (a start height, a roll
+    deep in a bed whose pores keep disks in the surface set) skips what lies
+    above it in log time instead of slot by slot.
+    """
+    lo = 0
+    hi = count
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if col_data[c, mid, 1] > y:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo - 1
+
+
+@jit_inline
 def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
     """Insert a particle into column ``c``, keeping the column sorted by
-    decreasing height; False when the column is full.
+    increasing height; False when the column is full.
 
     The order lets searches skip what lies above their range and stop below
     it: particles bordering closed pores never leave the surface set and
-    pile up deep in the columns of a large heap.
+    pile up deep in the columns of a large heap (or of a bed of a wide size
+    ratio, whose pores fit the smallest disk). The highest is stored last
+    because a new particle is mostly the highest of its column: it is
+    appended, not shifted past the whole column. Among equal heights the
+    newer comes first, so that a search from the top meets the older first.
     """
     k = col_count[c]
     if k >= col_ids.shape[1]:
         return False
-    while k > 0 and col_data[c, k - 1, 1] < y:
+    while k > 0 and col_data[c, k - 1, 1] >= y:
         col_data[c, k, 0] = col_data[c, k - 1, 0]
         col_data[c, k, 1] = col_data[c, k - 1, 1]
         col_data[c, k, 2] = col_data[c, k - 1, 2]
@@ -146,20 +171,22 @@ def column_insert(col_data, col_ids, col_count, c, x, y, radius, particle):
 
 @jit_inline
 def column_remove(col_data, col_ids, col_count, c, particle):
-    """Remove ``particle`` from column ``c``, keeping the order."""
+    """Remove ``particle`` from column ``c``, keeping the order. The search
+    starts at the top: a disk leaves the surface set when the disks above
+    it cover it, mostly near the top of its column."""
     k = col_count[c]
-    found = False
-    for s in range(k):
-        if found:
-            col_data[c, s - 1, 0] = col_data[c, s, 0]
-            col_data[c, s - 1, 1] = col_data[c, s, 1]
-            col_data[c, s - 1, 2] = col_data[c, s, 2]
-            col_ids[c, s - 1] = col_ids[c, s]
-        elif col_ids[c, s] == particle:
-            found = True
-    if found:
-        col_count[c] = k - 1
-    return found
+    at = k - 1
+    while at >= 0 and col_ids[c, at] != particle:
+        at -= 1
+    if at < 0:
+        return False
+    for s in range(at + 1, k):
+        col_data[c, s - 1, 0] = col_data[c, s, 0]
+        col_data[c, s - 1, 1] = col_data[c, s, 1]
+        col_data[c, s - 1, 2] = col_data[c, s, 2]
+        col_ids[c, s - 1] = col_ids[c, s]
+    col_count[c] = k - 1
+    return True
 
 
 @jit
