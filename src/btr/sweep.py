@@ -449,11 +449,23 @@ def _column_value(value):
     return value
 
 
-def _arrow_column(values):
+#: the types of the status and measure columns (the parameters' follow their values)
+_COLUMN_TYPES = {"status": "string", "error": "string", "file": "string", "wall_s": "float64",
+                 "args": "string", "n": "int64", **{m: "float64" for m in MEASURES[1:]}}
+
+
+def _arrow_column(values, kind=None):
+    """A pyarrow array of one column: of type ``kind`` (a pyarrow type name)
+    if given, else bool, int64, float64 or string, the first that holds
+    every value."""
     import pyarrow as pa
 
     present = [v for v in values if v is not None]
-    if present and all(isinstance(v, bool) for v in present):
+    if kind is not None:
+        kind = getattr(pa, kind)()
+        if kind == pa.float64():
+            values = [None if v is None else float(v) for v in values]
+    elif present and all(isinstance(v, bool) for v in present):
         kind = pa.bool_()
     elif present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
         kind = pa.int64()
@@ -473,7 +485,8 @@ def write_results(outdir, rows, columns):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.table({column: _arrow_column([row.get(column) for row in rows])
+    table = pa.table({column: _arrow_column([row.get(column) for row in rows],
+                                            _COLUMN_TYPES.get(column))
                       for column in columns})
     with atomic_path(os.path.join(outdir, TABLE_PARQUET)) as tmp:
         pq.write_table(table, tmp)
@@ -557,7 +570,7 @@ def ensemble_statistics(rows, x, measure):
     return points
 
 
-def plot_sweep(rows, path, x=None, measures=("packing_fraction_bulk", "mean_contacts_bulk")):
+def plot_sweep(rows, path, x=None, measures=MEASURES[1:]):
     """Draw the ensemble statistics of a results table into ``path``: each
     measure against parameter ``x``, one line per combination of the other
     varying parameters, error bars the standard error over seeds.
@@ -567,9 +580,9 @@ def plot_sweep(rows, path, x=None, measures=("packing_fraction_bulk", "mean_cont
         path: picture to write (any Matplotlib format).
         x: the parameter on the horizontal axis (default: the first
             parameter other than ``seed`` that takes several values).
-        measures: the columns to draw, one panel each (those with no value
-            in any done row, such as the angle of repose in a box, are left
-            out).
+        measures: the columns to draw, one panel each (default: every
+            measure but ``n``; those with no value in any done row, such as
+            the angle of repose in a box, are left out).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -586,7 +599,7 @@ def plot_sweep(rows, path, x=None, measures=("packing_fraction_bulk", "mean_cont
     panels = [(m, points) for m, points in panels if points]
     if not panels:
         raise ConfigurationError(f"none of {', '.join(measures)} has a value to draw")
-    figure = Figure(figsize=(5.0 * len(panels), 4.0))
+    figure = Figure(figsize=(4.5 * len(panels), 4.0))
     FigureCanvasAgg(figure)
     axes = figure.subplots(1, len(panels), squeeze=False)[0]
     for ax, (measure, points) in zip(axes, panels):

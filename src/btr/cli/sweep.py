@@ -28,7 +28,7 @@ def _client(args, cases):
     if workers < 1:
         raise ConfigurationError("--workers must be at least 1")
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
