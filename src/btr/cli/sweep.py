@@ -27,8 +27,19 @@ def _client(args, cases):
         1, min(os.cpu_count() or 1, cases))
     if workers < 1:
         raise ConfigurationError("--workers must be at least 1")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
+    import dask
+
+    # Two defaults of Dask cost a case a third of its time here (a 2D box of
+    # 10^5 disks: 3.2 s of CPU in a worker, 1.9 s with both off, 2.0 s in
+    # this process): the nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536,
+    # which hands freed memory back at once (the engine allocates its arrays
+    # again and again), and each worker samples its threads' stacks every
+    # 10 ms for its profile. The workers get the allocator's default (unless
+    # the environment sets the variable) and no profiler.
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                          "distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
