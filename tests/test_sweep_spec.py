@@ -67,12 +67,15 @@ def test_names_that_would_collide_get_a_digest():
      "-o is set by the sweep"),
     ({"command": "box", "fixed": {"width": 5}, "grid": {"width": [1]}},
      "width is both fixed and in the grid"),
-    ({"command": "box", "grid": {"width": [10, -1]}}, "argument --width: must be positive"),
+    ({"command": "box", "grid": {"width": [10, -1]}},
+     "case box_width--1: btr box: error: argument --width: must be positive"),
     ({"command": "box", "grid": {"n": [10, 2.5]}}, "must be a whole number"),
     ({"command": "box", "grid": {"periodic": ["yes"]}}, "periodic is a flag"),
     ({"command": "box", "grid": {"width": [True]}}, "--width takes a value"),
     ({"command": "box", "grid": {"seed": [1]}, "extra": 1}, "unknown key 'extra'"),
     ({"command": "drum", "grid": {"order": ["random"]}}, "invalid choice"),
+    ({"command": "box", "fixed": {"n": 5}, "grid": {"count": [1]}},
+     "n and count are the same option"),
 ])
 def test_bad_specs_fail_before_anything_runs(spec, message):
     with pytest.raises(ConfigurationError, match=None) as caught:
@@ -210,3 +213,19 @@ def test_help_does_not_import_dask_or_pyarrow():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True)
     assert result.stdout.strip() == "[]"
+
+
+def test_the_example_spec_builds_its_twelve_cases():
+    path = os.path.join(os.path.dirname(__file__), "..", "examples", "sweep", "box.toml")
+    sweep = Sweep(path)
+    assert len(sweep.cases) == 12 and sweep.command == "box"
+    assert sweep.cases[-1].argv[-4:] == ["--radii", "0.3,1.0", "--seed", "3"]
+
+
+def test_quiet_options_are_those_the_command_has():
+    powder = Sweep({"command": "powder", "fixed": {"n": 10, "width": 20},
+                    "grid": {"cycles": [1, 2]}}).cases[0]
+    assert powder.quiet == ["-q"] and powder.params["cycles"] == 1
+    drum = Sweep({"command": "drum", "fixed": {"n": 10}, "grid": {"seed": [1]}}).cases[0]
+    assert drum.quiet == ["--no-png", "-q"]
+    assert drum.full_argv("/tmp/x")[-4:] == ["-o", "/tmp/x/drum_seed-1.npz", "--no-png", "-q"]

@@ -102,18 +102,21 @@ class Case:
             keyed by the option's destination (``-n`` is ``count``) and
             with the parsed value (the command's default seed included).
         argv: the arguments after ``btr`` (without the output options).
+        quiet: the options that keep the command from drawing and printing
+            (``--no-png``, ``-q``: those the command has).
     """
 
-    def __init__(self, index, name, params, argv):
+    def __init__(self, index, name, params, argv, quiet=()):
         self.index = index
         self.name = name
         self.params = params
         self.argv = argv
+        self.quiet = list(quiet)
 
     def full_argv(self, outdir):
-        """The argument list with ``-o``, ``--no-png`` and ``-q`` for ``outdir``."""
+        """The argument list with ``-o`` into ``outdir`` and :attr:`quiet`."""
         return self.argv + ["-o", os.path.join(os.path.abspath(outdir), self.name + ".npz")] \
-            + self._extra
+            + self.quiet
 
     def __repr__(self):
         return f"Case({self.index}, {self.name!r}, {shlex.join(self.argv)!r})"
@@ -219,8 +222,12 @@ class Sweep:
         self.last_run_skipped = 0
         self._parser, sub = _subcommand_parser(command)
         self._actions = {}
+        named = {}
         for key in itertools.chain(self.fixed, self.grid):
             self._actions[key] = self._action(sub, key)
+            other = named.setdefault(self._actions[key][1].dest, key)
+            if other != key:
+                raise ConfigurationError(f"{other} and {key} are the same option")
         extra = [option for option in ("--no-png", "-q") if option in sub._option_string_actions]
         self.cases = self._build_cases(extra)
 
@@ -253,16 +260,18 @@ class Sweep:
             argv = [self.command]
             for key, value in itertools.chain(self.fixed.items(), chosen.items()):
                 argv += self._arguments(key, value)
-            args = _parse_quietly(self._parser, argv + ["-o", "case.npz"] + extra)
             name = "_".join([self.command] + [f"{_name_part(key)}-{_name_part(value)}"
                                               for key, value in chosen.items()])
+            try:
+                args = _parse_quietly(self._parser, argv + ["-o", "case.npz"] + extra)
+            except ConfigurationError as error:
+                raise ConfigurationError(f"case {name}: {error}") from None
             params = {}
             for key in itertools.chain(self.fixed, self.grid):
                 dest = self._actions[key][1].dest
                 params[dest] = _column_value(getattr(args, dest))
             params.setdefault("seed", getattr(args, "seed", None))
-            case = Case(index, name, params, argv)
-            case._extra = extra
+            case = Case(index, name, params, argv, extra)
             names.setdefault(name, []).append(case)
             cases.append(case)
         for same in names.values():  # values that differ only in unsafe characters
