@@ -68,7 +68,7 @@ def test_names_that_would_collide_get_a_digest():
     ({"command": "box", "fixed": {"width": 5}, "grid": {"width": [1]}},
      "width is both fixed and in the grid"),
     ({"command": "box", "grid": {"width": [10, -1]}},
-     "case box_width--1: btr box: error: argument --width: must be positive"),
+     "case box_width--1: argument --width: must be positive"),
     ({"command": "box", "grid": {"n": [10, 2.5]}}, "must be a whole number"),
     ({"command": "box", "grid": {"periodic": ["yes"]}}, "periodic is a flag"),
     ({"command": "box", "grid": {"width": [True]}}, "--width takes a value"),

@@ -164,7 +164,9 @@ def _parse_quietly(parser, argv):
             return parser.parse_args(argv)
     except SystemExit:
         message = captured.getvalue().strip().splitlines()
-        raise ConfigurationError(message[-1] if message else "rejected") from None
+        # the parser's line without its "btr box: error: " (the caller names the case)
+        raise ConfigurationError(re.sub(r"^btr \S+: error: ", "", message[-1])
+                                 if message else "rejected") from None
 
 
 def load_spec(source):
