@@ -8,27 +8,38 @@ Quick start::
     packing = sim.packing
     assert btr.validate(packing).ok
     packing.save("heap.npz")
+
+The names below load their modules on first use (``import btr`` imports
+neither Numba nor SciPy), so that ``import btr`` and ``btr --help`` stay
+quick; ``from btr import Simulation`` works as usual.
 """
+import importlib
+
 __version__ = "0.1.0"
 
-from .containers import Box, Drum, OpenFloor, PeriodicBox  # noqa: E402
-from .errors import (BTRError, ConfigurationError, DepositionError,  # noqa: E402
-                     PackingFileError)
-from .packing import Packing, load  # noqa: E402
-from .sizes import (BodyBatch, Discrete, EqualMassPerRadius, EqualVolumePerRadius,  # noqa: E402
-                    Explicit, Monodisperse, Uniform)
-from .sources import InsertionPoints, PointSource, UniformRain  # noqa: E402
-from .engine.operations import Deposit, Operation  # noqa: E402
-from .engine.simulation import Simulation, rerun  # noqa: E402
-from .clumps import Clump, Clumps, ExplicitBodies  # noqa: E402
-from .validation import validate  # noqa: E402
-from . import stability  # noqa: E402
-# the applications register their operations, so that rerun replays them
-from .applications.drum import DrumRotation, RotatingDrum  # noqa: E402
+#: public name -> the submodule that defines it (imported on first access)
+_LAZY = {
+    "Box": "containers", "Drum": "containers", "OpenFloor": "containers",
+    "PeriodicBox": "containers",
+    "BTRError": "errors", "ConfigurationError": "errors", "DepositionError": "errors",
+    "PackingFileError": "errors",
+    "Packing": "packing", "load": "packing",
+    "BodyBatch": "sizes", "Discrete": "sizes", "Eq1": "sizes", "EqualMassPerRadius": "sizes",
+    "EqualVolumePerRadius": "sizes", "Explicit": "sizes", "Monodisperse": "sizes",
+    "Uniform": "sizes",
+    "InsertionPoints": "sources", "PointSource": "sources", "UniformRain": "sources",
+    "Deposit": "engine.operations", "Operation": "engine.operations",
+    "Simulation": "engine.simulation", "rerun": "engine.simulation",
+    "Clump": "clumps", "Clumps": "clumps", "ExplicitBodies": "clumps",
+    "validate": "validation",
+    "DrumRotation": "applications.drum", "RotatingDrum": "applications.drum",
+}
+#: submodules reachable as attributes (``btr.stability``, ``btr.analysis``, ...)
+_SUBMODULES = ("stability", "analysis", "pictures", "bench")
 
 __all__ = [
     "__version__", "Box", "Drum", "OpenFloor", "PeriodicBox", "BTRError", "ConfigurationError",
-    "DepositionError", "PackingFileError", "Packing", "load", "Discrete",
+    "DepositionError", "PackingFileError", "Packing", "load", "Discrete", "Eq1",
     "EqualMassPerRadius", "EqualVolumePerRadius", "Explicit", "Monodisperse", "Uniform", "InsertionPoints",
     "PointSource", "UniformRain", "Simulation", "rerun", "validate", "BodyBatch",
     "Deposit", "Operation", "stability", "DrumRotation", "RotatingDrum", "Clump", "Clumps",
@@ -37,9 +48,15 @@ __all__ = [
 
 
 def __getattr__(name):
-    # submodules with heavier imports (matplotlib) load on first use
-    if name in ("analysis", "pictures", "bench"):
-        import importlib
-
+    module = _LAZY.get(name)
+    if module is not None:
+        value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+        globals()[name] = value  # later look-ups skip this function
+        return value
+    if name in _SUBMODULES:
         return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))

@@ -34,10 +34,10 @@ from .containers import Box, OpenFloor, PeriodicBox
 from .engine.simulation import Simulation
 from .errors import ConfigurationError
 from .pictures.files import save_figure
-from .sizes import EqualMassPerRadius, Monodisperse
+from .sizes import Eq1, Monodisperse
 from .sources import PointSource
 
-#: sizes of the heap benchmark: radii uniform in mass per radius between these (length units)
+#: sizes of the heap benchmark: eq. (1) radii between these (length units), in 2D and 3D
 HEAP_RADII = (0.5, 1.0)
 #: radius of the box-rain particles (length units)
 BOX_RADIUS = 1.0
@@ -77,11 +77,11 @@ TARGETS = {
 _COMPILE_CODE = {
     2: ("import btr\n"
         "btr.Simulation(btr.OpenFloor(), seed=1).deposit("
-        f"100, btr.EqualMassPerRadius{HEAP_RADII!r}, btr.PointSource(0.0))\n"
+        f"100, btr.Eq1{HEAP_RADII!r}, btr.PointSource(0.0))\n"
         f"btr.Simulation(btr.Box(20.0), seed=1).deposit(100, btr.Monodisperse({BOX_RADIUS!r}))\n"),
     3: ("import btr\n"
         "btr.Simulation(btr.OpenFloor(), seed=1, dim=3).deposit("
-        f"100, btr.EqualMassPerRadius{HEAP_RADII!r}, btr.PointSource(0.0))\n"
+        f"100, btr.Eq1{HEAP_RADII!r}, btr.PointSource(0.0))\n"
         "btr.Simulation(btr.PeriodicBox(10.0), seed=1, dim=3).deposit("
         f"100, btr.Monodisperse({BOX_RADIUS_3D!r}))\n"),
 }
@@ -296,7 +296,7 @@ def heap_sizes(min_n, max_n):
 def _heap_deposit(n, seed, dim=2):
     """A heap of ``n`` particles from a point source; returns (Simulation, seconds)."""
     sim = Simulation(OpenFloor(), seed=seed, dim=dim)
-    sizes = EqualMassPerRadius(*HEAP_RADII)
+    sizes = Eq1(*HEAP_RADII)  # eq. (1) in 2D and 3D, as in the tables so far
     source = PointSource(0.0)
     start = time.perf_counter()
     sim.deposit(n, sizes, source)
@@ -808,3 +808,148 @@ def run_drum_benchmark(sizes=None, dim=2, steps=5, seed=1, log=None):
             "parameters": {"dim": dim, "steps": steps, "seed": seed, "sizes": radii.to_dict(),
                            "fill": 0.5},
             "runs": runs}
+
+
+# ----------------------------------------------------------------------------
+# the commands as the user runs them (``btr bench --commands``)
+
+#: the timed commands: (key, what is timed, arguments after ``python``, target s
+#: or None, the deposit the command makes or None); the deposit is
+#: (dim, container width, periodic, n, radius) with uniform rain and seed 1,
+#: as the command makes it
+COMMANDS = (
+    ("box3d_1e5", "btr box --dim 3 -n 100000 --width 100 --radius 1 --periodic --no-png",
+     ["-m", "btr.cli", "box", "--dim", "3", "-n", "100000", "--width", "100", "--radius", "1",
+      "--periodic", "--no-png", "-q", "-o", "box3d.npz"], 1.5, (3, 100.0, True, 100_000, 1.0)),
+    ("box2d_1e6", "btr box -n 1000000 --width 10000 --radius 1 --no-png",
+     ["-m", "btr.cli", "box", "-n", "1000000", "--width", "10000", "--radius", "1",
+      "--no-png", "-q", "-o", "box2d.npz"], 2.5, (2, 10_000.0, False, 1_000_000, 1.0)),
+    ("box2d_1e6_png", "btr box -n 1000000 --width 10000 --radius 1 (with its picture)",
+     ["-m", "btr.cli", "box", "-n", "1000000", "--width", "10000", "--radius", "1",
+      "-q", "-o", "box2d_png.npz"], None, (2, 10_000.0, False, 1_000_000, 1.0)),
+    ("help", "btr --help", ["-m", "btr.cli", "--help"], 0.3, None),
+    ("import", 'python -c "import btr"', ["-c", "import btr"], 0.5, None),
+)
+
+
+def run_command_benchmark(repeats=3, keys=None, log=None):
+    """Time the commands of :data:`COMMANDS` as the user runs them: each in a
+    fresh interpreter (``python -m btr.cli ...``, start-up, imports, Numba
+    cache loading, the deposit, the file and picture included), after one
+    untimed run that warms the caches; beside each deposit, the time of the
+    same deposit in this process (:meth:`btr.Simulation.deposit` alone,
+    after a warm-up deposit).
+
+    Args:
+        repeats: timed runs of each command (the median is reported).
+        keys: the keys of :data:`COMMANDS` to run (default: all).
+        log: optional callable receiving one progress line per run.
+
+    Returns:
+        dict: ``machine``, ``parameters`` (with the load average before the
+        runs) and ``commands``, a list of records with ``key``,
+        ``command``, ``runs`` (wall s), ``seconds`` (their median),
+        ``cpu_runs`` and ``cpu_seconds`` (user + system time of the
+        process), ``target`` (wall s or None), ``ok`` (the median wall time
+        within the target; None without a target) and ``deposit_seconds``
+        (the in-process deposit, or None).
+
+    Raises:
+        ConfigurationError: an unknown key or ``repeats`` < 1.
+        RuntimeError: a command failed (its standard error is quoted).
+    """
+    repeats = count(repeats, "repeats", minimum=1)
+    known = [entry[0] for entry in COMMANDS]
+    keys = known if keys is None else list(keys)
+    unknown = [key for key in keys if key not in known]
+    if unknown:
+        raise ConfigurationError(f"unknown command key {unknown[0]!r}; known: {', '.join(known)}")
+    say = log or (lambda line: None)
+    env = dict(os.environ)
+    package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = os.pathsep.join(
+        [package_root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    records = []
+    deposits = {}
+    workdir = tempfile.mkdtemp(prefix="btr-bench-commands-")
+    try:
+        for key, command, argv, target, deposit in COMMANDS:
+            if key not in keys:
+                continue
+            _run_command(argv, env, workdir)  # warm: caches, page cache
+            runs, cpu = [], []
+            for run in range(repeats):
+                wall, used = _run_command(argv, env, workdir)
+                runs.append(wall)
+                cpu.append(used)
+                say(f"{command}: run {run + 1}/{repeats}: {wall:.2f} s ({used:.2f} s CPU)")
+            seconds = float(np.median(runs))
+            if deposit is not None and deposit not in deposits:
+                deposits[deposit] = _deposit_seconds(deposit, repeats)
+                say(f"{command}: the deposit alone {deposits[deposit]:.2f} s")
+            records.append({
+                "key": key, "command": command, "runs": [float(s) for s in runs],
+                "seconds": seconds, "cpu_runs": [float(s) for s in cpu],
+                "cpu_seconds": float(np.median(cpu)), "target": target,
+                "ok": None if target is None else bool(seconds <= target),
+                "deposit_seconds": None if deposit is None else deposits[deposit],
+            })
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+    return {"machine": machine_info(),
+            "parameters": {"repeats": repeats, "load_average": list(os.getloadavg())},
+            "commands": records}
+
+
+def _run_command(argv, env, workdir):
+    """``(wall, cpu)`` seconds of ``python argv`` in ``workdir``, start-up
+    included; cpu is the child's user + system time (what a loaded machine
+    inflates least)."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    completed = subprocess.run([sys.executable, *argv], env=env, cwd=workdir,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               check=False)
+    elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if completed.returncode != 0:
+        tail = completed.stderr.strip().splitlines()[-3:]
+        raise RuntimeError(f"{' '.join(argv)} failed with status {completed.returncode}: "
+                           + " | ".join(tail))
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return elapsed, cpu
+
+
+def _deposit_seconds(deposit, repeats):
+    """Median time (s) of the deposit of a command in this process, after a
+    small warm-up deposit of the same kind."""
+    dim, width, periodic, n, radius = deposit
+    container = PeriodicBox(width) if periodic else Box(width)
+    Simulation(container, seed=1, dim=dim).deposit(100, Monodisperse(radius))
+    seconds = []
+    for _ in range(repeats):
+        gc.collect()
+        sim = Simulation(container, seed=1, dim=dim)
+        start = time.perf_counter()
+        sim.deposit(n, Monodisperse(radius))
+        seconds.append(time.perf_counter() - start)
+        del sim
+    return float(np.median(seconds))
+
+
+def format_command_table(result):
+    """The result of :func:`run_command_benchmark` as a Markdown table."""
+    load = result.get("parameters", {}).get("load_average")
+    lines = [] if not load else [f"load average {load[0]:.1f} when started", ""]
+    lines += ["| command | median s | runs s | median CPU s | the deposit alone s "
+              "| target s | ok |", "|---|---|---|---|---|---|---|"]
+    for record in result["commands"]:
+        runs = ", ".join(f"{s:.2f}" for s in record["runs"])
+        deposit = "" if record["deposit_seconds"] is None else f"{record['deposit_seconds']:.2f}"
+        target = "" if record["target"] is None else f"{record['target']:g}"
+        ok = "" if record["ok"] is None else ("yes" if record["ok"] else "NO")
+        lines.append(f"| `{record['command']}` | {record['seconds']:.2f} | {runs} "
+                     f"| {record['cpu_seconds']:.2f} | {deposit} | {target} | {ok} |")
+    return "\n".join(lines)

@@ -13,7 +13,11 @@ array                      shape / dtype      meaning
 ``supports``               (N, d) int64       what each particle rests on: particle
                                               indices, or negative markers
                                               (:mod:`btr.backend.codes`)
-``surface``                (N,) bool          still touchable by a further particle
+``surface``                (N,) bool          still touchable by a further particle;
+                                              a 3D file may hold instead
+``surface_probe``          () float64         the probe radius of flags not yet
+                                              computed (they are computed from
+                                              it when first needed)
 ``bodies``                 (N,) int64         the body of each particle (see below)
 ``body_supports``          (B, d, 2) int64    the d contacts that hold each body
 ``clusters``               (N,) int64         only for packings with bodies of
@@ -22,8 +26,8 @@ array                      shape / dtype      meaning
 ``initial_positions``,     as above, N0 rows  the particles the run started from
 ``initial_radii``,                            (only when there were any; all six
 ``initial_supports``,                         or none)
-``initial_surface``,
-``initial_bodies``,
+``initial_surface``,                          (``initial_surface_probe``
+``initial_bodies``,                           instead of ``initial_surface``)
 ``initial_body_supports``
 ``ids`` (optional)         (N,) int64         identity of each particle where an
                                               operation reorders them (the drum)
@@ -48,6 +52,14 @@ Version-1 files (without ``bodies``, ``body_supports`` and the initial
 arrays) still load: every particle is its own body, the body supports are
 derived from ``supports``, and the initial particles are the first
 ``initial_count`` rows (what :func:`btr.rerun` then starts from).
+
+Surface flags in 3D cost more than the deposit that makes them (an exact
+coverage test of every sphere), and most uses of a file never read them: a
+3D packing whose flags were never asked for is saved with ``surface_probe``
+(the radius of the probe sphere) instead of ``surface``, and the loaded
+packing computes the flags from it on first use. Files with ``surface``
+load as before; a 3D file with neither computes them with its smallest
+radius as the probe.
 """
 import io
 import json
@@ -155,6 +167,11 @@ class Packing:
             that returns it, called when the flags are first needed (3D
             packings compute them on demand, see
             :func:`btr.engine.surface3d.touchable`).
+        surface_probe: optional probe radius of 3D flags not given: with
+            ``surface`` None they are computed on first use by
+            :func:`~btr.engine.surface3d.touchable` with this probe, and
+            :meth:`save` stores the probe instead of flags it has not
+            computed.
         bodies: optional ``(N,)`` int64, the body of each particle (the
             module docstring gives the layout); default: every particle its
             own body, ``0..N-1``.
@@ -173,7 +190,7 @@ class Packing:
     """
 
     def __init__(self, positions, radii, supports, meta, surface=None, bodies=None,
-                 body_supports=None, initial=None, ids=None):
+                 body_supports=None, initial=None, ids=None, surface_probe=None):
         self._positions = np.ascontiguousarray(positions, dtype=np.float64)
         self._radii = np.ascontiguousarray(radii, dtype=np.float64)
         self._supports = np.ascontiguousarray(supports, dtype=np.int64)
@@ -213,8 +230,18 @@ class Packing:
             if self._ids.shape != (n,) or np.unique(self._ids).shape[0] != n:
                 raise PackingFileError("ids must be N distinct integers")
             self._ids.flags.writeable = False
+        self._surface_probe = None
+        if surface_probe is not None:
+            try:
+                probe = float(surface_probe)
+            except (TypeError, ValueError):
+                raise PackingFileError("surface_probe must be a number") from None
+            if not (np.isfinite(probe) and probe > 0) or self._positions.shape[1] != 3:
+                raise PackingFileError("surface_probe must be a positive radius (3D only)")
+            self._surface_probe = probe
         if surface is None:
-            surface = np.zeros(n, dtype=bool)
+            surface = self._touchable if self._surface_probe is not None \
+                else np.zeros(n, dtype=bool)
         self._surface = None
         self._surface_source = surface if callable(surface) else None
         if self._surface_source is None:
@@ -223,6 +250,13 @@ class Packing:
             array.flags.writeable = False
         self._meta = dict(meta)
         self.container = container_from_dict(self._meta.get("container"))
+
+    def _touchable(self):
+        # the engine's exact coverage test, imported when first needed
+        from .engine.surface3d import touchable
+
+        return touchable(self._positions, self._radii, self.container.for_dim(3),
+                         self._surface_probe)
 
     # read-only views -------------------------------------------------------
     @property
@@ -305,6 +339,18 @@ class Packing:
             self._surface_source = None
         return self._surface
 
+    @property
+    def surface_computed(self):
+        """False while the 3D surface flags are still to be computed (on the
+        first read of :attr:`surface`)."""
+        return self._surface is not None
+
+    @property
+    def surface_probe(self):
+        """The probe radius the 3D flags are (or will be) computed with, when
+        known, else None."""
+        return self._surface_probe
+
     def _set_surface(self, surface):
         flags = np.ascontiguousarray(surface, dtype=bool)
         if flags.shape != (self.n,):
@@ -339,8 +385,8 @@ class Packing:
         a partial file never appears under the final name."""
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
         arrays = dict(positions=self._positions, radii=self._radii, supports=self._supports,
-                      surface=self.surface, bodies=self._bodies,
-                      body_supports=self.body_supports)
+                      bodies=self._bodies, body_supports=self.body_supports)
+        arrays.update(self._surface_arrays(""))
         if self._ids is not None:
             arrays["ids"] = self._ids
         if self.n_bodies != self.n:
@@ -348,9 +394,19 @@ class Packing:
             arrays["clusters"] = self._bodies
         if self._initial is not None and self._initial.n:
             for name in _INITIAL_ARRAYS:
-                arrays[f"initial_{name}"] = getattr(self._initial, name)
+                if name != "surface":
+                    arrays[f"initial_{name}"] = getattr(self._initial, name)
+            arrays.update(self._initial._surface_arrays("initial_"))
         with atomic_open(path) as stream:
             np.savez_compressed(stream, meta=np.array(json.dumps(meta)), **arrays)
+
+    def _surface_arrays(self, prefix):
+        """What a file stores of the surface: the flags, or only the probe of
+        3D flags nobody has asked for yet (computing them costs more than
+        the deposit)."""
+        if self._surface is None and self._surface_probe is not None:
+            return {f"{prefix}surface_probe": np.array(self._surface_probe)}
+        return {f"{prefix}surface": self.surface}
 
 
 def load(path):
@@ -403,14 +459,35 @@ def load(path):
         raise PackingFileError(f"{path}: clusters and bodies differ")
     try:
         initial = _initial_from_arrays(arrays, meta) if version >= 2 else None
+        surface, probe = _surface_from_arrays(arrays, "")
         return Packing(arrays["positions"], arrays["radii"], arrays["supports"], meta,
-                       surface=arrays.get("surface"), bodies=arrays.get("bodies"),
+                       surface=surface, bodies=arrays.get("bodies"),
                        body_supports=arrays.get("body_supports"), initial=initial,
-                       ids=arrays.get("ids"))
+                       ids=arrays.get("ids"), surface_probe=probe)
     except PackingFileError as error:
         raise PackingFileError(f"{path}: {error}") from None
     except Exception as error:  # a corrupt container description, for instance
         raise PackingFileError(f"{path}: inconsistent metadata ({error})") from None
+
+
+def _surface_from_arrays(arrays, prefix):
+    """``(flags or None, probe or None)`` of a file's (initial) particles:
+    the stored flags; else the stored probe of 3D flags computed on first
+    use; else, in 3D, the smallest radius as the probe."""
+    flags = arrays.get(f"{prefix}surface")
+    if flags is not None:
+        if prefix and flags.dtype.kind != "b":
+            raise PackingFileError(f"array {prefix}surface has the wrong type {flags.dtype}")
+        return flags, None
+    probe = arrays.get(f"{prefix}surface_probe")
+    if probe is not None:
+        if probe.shape != () or probe.dtype.kind != "f":
+            raise PackingFileError(f"{prefix}surface_probe must be one real number")
+        return None, float(probe)
+    positions, radii = arrays[f"{prefix}positions"], arrays[f"{prefix}radii"]
+    if positions.ndim == 2 and positions.shape[1] == 3 and radii.ndim == 1 and radii.size:
+        return None, float(radii.min())
+    return None, None
 
 
 def _initial_from_arrays(arrays, meta):
@@ -418,16 +495,17 @@ def _initial_from_arrays(arrays, meta):
     packing built in memory from another's metadata may count initial
     particles without holding them: :func:`btr.rerun` then takes the first
     ``initial_count`` rows, as for version 1)."""
-    present = [name for name in _INITIAL_ARRAYS if f"initial_{name}" in arrays]
+    present = [name for name in _INITIAL_ARRAYS if f"initial_{name}" in arrays
+               or name == "surface" and "initial_surface_probe" in arrays]
     if not present:
         return None
     if len(present) != len(_INITIAL_ARRAYS):
         missing = sorted(set(_INITIAL_ARRAYS) - set(present))
         raise PackingFileError(
             f"incomplete initial particles (missing {', '.join('initial_' + m for m in missing)})")
-    part = {name: arrays[f"initial_{name}"] for name in _INITIAL_ARRAYS}
+    part = {name: arrays[f"initial_{name}"] for name in _INITIAL_ARRAYS if name != "surface"}
     for name, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu"),
-                        ("bodies", "iu"), ("body_supports", "iu"), ("surface", "b")):
+                        ("bodies", "iu"), ("body_supports", "iu")):
         if part[name].dtype.kind not in kinds:
             raise PackingFileError(
                 f"array initial_{name} has the wrong type {part[name].dtype}")
@@ -439,8 +517,9 @@ def _initial_from_arrays(arrays, meta):
         raise PackingFileError("initial positions or radii are not finite")
     base_meta = {key: meta[key] for key in ("container", "dim", "seed") if key in meta}
     try:
+        surface, probe = _surface_from_arrays(arrays, "initial_")
         return Packing(part["positions"], part["radii"], part["supports"], base_meta,
-                       surface=part["surface"], bodies=part["bodies"],
-                       body_supports=part["body_supports"])
+                       surface=surface, bodies=part["bodies"],
+                       body_supports=part["body_supports"], surface_probe=probe)
     except PackingFileError as error:
         raise PackingFileError(f"initial particles: {error}") from None

@@ -117,6 +117,12 @@ class SizeDistribution(abc.ABC):
         """
         return BodyBatch.singles(self.sample(n, rng), dim)
 
+    def for_dim(self, dim):
+        """The distribution a deposit in ``dim`` dimensions draws from (and
+        records): itself, except for laws whose meaning depends on the
+        dimension (:class:`EqualMassPerRadius`)."""
+        return self
+
     @abc.abstractmethod
     def to_dict(self):
         """JSON-ready description (inverse of :func:`sizes_from_dict`)."""
@@ -191,15 +197,20 @@ class _Interval(SizeDistribution):
         return {"kind": self.kind, "rmin": self.rmin, "rmax": self.rmax}
 
 
-class EqualMassPerRadius(_Interval):
+class Eq1(_Interval):
     """The paper's eq. (1): ``R = Rmin Rmax / (Rmax - z (Rmax - Rmin))`` with
-    z uniform in [0, 1).
+    z uniform in [0, 1), in any dimension.
 
     The number density is proportional to ``R**-2`` on [Rmin, Rmax], so the
     total area (2D mass) of the particles in (R, R + dR) does not depend on R.
+    In 3D this is not equal mass (that is :class:`EqualVolumePerRadius`);
+    3D runs recorded as ``eq1`` (made with :class:`EqualMassPerRadius`
+    before it followed the dimension) replay this law.
     """
 
     kind = "eq1"
+    #: the number density of the radii, for ``btr info``
+    law = "number density ~ R^-2 (the paper's eq. (1))"
 
     def sample(self, n, rng):
         z = rng.random(n)
@@ -209,17 +220,51 @@ class EqualMassPerRadius(_Interval):
         return np.clip(radii, self.rmin, self.rmax)
 
 
+class EqualMassPerRadius(_Interval):
+    """Equal mass per radius interval, in the dimension of the deposit: the
+    paper's eq. (1) for disks (number density ``R**-2``, :class:`Eq1`) and
+    number density ``R**-3`` for spheres (:class:`EqualVolumePerRadius`).
+
+    A deposit records the law it drew (``eq1`` in 2D, ``equal_volume`` in
+    3D), so files say which law a run used and replay it bit for bit; a 2D
+    deposit is bitwise the deposit of :class:`Eq1`. :meth:`sample`, which
+    does not know the dimension, draws eq. (1); :meth:`for_dim` gives the
+    law of a dimension.
+
+    Example:
+        >>> from btr.sizes import EqualMassPerRadius
+        >>> sizes = EqualMassPerRadius(0.5, 1.0)
+        >>> sizes.for_dim(2).kind, sizes.for_dim(3).kind
+        ('eq1', 'equal_volume')
+    """
+
+    kind = "eq1"  # what sample() draws and to_dict() records
+    law = Eq1.law
+
+    def for_dim(self, dim):
+        if dim == 3:
+            return EqualVolumePerRadius(self.rmin, self.rmax)
+        return Eq1(self.rmin, self.rmax)
+
+    def sample(self, n, rng):
+        return Eq1.sample(self, n, rng)
+
+    def sample_bodies(self, n, rng, dim=2):
+        return self.for_dim(dim).sample_bodies(n, rng, dim)
+
+
 class EqualVolumePerRadius(_Interval):
     """Equal volume (3D mass) per radius interval: the number density is
     proportional to ``R**-3`` on [Rmin, Rmax], ``R = (Rmin**-2 - z (Rmin**-2 -
     Rmax**-2))**-0.5`` with z uniform in [0, 1).
 
-    This is what "equal mass per radius interval" means for spheres; the
-    paper's eq. (1) (:class:`EqualMassPerRadius`, density ``R**-2``) is equal
-    mass only for disks.
+    This is what "equal mass per radius interval" means for spheres (what
+    :class:`EqualMassPerRadius` draws in 3D); the paper's eq. (1)
+    (:class:`Eq1`, density ``R**-2``) is equal mass only for disks.
     """
 
     kind = "equal_volume"
+    law = "number density ~ R^-3 (equal volume per radius interval)"
 
     def sample(self, n, rng):
         z = rng.random(n)
@@ -261,6 +306,26 @@ class Explicit(SizeDistribution):
         return {"kind": self.kind, "radii": self.radii.tolist()}
 
 
+def describe(data):
+    """One line on the law of a recorded size distribution (a
+    :meth:`SizeDistribution.to_dict`), for ``btr info``: its kind, range and
+    number density, e.g. ``'equal_volume [0.5, 1]: number density ~ R^-3
+    (equal volume per radius interval)'``."""
+    if not isinstance(data, dict):
+        return "unknown"
+    kind = data.get("kind")
+    if kind in ("eq1", "equal_volume", "uniform") and all(
+            isinstance(data.get(key), (int, float)) for key in ("rmin", "rmax")):
+        law = {"eq1": Eq1.law, "equal_volume": EqualVolumePerRadius.law,
+               "uniform": "radii uniform"}[kind]
+        return f"{kind} [{data.get('rmin'):g}, {data.get('rmax'):g}]: {law}"
+    if kind == "mono" and isinstance(data.get("radius"), (int, float)):
+        return f"mono: radius {data['radius']:g}"
+    if kind == "discrete":
+        return f"discrete: radii {data.get('radii')} with number fractions {data.get('fractions')}"
+    return str(kind)
+
+
 def sizes_from_dict(data):
     """Size distribution from :meth:`SizeDistribution.to_dict` output."""
     if not isinstance(data, dict):
@@ -272,7 +337,7 @@ def sizes_from_dict(data):
         if kind == "discrete":
             return Discrete(data["radii"], data.get("fractions"))
         if kind == "eq1":
-            return EqualMassPerRadius(data["rmin"], data["rmax"])
+            return Eq1(data["rmin"], data["rmax"])
         if kind == "uniform":
             return Uniform(data["rmin"], data["rmax"])
         if kind == "equal_volume":

@@ -20,7 +20,9 @@ def info(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
         :meth:`~btr.containers.Container.to_dict`), ``seed`` (from the
         metadata, or None), ``radius_min`` / ``radius_max`` (length units;
         None when empty), ``radius_classes`` (number of distinct radii, None
-        when more than :data:`MAX_RADIUS_CLASSES`); for a non-empty packing
+        when more than :data:`MAX_RADIUS_CLASSES`), ``sizes`` (the size law
+        of each deposit, from the metadata: e.g. number density ~ R^-3; None
+        without deposits); for a non-empty packing
         also ``extent`` (``x`` and, in 3D, ``y``: [lo, hi] reached by the
         particles; ``height``: the top), ``surface_particles`` (None for a 3D
         file without surface flags), ``bulk_margin_diameters`` and the
@@ -45,6 +47,7 @@ def info(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
         "radius_min": float(radii.min()) if packing.n else None,
         "radius_max": float(radii.max()) if packing.n else None,
         "radius_classes": int(distinct.size) if distinct.size <= MAX_RADIUS_CLASSES else None,
+        "sizes": _size_laws(packing.meta),
     }
     if packing.n:
         lo = packing.positions - radii[:, None]
@@ -60,3 +63,17 @@ def info(packing, margin_diameters=BULK_MARGIN_DIAMETERS):
         out["bulk_margin_diameters"] = float(margin_diameters)
         out.update(bulk_summary(packing, margin_diameters))
     return out
+
+
+def _size_laws(meta):
+    """The size law of each deposit of the run, one ``; ``-separated line
+    (:func:`btr.sizes.describe`), or None."""
+    from ..sizes import describe
+
+    records = meta.get("operations")
+    if not isinstance(records, list):
+        records = [dict(step, name="deposit") for step in meta.get("steps") or []
+                   if isinstance(step, dict)]
+    laws = [describe(record.get("sizes")) for record in records
+            if isinstance(record, dict) and record.get("name") == "deposit"]
+    return "; ".join(dict.fromkeys(laws)) or None

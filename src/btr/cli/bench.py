@@ -12,6 +12,8 @@ def cmd_bench(args):
     def log(line):  # progress goes to stderr, so that --json output stays clean
         print(line, file=sys.stderr, flush=True)
 
+    if args.commands:
+        return _command_bench(args, bench, log)
     if args.drum is not None or args.powder is not None:
         return _application_bench(args, bench, log)
     if args.png:
@@ -25,6 +27,16 @@ def cmd_bench(args):
         print(json.dumps(result, indent=2))
     else:
         print(bench.format_table(result))
+    return 0
+
+
+def _command_bench(args, bench, log):
+    """``btr bench --commands``: the whole commands, as the user waits for them."""
+    result = bench.run_command_benchmark(repeats=args.repeats, log=log)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(bench.format_command_table(result))
     return 0
 
 
@@ -79,4 +91,8 @@ def add_parsers(sub):
     bench.add_argument("--powder", type=count_arg, nargs="*", default=None, metavar="N",
                        help="time the powder's cycles instead (2D, a box 2.6 sqrt(N) wide, "
                             "blocks of 5 and 10 diameters; default N = 6000 and 24000)")
+    bench.add_argument("--commands", action="store_true",
+                       help="time whole commands instead (btr box 3D and 2D, btr --help, "
+                            "import btr) in fresh interpreters, median of --repeats, beside "
+                            "the deposit alone")
     bench.set_defaults(func=cmd_bench)

@@ -36,8 +36,6 @@ from ..errors import ConfigurationError
 from ..packing import body_supports_from_supports
 from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
 from ..sources import Source, source_from_dict
-from .engine2d import Engine2D
-from .engine3d import Engine3D
 
 #: Rmax / Rmin above which a small sphere passes through the gap between
 #: three touching large ones
@@ -110,6 +108,24 @@ class ParticleState:
 
 #: operation classes by name (each subclass with a ``name`` registers here)
 OPERATIONS = {}
+#: the modules that define the operations of the applications, by name: a
+#: replay imports the module when it meets the name (``import btr`` loads
+#: no application)
+OPERATION_MODULES = {
+    "drum_rotation": "btr.applications.drum",
+    "powder_start": "btr.applications.powder",
+    "powder_cycle": "btr.applications.powder",
+}
+
+
+def operation_class(name):
+    """The :class:`Operation` subclass recorded as ``name``, importing the
+    module that defines it when needed; None for an unknown name."""
+    if name not in OPERATIONS and isinstance(name, str) and name in OPERATION_MODULES:
+        import importlib
+
+        importlib.import_module(OPERATION_MODULES[name])
+    return OPERATIONS.get(name)
 
 
 class Operation(abc.ABC):
@@ -149,7 +165,7 @@ class Operation(abc.ABC):
         """
         if not isinstance(data, dict):
             raise ConfigurationError("operation description must be a mapping")
-        target = OPERATIONS.get(data.get("name"))
+        target = operation_class(data.get("name"))
         if target is None:
             raise ConfigurationError(f"unknown operation {data.get('name')!r}")
         if not issubclass(target, cls):
@@ -241,13 +257,15 @@ class Deposit(Operation):
     def apply(self, simulation):
         simulation.paths = {}
         source = simulation.default_source() if self.source is None else self.source
-        done = Deposit(self.n, self.sizes, source, self.max_events)
         dim = simulation.dim
+        # a law that depends on the dimension is recorded as drawn
+        sizes = self.sizes.for_dim(dim)
+        done = Deposit(self.n, sizes, source, self.max_events)
         container = simulation.container
         state = simulation.state
         rng = np.random.default_rng(simulation.seed_sequence(0))
         engine_seed = simulation.seed_sequence(1).generate_state(1, dtype=np.uint64)[0]
-        batch = self.sizes.sample_bodies(self.n, rng, dim)
+        batch = sizes.sample_bodies(self.n, rng, dim)
         new_radii = batch.radii
         if batch.n_bodies != self.n:
             raise ConfigurationError("the size distribution produced invalid radii")
@@ -316,6 +334,8 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
     insert_x -= origin
     supports = np.full((total, 2), codes.NONE, dtype=np.int64)
     supports[:first] = state.supports
+    from .engine2d import Engine2D  # the 2D kernels only for 2D runs
+
     engine = Engine2D(simulation.container, positions, radii, supports, first,
                       float(new_radii.min()), rmax, engine_seed)
     engine.record_paths(record_paths)
@@ -347,6 +367,8 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     insert_xy -= origin  # in place: one array of insertion points, not two
     supports = np.full((total, 3), codes.NONE, dtype=np.int64)
     supports[:first] = state.supports
+    from .engine3d import Engine3D  # the 3D kernels only for 3D runs
+
     engine = Engine3D(simulation.container, positions, radii, supports, first, rmax,
                       engine_seed)
     engine.record_paths(record_paths)

@@ -13,7 +13,6 @@ from ..packing import Packing, body_supports_from_supports
 from ..sources import PointSource, UniformRain
 from .operations import (APOLLONIAN_RATIO, DEFAULT_MAX_EVENTS, MAX_RADIUS,  # noqa: F401
                          MIN_RADIUS, ApollonianWarning, Deposit, Operation, ParticleState)
-from .surface3d import touchable
 
 
 class Simulation:
@@ -130,21 +129,33 @@ class Simulation:
         }
         state = self._state
         surface = state.surface
+        probe = None
         if surface is None:
+            # 3D: computed when first read (a save stores only the probe), and
             # bound to this state: a later operation does not change the snapshot
+            probe = self._surface_probe(state)
+
             def surface():
                 return self._surface3d(state)
         return Packing(state.positions, state.radii, state.supports, meta, surface,
                        bodies=state.bodies, body_supports=state.body_supports,
-                       initial=self._initial, ids=state.ids)
+                       initial=self._initial, ids=state.ids, surface_probe=probe)
+
+    @staticmethod
+    def _surface_probe(state):
+        """The probe of the 3D surface flags: the smallest radius of the last
+        deposit (of all spheres, before any)."""
+        return state.probe if state.probe is not None else float(state.radii.min())
 
     def _surface3d(self, state):
         """The surface flags of a 3D state, computed once: the spheres a
         sphere of the smallest radius of the last deposit (of all spheres,
         before any) can still touch."""
         if state.surface is None:
-            probe = state.probe if state.probe is not None else float(state.radii.min())
-            state.surface = touchable(state.positions, state.radii, self.container, probe)
+            from .surface3d import touchable  # the coverage kernel, loaded when needed
+
+            state.surface = touchable(state.positions, state.radii, self.container,
+                                      self._surface_probe(state))
         return state.surface
 
     def default_source(self):
