@@ -41,7 +41,7 @@ def test_a_public_name_loads_only_what_it_needs():
     loaded = _modules_after("import btr\n"
                             "btr.Simulation(btr.PeriodicBox(4.0), dim=3).deposit(2, btr.Monodisperse(0.5))")
     assert "btr.backend.deposit3d" in loaded and "btr.backend.deposit2d" not in loaded
-    assert "scipy" not in loaded
+    assert "btr.neighbors" not in loaded and "btr.backend.coverage3d" not in loaded
 
 
 @pytest.mark.parametrize("name", btr.__all__)

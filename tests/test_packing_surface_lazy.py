@@ -29,15 +29,16 @@ def test_a_3d_save_does_not_compute_the_surface(tmp_path, monkeypatch):
     assert not packing.surface_computed
     with np.load(tmp_path / "b.npz") as data:
         assert "surface" not in data.files
-        assert float(data["surface_probe"]) == 0.4
+        assert float(data["surface_probe"]) == packing.radii.min()
     loaded = btr.load(tmp_path / "b.npz")
-    assert not loaded.surface_computed and loaded.surface_probe == 0.4
+    assert not loaded.surface_computed and loaded.surface_probe == packing.radii.min()
     monkeypatch.undo()
     np.testing.assert_array_equal(loaded.surface, expected)
     np.testing.assert_array_equal(packing.surface, expected)
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(
-        expected, touchable(packing.positions, packing.radii, packing.container, 0.4))
+        expected, touchable(packing.positions, packing.radii, packing.container,
+                            packing.radii.min()))
 
 
 def test_flags_once_computed_are_saved(tmp_path, monkeypatch):
@@ -99,7 +100,7 @@ def test_a_deposit_onto_a_file_computes_no_flags(tmp_path, monkeypatch):
     with np.load(tmp_path / "second.npz") as data:
         assert "surface" not in data.files and "initial_surface" not in data.files
         assert float(data["surface_probe"]) == 0.3
-        assert float(data["initial_surface_probe"]) == 0.4
+        assert float(data["initial_surface_probe"]) == base.radii.min()
     again = btr.load(tmp_path / "second.npz")
     monkeypatch.undo()
     np.testing.assert_array_equal(again.initial.surface, base.surface)
