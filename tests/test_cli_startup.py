@@ -42,6 +42,16 @@ def test_a_public_name_loads_only_what_it_needs():
                             "btr.Simulation(btr.PeriodicBox(4.0), dim=3).deposit(2, btr.Monodisperse(0.5))")
     assert "btr.backend.deposit3d" in loaded and "btr.backend.deposit2d" not in loaded
     assert "btr.neighbors" not in loaded and "btr.backend.coverage3d" not in loaded
+    # Numba's probe for BLAS is skipped (backend/jit.py)
+    assert "scipy.linalg" not in loaded
+
+
+def test_numba_still_compiles_linear_algebra_after_the_kernels_load():
+    code = ("import numpy as np\nimport btr.backend.jit\nimport numba\n"
+            "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
+            "assert dot(np.ones(3), np.ones(3)) == 3.0\n"
+            "import scipy.linalg\nassert scipy.linalg.norm(np.ones(4)) == 2.0\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 @pytest.mark.parametrize("name", btr.__all__)

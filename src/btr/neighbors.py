@@ -1,7 +1,6 @@
 """Contact pairs from geometry alone (SciPy k-d tree), shared by the
 validator and the analyses."""
 import numpy as np
-from scipy.spatial import cKDTree
 
 
 def _tree(points, radii, container):
@@ -12,6 +11,9 @@ def _tree(points, radii, container):
         ``(tree, periods)``: the tree and the horizontal periods, shape
         (d - 1,), 0 for an axis that is not periodic; None when none is.
     """
+    # SciPy is imported on the first contact search, not with btr
+    from scipy.spatial import cKDTree
+
     dim = points.shape[1]
     periods = container.for_dim(dim).periods(dim)
     if not np.any(periods > 0):

@@ -13,10 +13,11 @@ def _add_size_options(parser, default_help):
     """Add the particle size options to ``parser``."""
     group = parser.add_argument_group("particle sizes", default_help)
     group.add_argument("--radius", type=positive_arg, help="one radius for all particles")
-    group.add_argument("--rmin", type=positive_arg, help="smallest radius (eq. (1) or --uniform)")
-    group.add_argument("--rmax", type=positive_arg, help="largest radius (eq. (1) or --uniform)")
+    group.add_argument("--rmin", type=positive_arg, help="smallest radius (equal mass per radius, or --uniform)")
+    group.add_argument("--rmax", type=positive_arg, help="largest radius (equal mass per radius, or --uniform)")
     group.add_argument("--uniform", action="store_true",
-                       help="radii uniform in [rmin, rmax] instead of the paper's eq. (1)")
+                       help="radii uniform in [rmin, rmax] instead of equal mass per radius "
+                            "interval (2D: the paper's eq. (1); 3D: number density ~ R^-3)")
     group.add_argument("--radii", type=real_list_arg, help="comma-separated radii, e.g. 0.5,1.0")
     group.add_argument("--fractions", type=real_list_arg,
                        help="number fractions of --radii (default: equal)")
@@ -189,7 +190,8 @@ def add_parsers(sub):
     _add_run_options(heap, "heap.npz")
     heap.add_argument("--source-x", type=real_arg, default=0.0, help="abscissa of the source")
     heap.add_argument("--source-y", type=real_arg, default=None, help="y of the source (3D)")
-    _add_size_options(heap, "default: the paper's eq. (1) in [0.5, 1]")
+    _add_size_options(heap, "default: equal mass per radius interval in [0.5, 1] (2D: "
+                            "the paper's eq. (1); 3D: number density ~ R^-3)")
     heap.set_defaults(func=cmd_heap)
 
     box = sub.add_parser("box", help="rain into a box with walls (or periodic)",
