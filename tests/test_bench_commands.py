@@ -19,7 +19,7 @@ def test_the_quick_commands_are_timed():
         assert record["seconds"] > 0 and record["cpu_seconds"] > 0
         assert record["target"] in (0.3, 0.5)
         assert record["ok"] == (record["seconds"] <= record["target"])
-        assert record["deposit_seconds"] is None
+        assert record["deposit_seconds"] is None and record["deposit_cpu_seconds"] is None
     assert len(lines) == 2 and "btr --help" in lines[0]
     assert len(result["parameters"]["load_average"]) == 3
     table = bench.format_command_table(result)

@@ -851,8 +851,9 @@ def run_command_benchmark(repeats=3, keys=None, log=None):
         ``command``, ``runs`` (wall s), ``seconds`` (their median),
         ``cpu_runs`` and ``cpu_seconds`` (user + system time of the
         process), ``target`` (wall s or None), ``ok`` (the median wall time
-        within the target; None without a target) and ``deposit_seconds``
-        (the in-process deposit, or None).
+        within the target; None without a target), ``deposit_seconds`` and
+        ``deposit_cpu_seconds`` (the in-process deposit, wall and CPU, or
+        None).
 
     Raises:
         ConfigurationError: an unknown key or ``repeats`` < 1.
@@ -886,13 +887,15 @@ def run_command_benchmark(repeats=3, keys=None, log=None):
             seconds = float(np.median(runs))
             if deposit is not None and deposit not in deposits:
                 deposits[deposit] = _deposit_seconds(deposit, repeats)
-                say(f"{command}: the deposit alone {deposits[deposit]:.2f} s")
+                say(f"{command}: the deposit alone {deposits[deposit][0]:.2f} s "
+                    f"({deposits[deposit][1]:.2f} s CPU)")
             records.append({
                 "key": key, "command": command, "runs": [float(s) for s in runs],
                 "seconds": seconds, "cpu_runs": [float(s) for s in cpu],
                 "cpu_seconds": float(np.median(cpu)), "target": target,
                 "ok": None if target is None else bool(seconds <= target),
-                "deposit_seconds": None if deposit is None else deposits[deposit],
+                "deposit_seconds": None if deposit is None else deposits[deposit][0],
+                "deposit_cpu_seconds": None if deposit is None else deposits[deposit][1],
             })
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
@@ -923,31 +926,33 @@ def _run_command(argv, env, workdir):
 
 
 def _deposit_seconds(deposit, repeats):
-    """Median time (s) of the deposit of a command in this process, after a
-    small warm-up deposit of the same kind."""
+    """Median ``(wall, cpu)`` seconds of the deposit of a command in this
+    process, after a small warm-up deposit of the same kind."""
     dim, width, periodic, n, radius = deposit
     container = PeriodicBox(width) if periodic else Box(width)
     Simulation(container, seed=1, dim=dim).deposit(100, Monodisperse(radius))
-    seconds = []
+    seconds, cpu = [], []
     for _ in range(repeats):
         gc.collect()
         sim = Simulation(container, seed=1, dim=dim)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         sim.deposit(n, Monodisperse(radius))
         seconds.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
         del sim
-    return float(np.median(seconds))
+    return float(np.median(seconds)), float(np.median(cpu))
 
 
 def format_command_table(result):
     """The result of :func:`run_command_benchmark` as a Markdown table."""
     load = result.get("parameters", {}).get("load_average")
     lines = [] if not load else [f"load average {load[0]:.1f} when started", ""]
-    lines += ["| command | median s | runs s | median CPU s | the deposit alone s "
+    lines += ["| command | median s | runs s | median CPU s | the deposit alone s (CPU s) "
               "| target s | ok |", "|---|---|---|---|---|---|---|"]
     for record in result["commands"]:
         runs = ", ".join(f"{s:.2f}" for s in record["runs"])
-        deposit = "" if record["deposit_seconds"] is None else f"{record['deposit_seconds']:.2f}"
+        deposit = "" if record["deposit_seconds"] is None else \
+            f"{record['deposit_seconds']:.2f} ({record['deposit_cpu_seconds']:.2f})"
         target = "" if record["target"] is None else f"{record['target']:g}"
         ok = "" if record["ok"] is None else ("yes" if record["ok"] else "NO")
         lines.append(f"| `{record['command']}` | {record['seconds']:.2f} | {runs} "
