@@ -13,7 +13,7 @@ DEFAULT_CAMERA = {"view": "perspective", "elevation_deg": 25.0, "azimuth_deg": -
 def render(packing, path=None, *, color_by=None, width_px=1600, dpi=100, title=None,
            highlight_surface=False, window=None, closeups=None, ax=None, view=None,
            elevation_deg=None, azimuth_deg=None, slice_y=None, shade=None,
-           max_particles=DEFAULT_MAX_PARTICLES):
+           max_particles=DEFAULT_MAX_PARTICLES, raster=None):
     """Draw a packing, disks (2D) or spheres through a camera (3D), and
     optionally save the picture.
 
@@ -33,7 +33,7 @@ def render(packing, path=None, *, color_by=None, width_px=1600, dpi=100, title=N
         ``"height"`` (the default in 3D).
     width_px, dpi, title
         Figure width in pixels, dots per inch, title (both dimensions).
-    highlight_surface, window, closeups, ax
+    highlight_surface, window, closeups, ax, raster
         2D only: see :func:`~btr.pictures.render2d.render2d`.
     view, elevation_deg, azimuth_deg, slice_y, shade, max_particles
         3D only: see :func:`~btr.pictures.render3d.render3d` (defaults: a
@@ -67,7 +67,7 @@ def render(packing, path=None, *, color_by=None, width_px=1600, dpi=100, title=N
     """
     given_2d = [name for name, value in (("highlight_surface", highlight_surface or None),
                                          ("window", window), ("closeups", closeups),
-                                         ("ax", ax)) if value is not None]
+                                         ("ax", ax), ("raster", raster)) if value is not None]
     given_3d = [name for name, value in (("view", view), ("elevation_deg", elevation_deg),
                                          ("azimuth_deg", azimuth_deg), ("slice_y", slice_y),
                                          ("shade", shade)) if value is not None]
@@ -87,4 +87,4 @@ def render(packing, path=None, *, color_by=None, width_px=1600, dpi=100, title=N
         raise ConfigurationError(f"{given_3d[0]} is for 3D packings")
     return render2d(packing, path, color_by=DEFAULT_COLOR_BY[2] if color_by is None else color_by,
                     highlight_surface=highlight_surface, window=window, closeups=closeups,
-                    width_px=width_px, dpi=dpi, title=title, ax=ax)
+                    width_px=width_px, dpi=dpi, title=title, ax=ax, raster=raster)

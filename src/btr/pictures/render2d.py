@@ -1,10 +1,15 @@
 """Pictures of 2D packings: disks drawn to scale.
 
 :func:`render2d` draws a :class:`~btr.packing.Packing` of disks as a
-matplotlib figure and optionally writes it to an image file.  Disks are
-drawn with one :class:`matplotlib.collections.EllipseCollection` per
-panel (diameters in data units), which keeps a picture of 10^6 disks to a
-few seconds.  Figures are built from :class:`matplotlib.figure.Figure`
+matplotlib figure and optionally writes it to an image file.  A panel of
+fewer than ``RASTER_MIN_DISKS`` disks draws them as one
+:class:`matplotlib.collections.EllipseCollection` (diameters in data
+units, vector output in PDF and SVG); a larger one draws them into one
+RGBA image on the panel's pixel grid by exact pixel coverage
+(:func:`btr.backend.raster.raster_disks`), shown with ``AxesImage`` in
+the same axes, which keeps a picture of 10^6 disks well under a second
+of drawing.  Axes, walls, legend and colour bar are the same either way.
+Figures are built from :class:`matplotlib.figure.Figure`
 with an Agg canvas, so the pyplot state and the global backend are never
 touched.
 
@@ -18,11 +23,13 @@ from matplotlib.collections import EllipseCollection
 from matplotlib.colors import Normalize, to_rgba, to_rgba_array
 from matplotlib.cm import ScalarMappable
 from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 import matplotlib
 
 from .._checks import count, finite, positive_finite
+from ..backend.raster import finish_rgba, raster_disks
 from ..backend.table import CYLINDER
 from ..errors import ConfigurationError
 from .files import save_figure
@@ -38,6 +45,10 @@ MAX_RADIUS_CLASSES = 8
 #: disks whose diameter on screen is below this (pixels) are drawn without
 #: outlines: an outline would cover the whole disk
 MIN_OUTLINED_DIAMETER_PX = 4.0
+
+#: from this many disks in a panel on, they are drawn into one raster image
+#: (exact pixel coverage, :mod:`btr.backend.raster`) instead of as patches
+RASTER_MIN_DISKS = 20_000
 
 UNIFORM_COLOR = "0.45"
 EDGE_COLOR = "0.1"
@@ -61,7 +72,7 @@ _TICK_FONT_PT = 7.0
 
 
 def render2d(packing, path=None, *, color_by="radius", highlight_surface=False, window=None,
-             closeups=None, width_px=1600, dpi=100, title=None, ax=None):
+             closeups=None, width_px=1600, dpi=100, title=None, ax=None, raster=None):
     """Draw a 2D packing, disks to scale, and optionally save the picture.
 
     Parameters
@@ -106,6 +117,15 @@ def render2d(packing, path=None, *, color_by="radius", highlight_surface=False, 
     ax : matplotlib.axes.Axes, optional
         Draw the packing into these axes (one panel; ``closeups`` is not
         allowed then) instead of a new figure; ``width_px`` is ignored.
+    raster : bool, optional
+        How the disks of a panel are drawn.  ``True``: into one RGBA image
+        on the panel's pixel grid, each pixel coloured by the exact area
+        the disks cover in it (:mod:`btr.backend.raster`; a disk smaller
+        than a pixel adds its area fraction), shown inside the axes with
+        the walls, ticks and keys drawn as usual; fast for millions of
+        disks.  ``False``: one matplotlib patch per disk (vector output in
+        PDF and SVG).  ``None`` (default): the image for a panel of at
+        least ``RASTER_MIN_DISKS`` disks, patches below.
 
     Returns
     -------
@@ -157,9 +177,11 @@ def render2d(packing, path=None, *, color_by="radius", highlight_surface=False, 
             ax.set_title(title)
         created = False
 
-    _draw_panel(overview_ax, disks, style, overview_window, packing)
+    if raster is not None:
+        raster = bool(raster)
+    _draw_panel(overview_ax, disks, style, overview_window, packing, raster)
     for number, (closeup_ax, region) in enumerate(zip(closeup_axes, closeup_windows), start=1):
-        _draw_panel(closeup_ax, disks, style, region, packing)
+        _draw_panel(closeup_ax, disks, style, region, packing, raster)
         closeup_ax.set_title(
             f"{number}: x {region[0]:g} to {region[1]:g}, y {region[2]:g} to {region[3]:g}",
             fontsize=_TICK_FONT_PT + 1)
@@ -350,9 +372,11 @@ def _radius_class_colors(class_count):
 # drawing
 
 
-def _draw_panel(ax, disks, style, window, packing):
+def _draw_panel(ax, disks, style, window, packing, raster=None):
     """Draw the disks intersecting ``window`` (x0, x1, y0, y1) into ``ax``,
-    with the floor and the container's walls or cell edges."""
+    with the floor and the container's walls or cell edges; the disks as
+    one raster image (``raster`` True), as patches (False), or as a raster
+    from ``RASTER_MIN_DISKS`` disks on (None)."""
     x0, x1, y0, y1 = window
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
@@ -363,24 +387,32 @@ def _draw_panel(ax, disks, style, window, packing):
     source = disks.source[selected]
     diameter_px = _typical_diameter_px(ax, window, disks.radii[selected])
     outline_px = min(1.0, 0.08 * diameter_px) if diameter_px >= MIN_OUTLINED_DIAMETER_PX else 0.0
-    points_per_px = 72.0 / ax.figure.dpi
 
+    # (drawable disk indices, fill RGBA (M, 4), outline colour, outline
+    # width in pixels, label), drawn as patches or into one raster image
+    groups = []
     if style.highlight_surface:
         on_surface = style.surface[source]
         hollow = selected[~on_surface]
         if outline_px > 0.0:
-            _add_disks(ax, disks, hollow, facecolors="none", edgecolors=HOLLOW_EDGE_COLOR,
-                       linewidth_pt=max(outline_px, 0.6) * points_per_px, label="interior disks")
+            groups.append((hollow, "none", HOLLOW_EDGE_COLOR, max(outline_px, 0.6),
+                           "interior disks"))
         else:
-            _add_disks(ax, disks, hollow, facecolors=HOLLOW_FILL_COLOR, edgecolors="none",
-                       linewidth_pt=0.0, label="interior disks")
+            groups.append((hollow, HOLLOW_FILL_COLOR, "none", 0.0, "interior disks"))
         filled = selected[on_surface]
-        _add_disks(ax, disks, filled, facecolors=style.face_colors(disks.source[filled]),
-                   edgecolors=EDGE_COLOR, linewidth_pt=outline_px * points_per_px,
-                   label="surface disks")
+        groups.append((filled, style.face_colors(disks.source[filled]), EDGE_COLOR, outline_px,
+                       "surface disks"))
     else:
-        _add_disks(ax, disks, selected, facecolors=style.face_colors(source),
-                   edgecolors=EDGE_COLOR, linewidth_pt=outline_px * points_per_px, label="disks")
+        groups.append((selected, style.face_colors(source), EDGE_COLOR, outline_px, "disks"))
+    if raster is None:
+        raster = selected.size >= RASTER_MIN_DISKS
+    if raster:
+        _add_raster(ax, disks, groups)
+    else:
+        points_per_px = 72.0 / ax.figure.dpi
+        for indices, facecolors, edgecolors, width_px, label in groups:
+            _add_disks(ax, disks, indices, facecolors=facecolors, edgecolors=edgecolors,
+                       linewidth_pt=width_px * points_per_px, label=label)
 
     line_width = 1.0
     container = packing.container.for_dim(2)
@@ -418,6 +450,53 @@ def _add_disks(ax, disks, indices, *, facecolors, edgecolors, linewidth_pt, labe
         linewidths=linewidth_pt, antialiased=True, zorder=2, label=label)
     ax.add_collection(collection, autolim=False)
     return collection
+
+
+def _add_raster(ax, disks, groups):
+    """All the disks of ``groups`` drawn by :func:`~btr.backend.raster.raster_disks`
+    into one RGBA image on the pixel grid of ``ax`` (one image pixel per
+    screen pixel at the figure's dpi), shown with its corners at the data
+    coordinates of those pixels, so that it stays in place if the figure
+    is resized or saved at another dpi (then resampled)."""
+    groups = [group for group in groups if group[0].size]
+    if not groups:
+        return None
+    indices = np.concatenate([group[0] for group in groups])
+    fill = np.concatenate([_rgba_rows(group[1], group[0].size) for group in groups])
+    edge = np.concatenate([_rgba_rows(group[2], group[0].size) for group in groups])
+    edge_width = np.concatenate([np.full(group[0].size, float(group[3])) for group in groups])
+
+    ax.apply_aspect()   # the axes box that equal scales give, before drawing
+    box = ax.bbox       # display pixels
+    left, right = round(box.x0), round(box.x1)
+    bottom, top = round(box.y0), round(box.y1)
+    width, height = max(right - left, 1), max(top - bottom, 1)
+    right, top = left + width, bottom + height
+    (x_left, y_bottom), (x_right, y_top) = ax.transData.inverted().transform(
+        [(left, bottom), (right, top)])
+    scale_x = width / (x_right - x_left)     # pixels per length unit
+    scale_y = height / (y_top - y_bottom)
+    positions = disks.positions[indices]
+    image = np.zeros((height, width, 4))
+    raster_disks(np.ascontiguousarray((positions[:, 0] - x_left) * scale_x),
+                 np.ascontiguousarray((positions[:, 1] - y_bottom) * scale_y),
+                 disks.radii[indices] * np.sqrt(scale_x * scale_y), fill, edge, edge_width,
+                 image)
+    picture = AxesImage(ax, interpolation="nearest", origin="lower",
+                        extent=(x_left, x_right, y_bottom, y_top), zorder=2,
+                        label=groups[0][4] if len(groups) == 1 else "disks")
+    picture.set_data(finish_rgba(image))
+    picture.set_clip_path(ax.patch)
+    ax.add_image(picture)
+    return picture
+
+
+def _rgba_rows(colors, count):
+    """(count, 4) float64 RGBA: one colour repeated, or the given rows."""
+    colors = to_rgba_array(colors)
+    if colors.shape[0] == 1:
+        return np.repeat(colors, count, axis=0)
+    return np.ascontiguousarray(colors, dtype=np.float64)
 
 
 def _typical_diameter_px(ax, window, radii):
