@@ -492,8 +492,11 @@ def _add_raster(ax, disks, groups):
 
 
 def _rgba_rows(colors, count):
-    """(count, 4) float64 RGBA: one colour repeated, or the given rows."""
+    """(count, 4) float64 RGBA: one colour repeated (``"none"``:
+    transparent), or the given rows."""
     colors = to_rgba_array(colors)
+    if colors.shape[0] == 0:     # "none"
+        colors = np.zeros((1, 4))
     if colors.shape[0] == 1:
         return np.repeat(colors, count, axis=0)
     return np.ascontiguousarray(colors, dtype=np.float64)
