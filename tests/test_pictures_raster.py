@@ -199,9 +199,14 @@ def test_finish_rgba_straightens_colours_and_clips_overlaps():
                          fill=(0.2, 0.4, 0.6, 1.0))
     assert image[5, 5, 3] == pytest.approx(2.0)   # two disks over one pixel
     rgba = finish_rgba(image)
-    assert rgba[5, 5].tolist() == pytest.approx([0.2, 0.4, 0.6, 1.0])
-    assert rgba[..., 3].max() == 1.0
-    assert rgba[0, 0].tolist() == [0.0, 0.0, 0.0, 0.0]
+    assert rgba.dtype == np.uint8
+    assert rgba[5, 5].tolist() == [51, 102, 153, 255]
+    assert rgba[..., 3].max() == 255
+    assert rgba[0, 0].tolist() == [0, 0, 0, 0]
+    # a partly covered pixel keeps the disk's colour, its alpha the cover
+    edge_pixel = np.argwhere((image[..., 3] > 0.2) & (image[..., 3] < 0.8))[0]
+    assert rgba[tuple(edge_pixel)][:3].tolist() == [51, 102, 153]
+    assert rgba[tuple(edge_pixel)][3] == round(255 * image[tuple(edge_pixel)][3])
 
 
 # --- pictures -----------------------------------------------------------------
@@ -280,7 +285,7 @@ def test_periodic_images_are_rastered_on_both_sides():
     figure = render2d(packing, color_by="none", width_px=800, raster=True)
     ax = figure.axes[0]
     (image,) = raster_images(ax)
-    alpha = image.get_array()[..., 3]
+    alpha = image.get_array()[..., 3] / 255.0
     x_left, x_right, _, _ = image.get_extent()
     columns = x_left + (np.arange(alpha.shape[1]) + 0.5) * (x_right - x_left) / alpha.shape[1]
     column_area = alpha.sum(axis=0)
@@ -307,3 +312,19 @@ def test_raster_is_a_2d_option_only():
                           {"container": btr.Box(4.0, 4.0).to_dict()})
     with pytest.raises(btr.ConfigurationError, match="raster is for 2D"):
         render(spheres, raster=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(cx=st.floats(-2.0, 14.0), cy=st.floats(-2.0, 10.0), r=st.floats(0.02, 7.0),
+       edge_width=st.sampled_from([0.0, 0.6, 1.0, 3.0]))
+def test_every_pixel_gets_its_exact_area(cx, cy, r, edge_width):
+    # the row-wise kernel against the closed form evaluated pixel by pixel
+    image, _ = rasterize([(cx, cy)], [r], (8, 12), fill=(1.0, 1.0, 1.0, 1.0),
+                         edge=(0.0, 0.0, 0.0, 1.0), edge_width=edge_width)
+    inner, outer = max(r - edge_width / 2, 0.0), r + edge_width / 2
+    for row in range(8):
+        for col in range(12):
+            fill = disk_rectangle_area(cx, cy, inner, col, col + 1, row, row + 1)
+            total = disk_rectangle_area(cx, cy, outer, col, col + 1, row, row + 1)
+            assert image[row, col, 0] == pytest.approx(fill, abs=1e-9)
+            assert image[row, col, 3] == pytest.approx(total, abs=1e-9)

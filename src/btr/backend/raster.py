@@ -68,27 +68,6 @@ def _rectangle_area(x0, x1, y0, y1, r):
     return max(area, 0.0)
 
 
-@jit_inline
-def _pixel_cover(dx0, dy0, r):
-    """Fraction of the unit pixel ``[dx0, dx0 + 1] x [dy0, dy0 + 1]``
-    (relative to the disk centre) inside the disk of radius ``r``: 0 or 1
-    without the closed form when the pixel is clear of the edge."""
-    dx1 = dx0 + 1.0
-    dy1 = dy0 + 1.0
-    near_x = max(dx0, min(0.0, dx1))
-    near_y = max(dy0, min(0.0, dy1))
-    far_x = max(abs(dx0), abs(dx1))
-    far_y = max(abs(dy0), abs(dy1))
-    r2 = r * r
-    cover = 0.0
-    if near_x * near_x + near_y * near_y < r2:
-        if far_x * far_x + far_y * far_y <= r2:
-            cover = 1.0
-        else:
-            cover = min(_rectangle_area(dx0, dx1, dy0, dy1, r), 1.0)
-    return cover
-
-
 @jit
 def disk_rectangle_area(cx, cy, r, x0, x1, y0, y1):
     """Exact area of the disk of centre ``(cx, cy)`` and radius ``r``
@@ -101,6 +80,39 @@ def disk_rectangle_area(cx, cy, r, x0, x1, y0, y1):
     1.570796326795
     """
     return _rectangle_area(x0 - cx, x1 - cx, y0 - cy, y1 - cy, r)
+
+
+@jit_inline
+def _antiderivative(x, r):
+    """``P(x)``, the integral of ``sqrt(r**2 - X**2)`` from 0 to ``x``
+    clamped to ``[-r, r]``: the half-area under the circle's upper arc."""
+    xc = max(-r, min(x, r))
+    return 0.5 * (xc * math.sqrt(max(r * r - xc * xc, 0.0))
+                  + r * r * math.asin(max(-1.0, min(1.0, xc / r))))
+
+
+@jit_inline
+def _quadrant_area_from(x, px, y, a, pa, r):
+    """:func:`_quadrant_area` from precomputed ``px = P(x)``, ``a =
+    sqrt(r**2 - y**2)`` and ``pa = P(a)``: no square root or arc sine, so a
+    row of pixels costs one ``P`` per pixel edge and one per row edge."""
+    area = 0.0
+    if x > -r and y > -r:
+        quarter = 0.25 * math.pi * r * r
+        xc = min(x, r)
+        half_columns = px + quarter
+        if y >= r:
+            area = 2.0 * half_columns
+        else:
+            outside = (px if xc < -a else -pa) + quarter
+            if xc > a:
+                outside += px - pa
+            inside_length = max(0.0, min(xc, a) + a)
+            if y > 0.0:
+                area = half_columns + outside + y * inside_length
+            else:
+                area = half_columns - outside + y * inside_length
+    return area
 
 
 @jit
@@ -117,6 +129,10 @@ def raster_disks(cx, cy, radii, fill, edge, edge_width, image):
     that do not overlap so add up to their true areas.  Disks crossing the
     image edges are clipped there.
 
+    Pixels clear of a circle are 0 or 1 at once; the others take the closed
+    form, its values at pixel edges shared along a row (so the areas of a
+    row add up exactly).
+
     Args:
         cx, cy: (N,) float64, disk centres in pixels (x to the right from
             the left edge, y up from the bottom edge).
@@ -132,6 +148,9 @@ def raster_disks(cx, cy, radii, fill, edge, edge_width, image):
     """
     height = image.shape[0]
     width = image.shape[1]
+    # coverage of the current row by the fill circle (0) and the outline's
+    # outer circle (1)
+    cover = np.zeros((2, width))
     drawn = 0
     for k in range(cx.shape[0]):
         # an invisible outline does not shrink the fill
@@ -146,21 +165,51 @@ def raster_disks(cx, cy, radii, fill, edge, edge_width, image):
             drawn += 1
             fill_alpha = fill[k, 3]
             edge_alpha = edge[k, 3] if half > 0.0 else 0.0
+            passes = 2 if edge_alpha > 0.0 else 1
             for row in range(row0, row1 + 1):
-                dy0 = row - cy[k]
-                for col in range(col0, col1 + 1):
-                    dx0 = col - cx[k]
-                    cover_inner = _pixel_cover(dx0, dy0, inner) if fill_alpha > 0.0 else 0.0
-                    if edge_alpha > 0.0:
-                        ring = _pixel_cover(dx0, dy0, outer)
-                        if fill_alpha > 0.0:
-                            ring -= cover_inner
+                y0 = row - cy[k]
+                y1 = (row + 1) - cy[k]
+                for which in range(passes):
+                    r = inner if which == 0 else outer
+                    r2 = r * r
+                    # the row's edges: chord half-widths and their P
+                    a0 = math.sqrt(max(r2 - y0 * y0, 0.0))
+                    a1 = math.sqrt(max(r2 - y1 * y1, 0.0))
+                    pa0 = _antiderivative(a0, r) if r > 0.0 else 0.0
+                    pa1 = _antiderivative(a1, r) if r > 0.0 else 0.0
+                    near_y = max(y0, min(0.0, y1))
+                    far_y = max(abs(y0), abs(y1))
+                    have_left = False
+                    strip_left = 0.0
+                    for col in range(col0, col1 + 1):
+                        x0 = col - cx[k]
+                        x1 = (col + 1) - cx[k]
+                        near_x = max(x0, min(0.0, x1))
+                        far_x = max(abs(x0), abs(x1))
+                        value = 0.0
+                        if r > 0.0 and near_x * near_x + near_y * near_y < r2:
+                            if far_x * far_x + far_y * far_y <= r2:
+                                value = 1.0
+                                have_left = False
+                            else:
+                                if not have_left:
+                                    p_left = _antiderivative(x0, r)
+                                    strip_left = (_quadrant_area_from(x0, p_left, y1, a1, pa1, r)
+                                                  - _quadrant_area_from(x0, p_left, y0, a0, pa0,
+                                                                        r))
+                                p_right = _antiderivative(x1, r)
+                                strip_right = (_quadrant_area_from(x1, p_right, y1, a1, pa1, r)
+                                               - _quadrant_area_from(x1, p_right, y0, a0, pa0, r))
+                                value = min(max(strip_right - strip_left, 0.0), 1.0)
+                                strip_left = strip_right
+                                have_left = True
                         else:
-                            ring -= _pixel_cover(dx0, dy0, inner)
-                        ring = max(ring, 0.0)
-                    else:
-                        ring = 0.0
-                    weight_fill = fill_alpha * cover_inner
+                            have_left = False
+                        cover[which, col] = value
+                for col in range(col0, col1 + 1):
+                    cover_fill = cover[0, col]
+                    ring = max(cover[1, col] - cover_fill, 0.0) if passes == 2 else 0.0
+                    weight_fill = fill_alpha * cover_fill
                     weight_edge = edge_alpha * ring
                     if weight_fill > 0.0 or weight_edge > 0.0:
                         for channel in range(3):
@@ -170,28 +219,40 @@ def raster_disks(cx, cy, radii, fill, edge, edge_width, image):
     return drawn
 
 
+@jit
+def _straight_rgba8(image, out):
+    """Fill ``out`` (H, W, 4) uint8 with the straight RGBA of ``image``."""
+    for row in range(image.shape[0]):
+        for col in range(image.shape[1]):
+            alpha = image[row, col, 3]
+            if alpha > 0.0:
+                for channel in range(3):
+                    value = image[row, col, channel] / alpha
+                    out[row, col, channel] = int(min(max(value, 0.0), 1.0) * 255.0 + 0.5)
+                out[row, col, 3] = int(min(alpha, 1.0) * 255.0 + 0.5)
+            else:
+                for channel in range(4):
+                    out[row, col, channel] = 0
+    return out
+
+
 def finish_rgba(image):
-    """Straight (not premultiplied) RGBA of an image from
+    """Straight (not premultiplied) 8-bit RGBA of an image from
     :func:`raster_disks`, alpha clipped to 1 where disks overlap.
 
     Args:
         image: (H, W, 4) float64 premultiplied RGBA.
 
     Returns:
-        numpy.ndarray of float64, shape (H, W, 4): colours in [0, 1] and
-        alpha the covered fraction of each pixel (at most 1).
+        numpy.ndarray of uint8, shape (H, W, 4): colours (0 to 255) and
+        alpha the covered fraction of each pixel (255: fully covered).
 
     Examples
     --------
     >>> image = np.zeros((1, 2, 4))
     >>> image[0, 0] = [0.25, 0.25, 0.25, 0.5]     # half covered, grey 0.5
     >>> finish_rgba(image)[0].tolist()
-    [[0.5, 0.5, 0.5, 0.5], [0.0, 0.0, 0.0, 0.0]]
+    [[128, 128, 128, 128], [0, 0, 0, 0]]
     """
-    alpha = image[..., 3]
-    out = np.zeros_like(image)
-    covered = alpha > 0.0
-    out[covered, :3] = image[covered, :3] / alpha[covered, None]
-    np.clip(out[..., :3], 0.0, 1.0, out=out[..., :3])
-    out[..., 3] = np.minimum(alpha, 1.0)
-    return out
+    image = np.ascontiguousarray(image, dtype=np.float64)
+    return _straight_rgba8(image, np.empty(image.shape, dtype=np.uint8))

@@ -24,6 +24,7 @@ from matplotlib.colors import Normalize, to_rgba, to_rgba_array
 from matplotlib.cm import ScalarMappable
 from matplotlib.figure import Figure
 from matplotlib.image import AxesImage
+from matplotlib.transforms import IdentityTransform
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 import matplotlib
@@ -482,13 +483,31 @@ def _add_raster(ax, disks, groups):
                  np.ascontiguousarray((positions[:, 1] - y_bottom) * scale_y),
                  disks.radii[indices] * np.sqrt(scale_x * scale_y), fill, edge, edge_width,
                  image)
-    picture = AxesImage(ax, interpolation="nearest", origin="lower",
+    picture = _PixelGridImage(ax, interpolation="nearest", origin="lower",
                         extent=(x_left, x_right, y_bottom, y_top), zorder=2,
                         label=groups[0][4] if len(groups) == 1 else "disks")
     picture.set_data(finish_rgba(image))
     picture.set_clip_path(ax.patch)
     ax.add_image(picture)
     return picture
+
+
+class _PixelGridImage(AxesImage):
+    """An image computed for the screen pixels it covers: drawn as it is
+    while its corners still fall on those pixel corners (no resampling, the
+    costly part of drawing a large image), resampled like any image
+    otherwise (a figure resized or saved at another dpi)."""
+
+    def make_image(self, renderer, magnification=1.0, unsampled=False):
+        if not unsampled and magnification == 1.0:
+            x0, x1, y0, y1 = self.get_extent()
+            (left, bottom), (right, top) = self.get_transform().transform([(x0, y0), (x1, y1)])
+            rows, columns = self._A.shape[:2]
+            corners = np.array([left, bottom, right, top])
+            if (np.all(np.abs(corners - np.round(corners)) < 1e-6)
+                    and round(right - left) == columns and round(top - bottom) == rows):
+                return self._A, round(left), round(bottom), IdentityTransform()
+        return super().make_image(renderer, magnification, unsampled)
 
 
 def _rgba_rows(colors, count):
