@@ -10,7 +10,7 @@ from matplotlib.image import imread
 import btr
 from btr.cli import main
 from btr.pictures import render3d
-from btr.pictures.render3d import project, slice_circles
+from btr.pictures.render3d import _Camera, project, slice_circles
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -333,3 +333,50 @@ def test_cli_3d_options_on_a_2d_packing_are_refused(tmp_path, monkeypatch, capsy
     # 2D pictures still work, with the 2D default colours
     assert code_of(["render", "flat.npz", "-o", "x.png", "--width-px", "200", "-q"]) == 0
     assert imread(tmp_path / "x.png").shape[1] == 200
+
+
+# --- drums ----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def drum_bed():
+    """Unit spheres on a square grid in the lower half of Drum(6, depth 4)."""
+    grid = [(x, y, z) for x in np.arange(-4.0, 4.1, 2.0) for y in (1.0, 3.0)
+            for z in (1.5, 3.5) if np.hypot(x, z - 6.0) <= 5.0]
+    return make_packing(grid, np.ones(len(grid)), btr.Drum(6.0, 4.0))
+
+
+@pytest.mark.parametrize("view", ["perspective", "orthographic"])
+def test_drum_is_drawn_as_its_cylinder(drum_bed, view):
+    figure = render3d(drum_bed, view=view, width_px=500)
+    ax = figure.axes[0]
+    labels = [line.get_label() for line in ax.lines]
+    assert labels.count("drum end") == 2 and labels.count("drum wall") == 2
+    # no floor and no flat walls
+    assert not [patch for patch in ax.patches if patch.get_label() in ("floor", "wall")]
+    # the end circles of radius 6 around the axis (x 0, z 6) at y = 0 and 4
+    camera = _Camera(drum_bed, view, 25.0, -60.0)
+    angles = np.linspace(0.0, 2.0 * np.pi, 181)
+    for line, y in zip([line for line in ax.lines if line.get_label() == "drum end"], (0.0, 4.0)):
+        rim = np.column_stack([6.0 * np.cos(angles), np.full(181, y), 6.0 + 6.0 * np.sin(angles)])
+        assert np.allclose(line.get_xydata(), camera.project(rim)[0])
+    # the silhouette lines touch the outline of the projected cylinder: every
+    # sampled wall point lies on one side of each line
+    wall = np.array([(6.0 * np.cos(t), y, 6.0 + 6.0 * np.sin(t))
+                     for t in np.linspace(0.0, 2.0 * np.pi, 721) for y in (0.0, 2.0, 4.0)])
+    screen = camera.project(wall)[0]
+    for line in [line for line in ax.lines if line.get_label() == "drum wall"]:
+        (ax0, ay0), (ax1, ay1) = line.get_xydata()
+        side = (ax1 - ax0) * (screen[:, 1] - ay0) - (ay1 - ay0) * (screen[:, 0] - ax0)
+        scale = np.hypot(ax1 - ax0, ay1 - ay0) * 12.0
+        assert side.max() <= 1e-3 * scale or side.min() >= -1e-3 * scale
+    # the whole drum is in the picture, its top included
+    x0, x1, y0, y1 = ax.get_xlim() + ax.get_ylim()
+    assert np.all((screen[:, 0] >= x0) & (screen[:, 0] <= x1))
+    assert np.all((screen[:, 1] >= y0) & (screen[:, 1] <= y1))
+
+
+def test_drum_slice_shows_the_drum_circle(drum_bed):
+    figure = render3d(drum_bed, slice_y=1.0, width_px=500)
+    slice_ax = [ax for ax in figure.axes if ax.get_label() == "slice"][0]
+    assert [patch for patch in slice_ax.patches if patch.get_label() == "drum wall"]

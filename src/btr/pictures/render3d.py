@@ -30,9 +30,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection
 from matplotlib.colors import Normalize, to_rgba
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
 
 from .._checks import count, finite, positive_finite
+from ..backend.table import CYLINDER
 from ..errors import ConfigurationError
 from ..packing import Packing
 from .files import save_figure
@@ -75,6 +77,9 @@ PERSPECTIVE_DISTANCE = 3.0
 #: spheres whose diameter on screen is below this (pixels) are drawn flat
 MIN_SHADED_DIAMETER_PX = 6.0
 
+#: points of each end circle of a drum's outline
+DRUM_OUTLINE_POINTS = 181
+
 FLOOR_COLOR = "0.92"
 WALL_COLOR = "0.965"
 
@@ -95,7 +100,9 @@ def render3d(packing, path=None, *, view="perspective", color_by="height", eleva
     ----------
     packing : btr.Packing
         A 3D packing: ``positions`` (N, 3) with the height ``z`` last,
-        ``radii`` (N,), ``container`` (open floor, box or periodic box).
+        ``radii`` (N,), ``container`` (open floor, box, periodic box, or a
+        drum: its cylinder drawn by its two end circles, dashed, and its
+        two silhouette lines along the axis, instead of a floor and walls).
     path : str or os.PathLike, optional
         Picture to write (``.png``, ``.pdf``, ``.svg``, or any format
         matplotlib knows, chosen by the extension), atomically: on any error
@@ -394,8 +401,19 @@ def _scene_bounds(packing):
         bounds[:2, 0] -= pad
         bounds[:2, 1] += pad
     bounds[2, 0] = 0.0
+    drum = _drum_wall(container)
+    if drum is not None:   # the whole drum, as in 2D
+        bounds[2, 1] = max(bounds[2, 1], drum.centre_height + drum.radius)
     bounds[2, 1] = max(bounds[2, 1], 1e-12 * float(np.ptp(bounds[:2], axis=1).max()))
     return bounds
+
+
+def _drum_wall(container):
+    """The container's cylindrical wall (a drum's, axis along y), or None."""
+    for wall in container.boundaries(3):
+        if wall.kind == CYLINDER:
+            return wall
+    return None
 
 
 class _Scene:
@@ -414,16 +432,25 @@ class _Scene:
         (x0, x1), (y0, y1), (_, z1) = camera.bounds
         self.top = float(z1)
         floor = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
-        self.floor = camera.project(floor)[0]
+        eye = camera.eye if camera.view == "perspective" else camera.centre + \
+            1e9 * camera.towards_eye
         # the walls whose inside faces the camera are drawn behind the spheres
         self.walls = []
         self.wall_labels = []
-        if container.bounded:
+        #: a drum's outline: (screen polyline (M, 2), in front of the spheres,
+        #: dashed, label)
+        self.drum_lines = []
+        drum = _drum_wall(container)
+        if drum is not None:
+            # no floor and no flat walls: the cylinder instead
+            self.floor = None
+            self.drum_lines = _drum_outline(drum, (y0, y1), eye, camera)
+        else:
+            self.floor = camera.project(floor)[0]
+        if container.bounded and drum is None:
             # the faces of the lateral extent: a wall where walls bound the
             # axis, a periodic edge where it repeats
             inset = container.inset(3)
-            eye = camera.eye if camera.view == "perspective" else camera.centre + \
-                1e9 * camera.towards_eye
             candidates = [(0, eye[0] > x0, [0, 3]), (0, eye[0] < x1, [1, 2]),
                           (1, eye[1] > y0, [0, 1]), (1, eye[1] < y1, [3, 2])]
             for axis, seen_inside, (a, b) in candidates:
@@ -432,7 +459,8 @@ class _Scene:
                                         floor[a] + [0, 0, z1]])
                     self.walls.append(camera.project(corners)[0])
                     self.wall_labels.append("wall" if inset[axis] else "periodic edge")
-        points = [self.floor] + self.walls
+        points = ([] if self.floor is None else [self.floor]) + self.walls + \
+            [line for line, _, _, _ in self.drum_lines]
         low = np.min([p.min(axis=0) for p in points], axis=0)
         high = np.max([p.max(axis=0) for p in points], axis=0)
         if len(self.screen):
@@ -510,9 +538,14 @@ def _draw_view(ax, scene, style, shade):
     ax.set_aspect("equal", adjustable="box")
     ax.set_axis_off()
     fill = not scene.periodic
-    ax.add_patch(Polygon(scene.floor, closed=True, facecolor=FLOOR_COLOR if fill else "none",
-                         edgecolor=LINE_COLOR, linewidth=0.8,
-                         linestyle="--" if scene.periodic else "-", zorder=1, label="floor"))
+    if scene.floor is not None:
+        ax.add_patch(Polygon(scene.floor, closed=True, facecolor=FLOOR_COLOR if fill else "none",
+                             edgecolor=LINE_COLOR, linewidth=0.8,
+                             linestyle="--" if scene.periodic else "-", zorder=1, label="floor"))
+    for line, in_front, dashed, label in scene.drum_lines:
+        ax.add_line(Line2D(line[:, 0], line[:, 1], color=LINE_COLOR,
+                           linewidth=0.6 if dashed else 0.9, linestyle="--" if dashed else "-",
+                           zorder=3 if in_front else 1, label=label))
     for wall, label in zip(scene.walls, scene.wall_labels):
         edge = label == "periodic edge"
         ax.add_patch(Polygon(wall, closed=True, facecolor="none" if edge else WALL_COLOR,
@@ -546,6 +579,44 @@ def _draw_view(ax, scene, style, shade):
         label="spheres")
     ax.add_collection(collection, autolim=False)
     return collection
+
+
+def _drum_outline(drum, y_range, eye, camera):
+    """A drum's outline in 3D pictures: the circles where the periodic cell
+    ends (y0 and y1, dashed; the one nearer the camera in front of the
+    spheres) and the two lines along the axis where the camera sees the
+    cylinder edge-on (its silhouette, solid).
+
+    Args:
+        drum: the :class:`~btr.containers.Cylinder` wall (axis along y).
+        y_range: (y0, y1), the cell along the axis, length units.
+        eye: (3,) the camera position (far away for an orthographic camera).
+        camera: the :class:`_Camera`.
+
+    Returns:
+        list of (screen polyline (M, 2), in front, dashed, label).
+    """
+    y0, y1 = (float(value) for value in y_range)
+    angles = np.linspace(0.0, 2.0 * np.pi, DRUM_OUTLINE_POINTS)
+    lines = []
+    near_y = y0 if eye[1] < 0.5 * (y0 + y1) else y1
+    for y in (y0, y1):
+        rim = np.column_stack([drum.centre_x + drum.radius * np.cos(angles), np.full_like(angles, y),
+                               drum.centre_height + drum.radius * np.sin(angles)])
+        lines.append((camera.project(rim)[0], y == near_y, True, "drum end"))
+    # silhouette: the wall's normal (cos t, 0, sin t) at the angle t is
+    # perpendicular to the line of sight from the eye
+    ex, ez = eye[0] - drum.centre_x, eye[2] - drum.centre_height
+    reach = math.hypot(ex, ez)
+    if reach > drum.radius:
+        towards = math.atan2(ez, ex)
+        spread = math.acos(drum.radius / reach)
+        for angle in (towards - spread, towards + spread):
+            x = drum.centre_x + drum.radius * math.cos(angle)
+            z = drum.centre_height + drum.radius * math.sin(angle)
+            ends = camera.project(np.array([[x, y0, z], [x, y1, z]]))[0]
+            lines.append((ends, True, False, "drum wall"))
+    return lines
 
 
 def _shaded_layers(centres, radii, colors):
