@@ -49,13 +49,13 @@ arrays) still load: every particle is its own body, the body supports are
 derived from ``supports``, and the initial particles are the first
 ``initial_count`` rows (what :func:`btr.rerun` then starts from).
 """
-import io
 import json
 import os
 
 import numpy as np
 
 from ._atomic import atomic_open
+from .io.npz import Member, read_npz, write_npz
 from .backend import codes
 from .containers import container_from_dict
 from .errors import PackingFileError
@@ -64,6 +64,8 @@ FORMAT_NAME = "btr-packing"
 FORMAT_VERSION = 2
 #: the versions :func:`load` reads
 READABLE_VERSIONS = (1, 2)
+#: files of at least this many bytes are memory-mapped by :func:`load` by default
+MMAP_THRESHOLD = 1 << 28
 #: the arrays of the initial particles in a version-2 file, by attribute
 _INITIAL_ARRAYS = ("positions", "radii", "supports", "surface", "bodies", "body_supports")
 
@@ -111,34 +113,82 @@ def body_supports_from_supports(supports, bodies, start=0):
     return out
 
 
+#: rows per block of the checks and of writing derived arrays: bounded
+#: temporaries (a few tens of MB) whatever the size of the packing
+BLOCK_ROWS = 1 << 20
+
+
+def blocks(n, size=BLOCK_ROWS):
+    """The ``(start, stop)`` row ranges that cover ``0..n-1`` in blocks of
+    ``size`` rows (none for ``n = 0``)."""
+    return [(start, min(n, start + size)) for start in range(0, n, size)]
+
+
 def _check_bodies(bodies, n):
     if bodies.shape != (n,):
         raise PackingFileError("bodies must have shape (N,)")
-    if n and (bodies[0] != 0 or np.any(np.diff(bodies) < 0) or np.any(np.diff(bodies) > 1)):
+    if n and bodies[0] != 0:
         raise PackingFileError(
             "bodies must start at 0 and rise in steps of 0 or 1 (each body contiguous)")
+    for start, stop in blocks(n):
+        # each block overlaps the previous by one row: every step is checked once
+        step = np.diff(bodies[max(start - 1, 0):stop])
+        if np.any(step < 0) or np.any(step > 1):
+            raise PackingFileError(
+                "bodies must start at 0 and rise in steps of 0 or 1 (each body contiguous)")
 
 
 def _check_body_supports(body_supports, bodies, n, dim):
-    n_bodies = int(bodies[-1]) + 1 if n else 0
+    """Check ``body_supports`` (B, d, 2) against ``bodies`` (N,), or None for
+    the implicit ``0..N-1``; in blocks of bodies."""
+    n_bodies = n if bodies is None else (int(bodies[-1]) + 1 if n else 0)
     if body_supports.shape != (n_bodies, dim, 2):
         raise PackingFileError(f"body_supports must have shape (B, d, 2) = ({n_bodies}, {dim}, 2)")
-    particle, support = body_supports[..., 0], body_supports[..., 1]
-    unused = particle == codes.NONE
-    if np.any(unused != (support == codes.NONE)):
-        raise PackingFileError("body_supports: a slot is either (-1, -1) or fully used")
-    used = ~unused
-    owner = np.broadcast_to(np.arange(n_bodies)[:, None], particle.shape)
-    if np.any((particle[used] < 0) | (particle[used] >= n)) \
-            or np.any(bodies[np.clip(particle[used], 0, max(n - 1, 0))] != owner[used]):
-        raise PackingFileError("body_supports: a holding particle is not of its body")
-    rests = support[used]
-    if rests.size and (rests.max() >= n or rests.min() < codes.LOWEST_MARKER):
-        raise PackingFileError(
-            f"body_supports must rest on particle indices < N or markers -1..{codes.LOWEST_MARKER}")
-    on_particle = rests >= 0
-    if np.any(bodies[rests[on_particle]] == owner[used][on_particle]):
-        raise PackingFileError("body_supports: a body rests on one of its own particles")
+    for start, stop in blocks(n_bodies):
+        block = np.asarray(body_supports[start:stop])
+        particle, support = block[..., 0], block[..., 1]
+        unused = particle == codes.NONE
+        if np.any(unused != (support == codes.NONE)):
+            raise PackingFileError("body_supports: a slot is either (-1, -1) or fully used")
+        used = ~unused
+        owner = np.broadcast_to(np.arange(start, stop)[:, None], particle.shape)[used]
+        holding = particle[used]
+        if np.any((holding < 0) | (holding >= n)):
+            raise PackingFileError("body_supports: a holding particle is not of its body")
+        holder_body = holding if bodies is None else bodies[holding]
+        if np.any(holder_body != owner):
+            raise PackingFileError("body_supports: a holding particle is not of its body")
+        rests = support[used]
+        if rests.size and (rests.max() >= n or rests.min() < codes.LOWEST_MARKER):
+            raise PackingFileError(
+                f"body_supports must rest on particle indices < N or markers "
+                f"-1..{codes.LOWEST_MARKER}")
+        on_particle = rests[rests >= 0]
+        rest_body = on_particle if bodies is None else bodies[on_particle]
+        if np.any(rest_body == owner[rests >= 0]):
+            raise PackingFileError("body_supports: a body rests on one of its own particles")
+
+
+def single_body_supports(supports, start=0):
+    """:func:`body_supports_from_supports` for rows of one-particle bodies:
+    body ``start + k`` is row ``start + k`` of the packing, ``supports`` its
+    rows ``(M, d)``.
+
+    Returns:
+        ``(M, d, 2)`` int64: for each row its entries other than NONE, in
+        order, each beside the row's index; the other slots ``(NONE, NONE)``.
+    """
+    supports = np.asarray(supports, dtype=np.int64)
+    m, dim = supports.shape
+    out = np.full((m, dim, 2), codes.NONE, dtype=np.int64)
+    used = supports != codes.NONE
+    # the slot of each used entry: how many used entries precede it in its row
+    slot = np.cumsum(used, axis=1) - 1
+    rows, columns = np.nonzero(used)
+    slots = slot[rows, columns]
+    out[rows, slots, 0] = rows + start
+    out[rows, slots, 1] = supports[rows, columns]
+    return out
 
 
 class Packing:
@@ -185,24 +235,32 @@ class Packing:
             raise PackingFileError("supports must have the same shape as positions")
         if self._radii.ndim != 1:
             raise PackingFileError("radii must be a one-dimensional array")
-        if not (np.all(np.isfinite(self._radii)) and np.all(self._radii > 0)
-                and np.all(np.isfinite(self._positions))):
-            raise PackingFileError("radii must be finite and positive, positions finite")
-        if self._supports.size and (self._supports.max() >= n
-                                    or self._supports.min() < codes.LOWEST_MARKER):
-            raise PackingFileError(
-                f"supports must be particle indices < N or markers -1..{codes.LOWEST_MARKER}")
-        if bodies is None:
-            self._bodies = np.arange(n, dtype=np.int64)
-        else:
-            self._bodies = np.ascontiguousarray(bodies, dtype=np.int64)
-            _check_bodies(self._bodies, n)
+        # in blocks: no temporary of N entries (the arrays may be memory-mapped)
+        for start, stop in blocks(n):
+            if not (np.all(np.isfinite(self._radii[start:stop]))
+                    and np.all(self._radii[start:stop] > 0)
+                    and np.all(np.isfinite(self._positions[start:stop]))):
+                raise PackingFileError("radii must be finite and positive, positions finite")
+            rows = self._supports[start:stop]
+            if rows.size and (rows.max() >= n or rows.min() < codes.LOWEST_MARKER):
+                raise PackingFileError(
+                    f"supports must be particle indices < N or markers "
+                    f"-1..{codes.LOWEST_MARKER}")
+        # None: every particle its own body (the implicit 0..N-1, not stored:
+        # 8 bytes a particle that packings of single particles do not need)
+        self._bodies = None
+        if bodies is not None:
+            bodies = np.ascontiguousarray(bodies, dtype=np.int64)
+            _check_bodies(bodies, n)
+            if not n or int(bodies[-1]) + 1 != n:
+                self._bodies = bodies
         # derived on first use when not given: most packings never need them
         self._body_supports = None
         if body_supports is not None:
             self._body_supports = np.ascontiguousarray(body_supports, dtype=np.int64)
             _check_body_supports(self._body_supports, self._bodies, n, self._positions.shape[1])
-            self._body_supports.flags.writeable = False
+            if self._body_supports.flags.writeable:
+                self._body_supports.flags.writeable = False
         if initial is not None and (not isinstance(initial, Packing)
                                     or initial.dim != self._positions.shape[1]):
             raise PackingFileError("initial must be a Packing of the same dimension")
@@ -220,7 +278,8 @@ class Packing:
         if self._surface_source is None:
             self._set_surface(surface)
         for array in (self._positions, self._radii, self._supports, self._bodies):
-            array.flags.writeable = False
+            if array is not None and array.flags.writeable:
+                array.flags.writeable = False
         self._meta = dict(meta)
         self.container = container_from_dict(self._meta.get("container"))
 
@@ -243,35 +302,62 @@ class Packing:
     @property
     def bodies(self):
         """The body of each particle, ``(N,)`` int64, read-only: ``0..B-1`` in
-        deposition order, each body's particles contiguous."""
+        deposition order, each body's particles contiguous. For a packing of
+        single particles a new ``arange(N)`` at each call (not stored)."""
+        if self._bodies is None:
+            bodies = np.arange(self.n, dtype=np.int64)
+            bodies.flags.writeable = False
+            return bodies
         return self._bodies
+
+    @property
+    def all_single(self):
+        """True when every body is one particle (``bodies`` is ``0..N-1``)."""
+        return self._bodies is None
 
     @property
     def body_supports(self):
         """The contacts holding each body, ``(B, d, 2)`` int64, read-only:
         ``(particle of the body, particle or marker it rests on)``, unused
-        slots ``(-1, -1)``."""
+        slots ``(-1, -1)``. Derived from :attr:`supports` on first use when
+        not given (and then kept)."""
         if self._body_supports is None:
-            derived = body_supports_from_supports(self._supports, self._bodies)
+            if self._bodies is None:
+                derived = single_body_supports(self._supports)
+            else:
+                derived = body_supports_from_supports(self._supports, self._bodies)
             derived.flags.writeable = False
             self._body_supports = derived
         return self._body_supports
+
+    def _body_supports_blocks(self):
+        """The body supports in blocks of bodies, without keeping them when
+        they were not given (what :meth:`save` writes)."""
+        if self._body_supports is not None or self._bodies is not None:
+            yield self.body_supports
+            return
+        for start, stop in blocks(self.n):
+            yield single_body_supports(self._supports[start:stop], start)
 
     @property
     def clusters(self):
         """The cluster of each particle, ``(N,)`` int64: the same as
         :attr:`bodies` (the file's ``clusters`` array)."""
-        return self._bodies
+        return self.bodies
 
     @property
     def n_bodies(self):
         """Number of bodies ``B``."""
+        if self._bodies is None:
+            return self.n
         return int(self._bodies[-1]) + 1 if self.n else 0
 
     @property
     def body_starts(self):
         """The first row of each body and, last, N: ``(B + 1,)`` int64 (body b
         is rows ``body_starts[b]:body_starts[b + 1]``)."""
+        if self._bodies is None:
+            return np.arange(self.n + 1, dtype=np.int64)
         change = np.flatnonzero(np.diff(self._bodies)) + 1
         return np.concatenate([[0], change, [self.n]]).astype(np.int64) if self.n \
             else np.zeros(1, dtype=np.int64)
@@ -336,42 +422,71 @@ class Packing:
     # files ------------------------------------------------------------------
     def save(self, path):
         """Write the packing to ``path`` (``.npz``, format version 2) atomically:
-        a partial file never appears under the final name."""
+        a partial file never appears under the final name.
+
+        The members are stored uncompressed and written from the arrays in
+        place (derived ones, such as the body supports of single particles,
+        in blocks of rows): no second copy of the packing is made, and
+        :func:`load` can memory-map the file."""
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
-        arrays = dict(positions=self._positions, radii=self._radii, supports=self._supports,
-                      surface=self.surface, bodies=self._bodies,
-                      body_supports=self.body_supports)
+        n = self.n
+        members = [Member.of("meta", np.array(json.dumps(meta))),
+                   Member.of("positions", self._positions), Member.of("radii", self._radii),
+                   Member.of("supports", self._supports), Member.of("surface", self.surface),
+                   self._bodies_member("bodies"),
+                   Member("body_supports", np.int64, (self.n_bodies, self.dim, 2),
+                          self._body_supports_blocks())]
         if self._ids is not None:
-            arrays["ids"] = self._ids
-        if self.n_bodies != self.n:
+            members.append(Member.of("ids", self._ids))
+        if self.n_bodies != n:
             # the issue's name for the bodies of packings with rigid clusters
-            arrays["clusters"] = self._bodies
+            members.append(self._bodies_member("clusters"))
         if self._initial is not None and self._initial.n:
             for name in _INITIAL_ARRAYS:
-                arrays[f"initial_{name}"] = getattr(self._initial, name)
+                members.append(Member.of(f"initial_{name}", getattr(self._initial, name)))
         with atomic_open(path) as stream:
-            np.savez_compressed(stream, meta=np.array(json.dumps(meta)), **arrays)
+            write_npz(stream, members)
+
+    def _bodies_member(self, name):
+        if self._bodies is not None:
+            return Member.of(name, self._bodies)
+        return Member(name, np.int64, (self.n,),
+                      (np.arange(start, stop, dtype=np.int64)
+                       for start, stop in blocks(self.n)))
 
 
-def load(path):
+def load(path, mmap=None):
     """Read a packing written by :meth:`Packing.save`.
 
+    Args:
+        path: the ``.npz`` file.
+        mmap: True: memory-map the large arrays (read-only, read from the
+            file as they are used: a packing larger than the memory can be
+            inspected); False: read them into memory; None (default): map
+            them when the file is at least :data:`MMAP_THRESHOLD` bytes.
+            Members written compressed (files of btr before 0.?, or by
+            ``np.savez_compressed``) are always decompressed into memory.
+
     Raises:
-        PackingFileError: the file is missing, unreadable, not a btr packing,
-            or its arrays are inconsistent.
+        PackingFileError: the file is missing, unreadable, cut short, not a
+            btr packing, or its arrays are inconsistent.
     """
     path = os.fspath(path)
     try:
         with open(path, "rb") as stream:
-            raw = stream.read()
+            magic = stream.read(2)
+            size = stream.seek(0, 2)
     except OSError as error:
         raise PackingFileError(f"cannot read {path}: {error.strerror or error}") from None
-    if not raw.startswith(b"PK"):
+    if magic != b"PK":
         raise PackingFileError(f"{path} is not a btr packing file (not an .npz archive)")
+    if mmap is None:
+        mmap = size >= MMAP_THRESHOLD
     try:
-        with np.load(io.BytesIO(raw), allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except Exception as error:  # zlib, encryption, unknown compression, huge shapes...
+        arrays = read_npz(path, mmap=bool(mmap))
+    except OSError as error:
+        raise PackingFileError(f"cannot read {path}: {error.strerror or error}") from None
+    except Exception as error:  # zlib, cut short, unknown compression, huge shapes...
         raise PackingFileError(
             f"{path} is not a btr packing file ({type(error).__name__}: {error})") \
             from None
@@ -396,11 +511,11 @@ def load(path):
                        ("clusters", "iu")):
         if key in arrays and arrays[key].dtype.kind not in kinds:
             raise PackingFileError(f"{path}: array {key} has the wrong type {arrays[key].dtype}")
-    if not np.all(np.isfinite(arrays["positions"])) or not np.all(np.isfinite(arrays["radii"])):
-        raise PackingFileError(f"{path}: positions or radii are not finite")
     if "clusters" in arrays and ("bodies" not in arrays
-                                 or not np.array_equal(arrays["clusters"], arrays["bodies"])):
+                                 or not _blockwise_equal(arrays["clusters"], arrays["bodies"])):
         raise PackingFileError(f"{path}: clusters and bodies differ")
+    if "bodies" in arrays and "clusters" not in arrays:
+        _drop_single_bodies(arrays)
     try:
         initial = _initial_from_arrays(arrays, meta) if version >= 2 else None
         return Packing(arrays["positions"], arrays["radii"], arrays["supports"], meta,
@@ -411,6 +526,41 @@ def load(path):
         raise PackingFileError(f"{path}: {error}") from None
     except Exception as error:  # a corrupt container description, for instance
         raise PackingFileError(f"{path}: inconsistent metadata ({error})") from None
+
+
+def _drop_single_bodies(arrays):
+    """Drop ``bodies`` and ``body_supports`` from the arrays of a file when
+    every body is one particle and the body supports are the ones
+    ``supports`` implies: the packing then derives them when asked, and a
+    memory-mapped file's pages of them are released (checked in blocks,
+    before the other arrays are touched)."""
+    bodies = arrays["bodies"]
+    supports = arrays["supports"]
+    n = supports.shape[0]
+    if bodies.shape != (n,) or not all(
+            np.array_equal(bodies[start:stop], np.arange(start, stop))
+            for start, stop in blocks(n)):
+        return
+    del arrays["bodies"]
+    body_supports = arrays.get("body_supports")
+    if body_supports is None or body_supports.shape != (n,) + supports.shape[1:] + (2,) \
+            or supports.dtype.kind not in "iu" or body_supports.dtype.kind not in "iu":
+        return
+    for start, stop in blocks(n):
+        rows = np.asarray(supports[start:stop])
+        # a particle resting on itself: keep the array, its check names the problem
+        if np.any(rows == np.arange(start, stop)[:, None]) or not np.array_equal(
+                body_supports[start:stop], single_body_supports(rows, start)):
+            return
+    del arrays["body_supports"]
+
+
+def _blockwise_equal(a, b):
+    """``np.array_equal`` in blocks of rows (no temporary of N entries)."""
+    if a.shape != b.shape:
+        return False
+    return all(np.array_equal(a[start:stop], b[start:stop])
+               for start, stop in blocks(a.shape[0] if a.ndim else 0))
 
 
 def _initial_from_arrays(arrays, meta):

@@ -280,7 +280,9 @@ class Deposit(Operation):
                             dtype=np.float64, order="C")
         if n == 0:
             return done
-        radii = np.concatenate([state.radii, new_radii])
+        # all radii: the new ones themselves when the state is empty (a copy
+        # of 8 bytes a particle less for the large runs)
+        radii = np.concatenate([state.radii, new_radii]) if state.n else new_radii
         rmax = float(radii.max())
         container.check_radius(rmax, dim)
         first = state.n
