@@ -115,7 +115,7 @@ def body_supports_from_supports(supports, bodies, start=0):
 
 #: rows per block of the checks and of writing derived arrays: bounded
 #: temporaries (a few tens of MB) whatever the size of the packing
-BLOCK_ROWS = 1 << 20
+BLOCK_ROWS = 1 << 16
 
 
 def blocks(n, size=BLOCK_ROWS):

@@ -104,13 +104,19 @@ def _describe(problem):
     return f"particle {problem['particle']}: {kind.replace('_', ' ')} by {problem['amount']:.3e}"
 
 
-def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
+def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20, blockwise=None):
     """Check a packing; returns a :class:`ValidationReport`.
 
     Args:
         packing: a :class:`~btr.packing.Packing`.
         tol: relative tolerance for overlaps and contacts.
         max_reports: how many problems of each kind to list.
+        blockwise: check a packing of single particles in blocks of rows
+            over a cell grid (bounded memory beyond the packing's arrays;
+            the default, None, for those packings) or, False, all at once
+            over a k-d tree. Packings with rigid clusters are always checked
+            all at once. Both give the same report, except for the order of
+            overlaps of exactly equal amounts.
     """
     positions = np.asarray(packing.positions, dtype=float)
     radii = np.asarray(packing.radii, dtype=float)
@@ -131,6 +137,8 @@ def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
 
     if n == 0:
         return ValidationReport(0, counts, problems, 0.0)
+    if getattr(packing, "all_single", False) and blockwise is not False:
+        return _validate_blocks(packing, tol, max_reports, counts, problems, report)
     container = container.for_dim(dim)
     for boundary in container.boundaries(dim):
         depth = (radii - boundary.distance(positions)) / radii
@@ -177,6 +185,92 @@ def validate(packing, tol=DEFAULT_TOLERANCE, max_reports=20):
             held[clustered] = stable
     _report_unsupported(report, problems, counts, max_reports, bodies, np.flatnonzero(~held))
     return ValidationReport(n, counts, problems, max_overlap, notes)
+
+
+#: rows per block of the blockwise validation
+VALIDATION_BLOCK_ROWS = 1 << 18
+
+
+def _validate_blocks(packing, tol, max_reports, counts, problems, report,
+                     block_rows=None):
+    """:func:`validate` for a packing of single particles, in blocks of rows:
+    the memory beyond the packing's arrays is a cell grid (at most 12 bytes a
+    particle, :class:`btr.neighbors.CellGrid`) and one block's contacts,
+    whatever N (a memory-mapped packing larger than the memory can be
+    checked). The same checks, values and report as the all-at-once form
+    (each contact is found once, from the later particle of the pair)."""
+    positions = packing.positions
+    radii = packing.radii
+    n, dim = positions.shape
+    container = packing.container.for_dim(dim)
+    ranges = [(start, min(n, start + (block_rows or VALIDATION_BLOCK_ROWS)))
+              for start in range(0, n, block_rows or VALIDATION_BLOCK_ROWS)]
+    boundaries = container.boundaries(dim)
+    for boundary in boundaries:
+        kind = "below_floor" if boundary.is_floor else "through_wall"
+        for start, stop in ranges:
+            block_radii = np.asarray(radii[start:stop], dtype=float)
+            depth = (block_radii - boundary.distance(positions[start:stop])) / block_radii
+            bad = np.flatnonzero(depth > tol)
+            report(kind, bad + start, depth[bad])
+    periods = container.periods(dim)
+    if np.any(periods > 0):
+        for start, stop in ranges:
+            block = np.asarray(positions[start:stop], dtype=float)
+            outside = np.zeros(stop - start, dtype=bool)
+            amount = np.zeros(stop - start)
+            for axis, extent in enumerate(periods):
+                if extent <= 0:
+                    continue
+                x = block[:, axis]
+                out = (x < 0.0) | (x >= extent)
+                amount = np.where(out, np.maximum(amount, np.where(x < 0, -x, x - extent)),
+                                  amount)
+                outside |= out
+            bad = np.flatnonzero(outside)
+            report("outside_cell", bad + start, amount[bad])
+
+    from .neighbors import CellGrid
+
+    grid = CellGrid(positions, radii, container, tol)
+    max_overlap = 0.0
+    worst = []  # (overlap, i, j) of the largest overlaps so far
+    for start, stop in ranges:
+        i, j, dist, rsum, normal = grid.earlier_contacts(start, stop)
+        overlap = (rsum - dist) / rsum
+        max_overlap = max(max_overlap, float(overlap.max(initial=0.0)))
+        bad = np.flatnonzero(overlap > tol)
+        counts["overlap"] += int(bad.size)
+        if bad.size:
+            top = bad[np.argsort(-overlap[bad], kind="stable")[:max_reports]]
+            worst.extend((float(overlap[k]), int(i[k]), int(j[k])) for k in top)
+            worst.sort(key=lambda item: -item[0])
+            del worst[max_reports:]
+        # supports: j rests on i (the earlier particle), with the walls
+        block_positions = np.asarray(positions[start:stop], dtype=float)
+        block_radii = np.asarray(radii[start:stop], dtype=float)
+        rows = [j - start]
+        cols = [normal]
+        on_floor = np.zeros(stop - start, dtype=bool)
+        for boundary in boundaries:
+            touching = np.abs(boundary.distance(block_positions) - block_radii) \
+                <= tol * block_radii
+            idx = np.flatnonzero(touching)
+            if boundary.is_floor:
+                on_floor[idx] = True
+                continue
+            rows.append(idx)
+            cols.append(boundary.normal_at(block_positions[idx]))
+        held = supported(np.concatenate(cols), np.concatenate(rows), stop - start, on_floor)
+        report("unsupported", np.flatnonzero(~held) + start)
+    for amount, first, second in worst:
+        problems.append({"kind": "overlap", "particles": [first, second], "amount": amount})
+    # the problems in the order of the all-at-once form: by kind, overlaps
+    # after the boundaries and before the unsupported particles
+    rank = {"below_floor": 0, "through_wall": 0, "outside_cell": 1, "overlap": 2,
+            "unsupported": 3}
+    problems.sort(key=lambda problem: rank[problem["kind"]])
+    return ValidationReport(n, counts, problems, max(max_overlap, 0.0))
 
 
 def _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, tol, counts,
