@@ -808,3 +808,136 @@ def run_drum_benchmark(sizes=None, dim=2, steps=5, seed=1, log=None):
             "parameters": {"dim": dim, "steps": steps, "seed": seed, "sizes": radii.to_dict(),
                            "fill": 0.5},
             "runs": runs}
+
+
+# --- large runs on one machine (btr bench --large) ---------------------------
+
+#: the large runs: (label, dim, default N, container width, sizes)
+LARGE_RUNS = (
+    ("2D box, equal radii", 2, 100_000_000, 1e5, "equal"),
+    ("2D box, eq. (1) radii", 2, 100_000_000, 1e5, "eq1"),
+    ("3D periodic box, equal radii", 3, 10_000_000, 200.0, "equal"),
+)
+#: the issue's bounds: seconds and peak resident bytes per particle
+LARGE_TARGETS = {2: (600.0, 80.0), 3: (180.0, 150.0)}
+
+_LARGE_CODE = """
+import json, sys, time
+import btr
+dim, n, width, sizes, path = {dim}, {n}, {width}, {sizes!r}, {path!r}
+container = btr.Box(width) if dim == 2 else btr.PeriodicBox(width, width)
+law = btr.Monodisperse(1.0) if sizes == "equal" else btr.EqualMassPerRadius(0.5, 1.0)
+start = time.perf_counter()
+sim = btr.Simulation(container, seed={seed}, dim=dim)
+sim.deposit(n, law)
+deposited = time.perf_counter()
+sim.packing.save(path)
+print(json.dumps({{"deposit_seconds": deposited - start,
+                  "save_seconds": time.perf_counter() - deposited}}))
+"""
+
+_CHECK_CODE = """
+import json, time
+import btr
+from btr.validation import validate
+start = time.perf_counter()
+report = validate(btr.load({path!r}, mmap=True))
+print(json.dumps({{"ok": report.ok, "check_seconds": time.perf_counter() - start}}))
+"""
+
+
+def _measured_subprocess(code):
+    """Run ``python -c code``; its JSON output line, wall seconds and peak
+    resident memory (bytes, of that process alone: ``os.wait4``)."""
+    import json
+    import threading
+
+    start = time.perf_counter()
+    process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    # wait4 gives the resource usage of this child only (RUSAGE_CHILDREN is
+    # the largest of all children so far); the pipes are drained meanwhile
+    out = {}
+    readers = [threading.Thread(target=lambda key=key, stream=stream:
+                                out.__setitem__(key, stream.read()))
+               for key, stream in (("stdout", process.stdout), ("stderr", process.stderr))]
+    for reader in readers:
+        reader.start()
+    _, status, usage = os.wait4(process.pid, 0)
+    process.returncode = os.waitstatus_to_exitcode(status)
+    for reader in readers:
+        reader.join()
+    elapsed = time.perf_counter() - start
+    if process.returncode != 0:
+        tail = out["stderr"].strip().splitlines()[-5:]
+        raise RuntimeError(f"large-run subprocess failed with status {process.returncode}: "
+                           + " | ".join(tail))
+    record = json.loads(out["stdout"].strip().splitlines()[-1])
+    return record, elapsed, usage.ru_maxrss * 1024
+
+
+def run_large_benchmark(n2=None, n3=None, seed=1, directory=None, check=True, log=None):
+    """The large runs of one machine: :data:`LARGE_RUNS`, each in its own
+    interpreter (deposit and save; then load memory-mapped and validate),
+    with wall time and peak resident memory per particle.
+
+    Args:
+        n2, n3: particle counts of the 2D and 3D runs (default 1e8 and 1e7;
+            0 skips that dimension).
+        seed: random seed.
+        directory: where the packing files go (default: a temporary
+            directory, removed afterwards).
+        check: also time ``validate`` on the written file.
+        log: callable taking a progress line, or None.
+
+    Returns:
+        dict with ``runs`` (one record per run: label, dim, n, seconds,
+        deposit and save seconds, peak bytes and bytes per particle, file
+        bytes, check seconds and peak, the targets and whether they are
+        met) and ``machine``.
+    """
+    say = log or (lambda line: None)
+    counts = {2: LARGE_RUNS[0][2] if n2 is None else int(n2),
+              3: LARGE_RUNS[2][2] if n3 is None else int(n3)}
+    runs = []
+    with tempfile.TemporaryDirectory(dir=directory) as scratch:
+        for label, dim, _, width, sizes in LARGE_RUNS:
+            n = counts[dim]
+            if n <= 0:
+                continue
+            path = os.path.join(scratch, f"large{dim}d_{sizes}.npz")
+            say(f"{label}: N = {n:.3g} ...")
+            record, seconds, peak = _measured_subprocess(_LARGE_CODE.format(
+                dim=dim, n=n, width=width, sizes=sizes, path=path, seed=int(seed)))
+            max_seconds, max_bytes = LARGE_TARGETS[dim]
+            entry = {"label": label, "dim": dim, "n": n, "width": width, "sizes": sizes,
+                     "seconds": seconds, **record, "peak_bytes": peak,
+                     "bytes_per_particle": peak / n, "file_bytes": os.path.getsize(path),
+                     "target_seconds": max_seconds, "target_bytes_per_particle": max_bytes}
+            entry["meets_target"] = seconds <= max_seconds and peak / n <= max_bytes
+            say(f"  {seconds:.0f} s, {peak / n:.1f} bytes per particle")
+            if check:
+                result, check_seconds, check_peak = _measured_subprocess(
+                    _CHECK_CODE.format(path=path))
+                entry.update(valid=result["ok"], check_seconds=check_seconds,
+                             check_bytes_per_particle=check_peak / n)
+                say(f"  check: {check_seconds:.0f} s, {check_peak / n:.1f} bytes per "
+                    f"particle, {'valid' if result['ok'] else 'INVALID'}")
+            os.unlink(path)
+            runs.append(entry)
+    return {"runs": runs, "machine": machine_info()}
+
+
+def format_large_table(result):
+    """The large runs as a text table."""
+    lines = [f"{'run':30s} {'N':>9s} {'time s':>8s} {'B/particle':>10s} "
+             f"{'file GB':>8s} {'check s':>8s} {'check B/p':>9s}  target"]
+    for run in result["runs"]:
+        check = (f"{run['check_seconds']:8.0f} {run['check_bytes_per_particle']:9.1f}"
+                 if "check_seconds" in run else f"{'-':>8s} {'-':>9s}")
+        lines.append(
+            f"{run['label']:30s} {run['n']:9.2g} {run['seconds']:8.0f} "
+            f"{run['bytes_per_particle']:10.1f} {run['file_bytes'] / 1e9:8.2f} {check}  "
+            f"{'met' if run['meets_target'] else 'MISSED'} (<= {run['target_seconds']:.0f} s, "
+            f"<= {run['target_bytes_per_particle']:.0f} B)")
+    return "\n".join(lines)

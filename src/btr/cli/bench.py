@@ -12,6 +12,8 @@ def cmd_bench(args):
     def log(line):  # progress goes to stderr, so that --json output stays clean
         print(line, file=sys.stderr, flush=True)
 
+    if args.large is not None:
+        return _large_bench(args, bench, log)
     if args.drum is not None or args.powder is not None:
         return _application_bench(args, bench, log)
     if args.png:
@@ -53,6 +55,22 @@ def _application_bench(args, bench, log):
     return 0
 
 
+def _large_bench(args, bench, log):
+    """``btr bench --large [N2D [N3D]]``: the large runs, each in its own
+    interpreter, with wall time and peak memory per particle."""
+    sizes = list(args.large) + [None] * (2 - len(args.large))
+    if len(args.large) > 2:
+        from ..errors import ConfigurationError
+
+        raise ConfigurationError("--large takes at most two counts: 2D and 3D")
+    result = bench.run_large_benchmark(sizes[0], sizes[1], seed=args.seed, log=log)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(bench.format_large_table(result))
+    return 0
+
+
 def add_parsers(sub):
     """The ``bench`` command."""
     bench = sub.add_parser("bench", help="CPU time against N (the paper's Fig. 15)")
@@ -79,4 +97,9 @@ def add_parsers(sub):
     bench.add_argument("--powder", type=count_arg, nargs="*", default=None, metavar="N",
                        help="time the powder's cycles instead (2D, a box 2.6 sqrt(N) wide, "
                             "blocks of 5 and 10 diameters; default N = 6000 and 24000)")
+    bench.add_argument("--large", type=count_arg, nargs="*", default=None, metavar="N",
+                       help="the large runs instead, each in its own process: a 2D box "
+                            "1e5 wide (equal and eq. (1) radii) and a 3D periodic box 200 "
+                            "wide (default N = 1e8 in 2D, 1e7 in 3D; 0 skips one); wall "
+                            "time, peak memory per particle, btr check of the file")
     bench.set_defaults(func=cmd_bench)
