@@ -148,3 +148,15 @@ def test_packing_with_clusters_round_trips(tmp_path):
     _same(loaded, packing)
     with np.load(path) as data:
         assert np.array_equal(data["clusters"], packing.bodies)
+
+
+def test_streamed_exports_of_a_mapped_packing(packing, tmp_path):
+    from btr.io import export
+
+    path = tmp_path / "p.npz"
+    packing.save(path)
+    for name in ("text", "lammps-data"):
+        export(load(path, mmap=True), tmp_path / f"mapped.{name}", name)
+        export(load(path, mmap=False), tmp_path / f"eager.{name}", name)
+        assert (tmp_path / f"mapped.{name}").read_text() \
+            == (tmp_path / f"eager.{name}").read_text()

@@ -121,6 +121,10 @@ class UniformRain(Source):
     """
 
     kind = "rain"
+    #: each point is drawn from the generator after the previous one, the
+    #: same numbers for the radii in one call or in consecutive chunks
+    #: (:class:`btr.engine.operations.Deposit` draws them in chunks)
+    draws_in_order = True
 
     def __init__(self, span=None, span_y=None):
         self.span = _interval(span, "rain span")

@@ -274,10 +274,11 @@ class Deposit(Operation):
                 self.progress))
             simulation.last_engine = None
             return done
-        # a copy of our own: a source may hand out its stored points (the
-        # user's array), and the engine shifts these into its frame in place
-        insert_x = np.array(source.sample(new_radii, container, rng, dim),
-                            dtype=np.float64, order="C")
+        # the insertion points, in chunks where the source draws them one
+        # particle after the other (the same numbers as all at once: 8 bytes
+        # a particle less for the large runs)
+        insertions = _insertion_chunks(source, new_radii, container, rng, dim)
+        insert_x = next(insertions, None)  # the first chunk: its errors come first
         if n == 0:
             return done
         # all radii: the new ones themselves when the state is empty (a copy
@@ -290,7 +291,8 @@ class Deposit(Operation):
         origin = simulation.frame_origin(source)
         run = _deposit3d if dim == 3 else _deposit2d
         positions, supports, surface, probe, engine, paths = run(
-            simulation, state, radii, new_radii, insert_x, first, total, rmax, engine_seed,
+            simulation, state, radii, new_radii, _chain(insert_x, insertions), first, total,
+            rmax, engine_seed,
             self.max_events, self.progress, self.record_paths, origin)
         bodies = body_supports = None  # single particles: nothing to store
         if state.bodies is not None:
@@ -315,13 +317,12 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
     positions = np.zeros((total, 2))
     positions[:first] = state.positions
     positions[:first, 0] -= origin
-    insert_x -= origin
     supports = np.full((total, 2), codes.NONE, dtype=np.int64)
     supports[:first] = state.supports
     engine = Engine2D(simulation.container, positions, radii, supports, first,
                       float(new_radii.min()), rmax, engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_x, first, total, max_events, progress)
+    _run(engine, insert_x, first, total, max_events, progress, origin)
     # only the new rows go back to the user's frame: the old ones stay
     # exactly as they were (x - origin + origin may differ by one ulp)
     positions[first:, 0] += origin
@@ -346,13 +347,12 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     positions = np.zeros((total, 3))
     positions[:first] = state.positions
     positions[:first, :2] -= origin
-    insert_xy -= origin  # in place: one array of insertion points, not two
     supports = np.full((total, 3), codes.NONE, dtype=np.int64)
     supports[:first] = state.supports
     engine = Engine3D(simulation.container, positions, radii, supports, first, rmax,
                       engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_xy, first, total, max_events, progress)
+    _run(engine, insert_xy, first, total, max_events, progress, origin)
     # as in 2D, only the new rows go back to the user's frame
     positions[first:, :2] += origin
     positions[:first] = state.positions
@@ -367,17 +367,58 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     return positions, supports, None, float(new_radii.min()), engine, paths
 
 
-def _run(engine, insert_x, first, total, max_events, progress):
-    if not progress:
+#: insertion points drawn at once by a source that draws them in order
+INSERTION_CHUNK = 1 << 20
+
+
+def _insertion_chunks(source, new_radii, container, rng, dim):
+    """The insertion points of ``new_radii`` as ``(start, points)``: points
+    of rows ``start..start+len-1`` of the deposit, in chunks of
+    :data:`INSERTION_CHUNK` for sources that draw point after point
+    (``draws_in_order``), else all at once. Each chunk is a float64 array of
+    our own: a source may hand out its stored points (the user's array),
+    and the engine shifts them into its frame in place."""
+    n = new_radii.shape[0]
+    chunk = INSERTION_CHUNK if getattr(source, "draws_in_order", False) else max(n, 1)
+    for start in range(0, max(n, 1), chunk):
+        stop = min(n, start + chunk)
+        yield start, np.array(source.sample(new_radii[start:stop], container, rng, dim),
+                              dtype=np.float64, order="C")
+
+
+def _chain(first, rest):
+    if first is not None:
+        yield first
+    yield from rest
+
+
+def _run(engine, insertions, first, total, max_events, progress, origin):
+    """Run ``engine`` over the new particles ``first..total-1``, whose
+    insertion points come in chunks ``(start, points)`` (user frame; shifted
+    by ``origin`` into the engine's, in place)."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total - first, unit="particle", unit_scale=True, desc="depositing",
+                   leave=False)
+    try:
+        for start, points in insertions:
+            points -= origin  # in place: one array of insertion points, not two
+            stop = first + start + points.shape[0]
+            _run_chunk(engine, points, first + start, stop, max_events, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _run_chunk(engine, insert_x, first, total, max_events, bar):
+    if bar is None:
         engine.run(insert_x, first, total, max_events)
         return
-    from tqdm import tqdm
-
-    chunk = max(1000, (total - first) // 200)
-    with tqdm(total=total - first, unit="particle", unit_scale=True,
-              desc="depositing", leave=False) as bar:
-        stop = first
-        while stop < total:
-            stop = min(total, stop + chunk)
-            engine.run(insert_x, first, stop, max_events)
-            bar.update(stop - bar.n - first)
+    chunk = max(1000, bar.total // 200)
+    stop = first
+    while stop < total:
+        done, stop = stop, min(total, stop + chunk)
+        engine.run(insert_x, first, stop, max_events)
+        bar.update(stop - done)
