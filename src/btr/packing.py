@@ -44,6 +44,14 @@ are ``(-1, -1)`` (:data:`btr.backend.codes.NONE`); a sphere on the floor has
 entries of its ``supports`` row other than -1, in order, each with the
 particle's own index beside it (:func:`body_supports_from_supports`).
 
+Storage: the members are uncompressed (``ZIP_STORED``, as ``np.savez``
+writes them), written in place from the arrays, derived ones in blocks
+(:mod:`btr.io.npz`), each member's data 64-byte aligned; :func:`load` can
+memory-map them (``mmap``), and reads compressed members of older files by
+decompressing them. Integer members may be int32 or int64. For a packing of
+single particles ``bodies`` (0..N-1) and ``body_supports`` (derived from
+``supports``) are not kept in memory (:attr:`Packing.all_single`).
+
 Version-1 files (without ``bodies``, ``body_supports`` and the initial
 arrays) still load: every particle is its own body, the body supports are
 derived from ``supports``, and the initial particles are the first
