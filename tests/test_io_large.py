@@ -50,3 +50,21 @@ def test_save_allocates_little_beyond_the_packing(tmp_path):
     assert peak < 12 * 2 ** 20
     loaded = btr.load(tmp_path / "p.npz", mmap=True)
     assert np.array_equal(loaded.body_supports, packing.body_supports)
+
+
+@pytest.mark.slow
+def test_large_benchmark_runs_small(tmp_path):
+    from btr.bench import format_large_table, run_large_benchmark
+
+    lines = []
+    result = run_large_benchmark(n2=3000, n3=0, directory=tmp_path, log=lines.append)
+    runs = result["runs"]
+    assert [run["sizes"] for run in runs] == ["equal", "eq1"]
+    for run in runs:
+        assert run["n"] == 3000 and run["valid"]
+        # the interpreter alone is tens of MB: far more than 80 bytes for 3000 disks
+        assert run["peak_bytes"] > 20e6 and not run["meets_target"]
+        assert run["file_bytes"] > 3000 * 41 and run["deposit_seconds"] > 0
+    table = format_large_table(result)
+    assert "2D box, eq. (1) radii" in table and "MISSED" in table
+    assert not list(tmp_path.iterdir())  # the packing files are removed
