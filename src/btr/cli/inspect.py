@@ -11,7 +11,8 @@ def cmd_check(args):
     from ..packing import load
     from ..validation import validate
 
-    report = validate(load(args.file), tol=args.tol)
+    # mapped: a packing larger than the memory is checked block by block
+    report = validate(load(args.file, mmap=True), tol=args.tol)
     if args.json:
         print(report.to_json())
     else:
@@ -24,7 +25,7 @@ def cmd_info(args):
     from ..analysis.summary import info as summary
     from ..packing import load
 
-    info = summary(load(args.file), margin(args.margin))
+    info = summary(load(args.file, mmap=True), margin(args.margin))
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
