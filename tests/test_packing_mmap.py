@@ -9,7 +9,7 @@ import pytest
 import btr
 from btr.errors import PackingFileError
 from btr.io.npz import ALIGNMENT, Member, read_npz, write_npz
-from btr.packing import (body_supports_from_supports, load, single_body_supports)
+from btr.packing import body_supports_from_supports, load, single_body_supports
 
 ARRAYS = ("positions", "radii", "supports", "surface", "bodies", "body_supports")
 

@@ -56,7 +56,7 @@ def test_blockwise_report_equals_all_at_once(case, seed):
     problems = []
 
     def report(kind, indices, amounts=None):
-        counts[kind] += int(len(indices))
+        counts[kind] += len(indices)
         for position, index in enumerate(indices):
             problem = {"kind": kind, "particle": int(index)}
             if amounts is not None:

@@ -63,10 +63,10 @@ import os
 import numpy as np
 
 from ._atomic import atomic_open
-from .io.npz import Member, read_npz, write_npz
 from .backend import codes
 from .containers import container_from_dict
 from .errors import PackingFileError
+from .io.npz import Member, read_npz, write_npz
 
 FORMAT_NAME = "btr-packing"
 FORMAT_VERSION = 2
