@@ -14,6 +14,8 @@ def cmd_bench(args):
 
     if args.commands:
         return _command_bench(args, bench, log)
+    if args.large is not None:
+        return _large_bench(args, bench, log)
     if args.drum is not None or args.powder is not None:
         return _application_bench(args, bench, log)
     if args.png:
@@ -65,6 +67,22 @@ def _application_bench(args, bench, log):
     return 0
 
 
+def _large_bench(args, bench, log):
+    """``btr bench --large [N2D [N3D]]``: the large runs, each in its own
+    interpreter, with wall time and peak memory per particle."""
+    sizes = list(args.large) + [None] * (2 - len(args.large))
+    if len(args.large) > 2:
+        from ..errors import ConfigurationError
+
+        raise ConfigurationError("--large takes at most two counts: 2D and 3D")
+    result = bench.run_large_benchmark(sizes[0], sizes[1], seed=args.seed, log=log)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(bench.format_large_table(result))
+    return 0
+
+
 def add_parsers(sub):
     """The ``bench`` command."""
     bench = sub.add_parser("bench", help="CPU time against N (the paper's Fig. 15)")
@@ -95,4 +113,9 @@ def add_parsers(sub):
                        help="time whole commands instead (btr box 3D and 2D, btr --help, "
                             "import btr) in fresh interpreters, median of --repeats, beside "
                             "the deposit alone")
+    bench.add_argument("--large", type=count_arg, nargs="*", default=None, metavar="N",
+                       help="the large runs instead, each in its own process: a 2D box "
+                            "1e5 wide (equal and eq. (1) radii) and a 3D periodic box 200 "
+                            "wide (default N = 1e8 in 2D, 1e7 in 3D; 0 skips one); wall "
+                            "time, peak memory per particle, btr check of the file")
     bench.set_defaults(func=cmd_bench)
