@@ -14,12 +14,13 @@ import sys
 from .. import __version__
 from ..errors import BTRError
 from . import bench, deposit, drum, export, inspect, paper, powder, render, rerun
+from . import resume
 from ._common import EXIT_ERROR, EXIT_INVALID, Parser
 
 __all__ = ["EXIT_ERROR", "EXIT_INVALID", "build_parser", "main"]
 
 #: the command groups, in the order of ``btr --help``
-COMMAND_GROUPS = (deposit, drum, powder, inspect, render, rerun, export, paper, bench)
+COMMAND_GROUPS = (deposit, drum, powder, inspect, render, rerun, export, paper, bench, resume)
 
 
 def build_parser():

@@ -134,3 +134,17 @@ def print_fields(fields):
         if isinstance(value, float):
             value = f"{value:.6g}"
         print(f"{key:26s} {value}")
+
+
+def add_checkpoint_options(parser):
+    """Add ``--checkpoint FILE`` and ``--checkpoint-every SECONDS`` to ``parser``
+    (:mod:`btr.checkpoint`; ``btr resume FILE`` finishes the run)."""
+    group = parser.add_argument_group("checkpoints")
+    group.add_argument("--checkpoint", default=None, metavar="FILE",
+                       help="write the run's state to FILE every --checkpoint-every seconds "
+                            "(atomically); 'btr resume FILE' finishes a killed run with "
+                            "the same result; FILE is removed when the run is done")
+    group.add_argument("--checkpoint-every", type=non_negative_arg, default=60.0,
+                       metavar="SECONDS",
+                       help="seconds of run time between checkpoints (default 60; 0: as "
+                            "often as possible)")

@@ -5,8 +5,8 @@ import sys
 import warnings
 
 from ..errors import ConfigurationError
-from ._common import (check_writable, count_arg, positive_arg, real_arg, real_list_arg,
-                      seed_arg)
+from ._common import (add_checkpoint_options, check_writable, count_arg, positive_arg,
+                      real_arg, real_list_arg, seed_arg)
 
 
 def _add_size_options(parser, default_help):
@@ -81,10 +81,12 @@ def _add_run_options(parser, default_output):
     parser.add_argument("--dim", type=int, choices=(2, 3), default=None,
                         help="2 (disks, default) or 3 (spheres); with --onto: the file's")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    add_checkpoint_options(parser)
 
 
 def _run_deposition(args, container, sizes, source):
     """Deposit, save the packing and its picture (all or nothing); exit status."""
+    from ..engine.operations import Deposit
     from ..engine.simulation import DEFAULT_MAX_EVENTS, ApollonianWarning, Simulation
     from ..packing import load
 
@@ -110,15 +112,41 @@ def _run_deposition(args, container, sizes, source):
     if base is not None and base.container.for_dim(dim) != container:
         raise ConfigurationError(
             f"{args.onto} was made in {base.container!r}, not {container!r}")
+    chunks = None
+    if args.checkpoint:
+        from ..checkpoint import Chunks
+
+        check_writable(args.checkpoint, avoid=(args.output, png, args.onto))
+        chunks = Chunks(args.checkpoint, args.checkpoint_every,
+                        application=checkpoint_application(args, png))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ApollonianWarning)
         sim = Simulation(container, seed=args.seed, packing=base, dim=dim)
-        sim.deposit(n, sizes, source, progress=not args.quiet and sys.stderr.isatty(),
-                    max_events=DEFAULT_MAX_EVENTS if args.max_events is None
-                    else args.max_events)
+        sim.apply(Deposit(n, sizes, source, max_events=DEFAULT_MAX_EVENTS
+                          if args.max_events is None else args.max_events,
+                          progress=not args.quiet and sys.stderr.isatty(), chunks=chunks))
     for warning in caught:  # one line each, not a Python warning dump
         print(f"btr: note: {warning.message}", file=sys.stderr)
-    packing = sim.packing
+    from ..clumps import Clumps
+
+    return finish_deposition(args, sim.packing, png, n,
+                             "clumps" if isinstance(sizes, Clumps) else "particles")
+
+
+def checkpoint_application(args, png):
+    """The ``application`` entry of a checkpoint of this command: its
+    options (paths made absolute, so that ``btr resume`` may run elsewhere)."""
+    options = {key: value for key, value in vars(args).items() if key != "func"}
+    for key in ("output", "onto", "clump", "checkpoint"):
+        if options.get(key):
+            options[key] = os.path.abspath(options[key])
+    return {"command": args.command, "options": options,
+            "png": png and os.path.abspath(png)}
+
+
+def finish_deposition(args, packing, png, n, what):
+    """Write the packing of a finished deposition and its picture (all or
+    nothing), remove its checkpoint, report; the exit status."""
     packing.save(args.output)
     if png:
         from ..pictures import render
@@ -128,11 +156,10 @@ def _run_deposition(args, container, sizes, source):
         except BaseException:
             os.unlink(args.output)  # all or nothing
             raise
+    if args.checkpoint and os.path.exists(args.checkpoint):
+        os.unlink(args.checkpoint)  # the run is done: nothing to resume
     if not args.quiet:
         written = args.output + (f" and {png}" if png else "")
-        from ..clumps import Clumps
-
-        what = "clumps" if isinstance(sizes, Clumps) else "particles"
         print(f"deposited {n} {what} ({packing.n} in all): wrote {written}")
     return 0
 

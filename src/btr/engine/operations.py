@@ -208,14 +208,20 @@ class Deposit(Operation):
             (not recorded in the metadata; see
             :meth:`Simulation.deposit <btr.engine.simulation.Simulation.deposit>`).
         progress: show a progress bar on standard error (not recorded).
+        chunks: a :class:`btr.checkpoint.Chunks` (not recorded), or None: run
+            in chunks of particles, calling its ``done(...)`` after each
+            (checkpoints) and, with its ``resume``, start from the
+            particles of an interrupted run of the same deposit. The result
+            is bitwise that of a run in one piece.
     """
 
     name = "deposit"
-    runtime_options = ("progress", "record_paths")
+    runtime_options = ("progress", "record_paths", "chunks")
 
     def __init__(self, n, sizes=None, source=None, max_events=DEFAULT_MAX_EVENTS,
-                 record_paths=0, progress=False):
+                 record_paths=0, progress=False, chunks=None):
         self.n = count(n, "particle count")
+        self.chunks = chunks
         self.max_events = count(max_events, "max_events", minimum=1)
         self.record_paths = count(record_paths, "record_paths")
         self.progress = bool(progress)
@@ -258,6 +264,9 @@ class Deposit(Operation):
             raise ConfigurationError(
                 f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
                 f"neither underflow nor overflow)")
+        if self.chunks is not None and (self.record_paths or not batch.all_single):
+            raise ConfigurationError("checkpoints are not available for clusters or "
+                                     "recorded paths")
         if not batch.all_single:
             # rigid clusters: their own kernels (btr.engine.clusters)
             if self.record_paths:
@@ -286,10 +295,12 @@ class Deposit(Operation):
         first = state.n
         total = first + n
         origin = simulation.frame_origin(source)
+        if self.chunks is not None:
+            self.chunks.begin(simulation, done.to_dict(), origin)
         run = _deposit3d if dim == 3 else _deposit2d
         positions, supports, surface, probe, engine, paths = run(
             simulation, state, radii, new_radii, insert_x, first, total, rmax, engine_seed,
-            self.max_events, self.progress, self.record_paths, origin)
+            self.max_events, self.progress, self.record_paths, origin, self.chunks)
         bodies = body_supports = None  # single particles: nothing to store
         if state.bodies is not None:
             bodies = np.concatenate([state.bodies, state.n_bodies + batch.body])
@@ -308,7 +319,7 @@ class Deposit(Operation):
 
 
 def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax,
-               engine_seed, max_events, progress, record_paths, origin):
+               engine_seed, max_events, progress, record_paths, origin, chunks=None):
     origin = float(origin[0])
     positions = np.zeros((total, 2))
     positions[:first] = state.positions
@@ -316,10 +327,11 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
     insert_x -= origin
     supports = np.full((total, 2), codes.NONE, dtype=np.int64)
     supports[:first] = state.supports
-    engine = Engine2D(simulation.container, positions, radii, supports, first,
+    fixed = _resumed_rows(chunks, positions, supports, first, total)
+    engine = Engine2D(simulation.container, positions, radii, supports, fixed,
                       float(new_radii.min()), rmax, engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_x, first, total, max_events, progress)
+    _run(engine, insert_x, first, total, max_events, progress, chunks)
     # only the new rows go back to the user's frame: the old ones stay
     # exactly as they were (x - origin + origin may differ by one ulp)
     positions[first:, 0] += origin
@@ -332,7 +344,7 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
 
 
 def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rmax,
-               engine_seed, max_events, progress, record_paths, origin):
+               engine_seed, max_events, progress, record_paths, origin, chunks=None):
     ratio = rmax / float(radii.min())
     if ratio > APOLLONIAN_RATIO:
         # user -> Simulation.deposit -> Simulation.apply -> Deposit.apply -> here
@@ -347,10 +359,11 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     insert_xy -= origin  # in place: one array of insertion points, not two
     supports = np.full((total, 3), codes.NONE, dtype=np.int64)
     supports[:first] = state.supports
-    engine = Engine3D(simulation.container, positions, radii, supports, first, rmax,
+    fixed = _resumed_rows(chunks, positions, supports, first, total)
+    engine = Engine3D(simulation.container, positions, radii, supports, fixed, rmax,
                       engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_xy, first, total, max_events, progress)
+    _run(engine, insert_xy, first, total, max_events, progress, chunks)
     # as in 2D, only the new rows go back to the user's frame
     positions[first:, :2] += origin
     positions[:first] = state.positions
@@ -365,17 +378,45 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     return positions, supports, None, float(new_radii.min()), engine, paths
 
 
-def _run(engine, insert_x, first, total, max_events, progress):
-    if not progress:
+def _resumed_rows(chunks, positions, supports, first, total):
+    """Copy the rows an interrupted run of this deposit had fixed (engine
+    frame) into ``positions`` and ``supports``; the number of fixed rows."""
+    if chunks is None or chunks.resume is None:
+        return first
+    done_positions, done_supports = chunks.resume
+    fixed = first + done_positions.shape[0]
+    if done_positions.shape != (fixed - first, positions.shape[1]) \
+            or done_supports.shape != done_positions.shape or fixed > total:
+        raise ConfigurationError("the checkpoint's particles do not fit this deposit")
+    positions[first:fixed] = done_positions
+    supports[first:fixed] = done_supports
+    return fixed
+
+
+def _run(engine, insert_x, first, total, max_events, progress, chunks=None):
+    if not progress and chunks is None:
         engine.run(insert_x, first, total, max_events)
         return
-    from tqdm import tqdm
+    bar = None
+    if progress:
+        from tqdm import tqdm
 
+        bar = tqdm(total=total - first, initial=engine.n_fixed - first, unit="particle",
+                   unit_scale=True, desc="depositing", leave=False)
     chunk = max(1000, (total - first) // 200)
-    with tqdm(total=total - first, unit="particle", unit_scale=True,
-              desc="depositing", leave=False) as bar:
-        stop = first
+    try:
+        stop = engine.n_fixed
         while stop < total:
+            if chunks is not None:
+                chunk = chunks.size()
             stop = min(total, stop + chunk)
+            # a restart of the kernel at a particle changes nothing (its
+            # draws are keyed on the particle), so chunks give the same rows
             engine.run(insert_x, first, stop, max_events)
-            bar.update(stop - bar.n - first)
+            if bar is not None:
+                bar.update(stop - bar.n - first)
+            if chunks is not None and stop < total:
+                chunks.done(engine, first, stop)
+    finally:
+        if bar is not None:
+            bar.close()
