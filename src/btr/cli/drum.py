@@ -5,7 +5,8 @@ import os
 import sys
 
 from ..errors import ConfigurationError
-from ._common import check_writable, count_arg, positive_arg, real_arg, seed_arg
+from ._common import (add_checkpoint_options, check_writable, count_arg, positive_arg,
+                      real_arg, seed_arg)
 from .deposit import _add_size_options, _sizes
 
 
@@ -15,7 +16,6 @@ def _snapshot_folder(output):
 
 def cmd_drum(args):
     """``btr drum``: fill a drum, turn it, write the packing (and snapshots)."""
-    from ..analysis.drum import DrumSurface, RadialSegregation
     from ..applications.drum import DEFAULT_STEP_ANGLE_DEG, RotatingDrum
     from ..containers import Drum
     from ..packing import load
@@ -81,6 +81,30 @@ def cmd_drum(args):
         drum = RotatingDrum(n, sizes, drum=container,
                             fill=0.5 if args.fill is None else args.fill, dim=dim,
                             depth=args.depth, progress=progress, **options)
+    if args.checkpoint:
+        check_writable(args.checkpoint, avoid=(args.output, png, args.onto))
+    application = {"command": "drum", "png": png and os.path.abspath(png), "steps": steps,
+                   "first_step": drum.step, "angle_before": drum.angle,
+                   "step_angle": step_angle,
+                   "options": _absolute_paths({key: value for key, value in vars(args).items()
+                                               if key != "func"})}
+    folder = _attach_observers(args, drum, application)
+    if folder and not args.onto:
+        drum.packing.save(os.path.join(folder, f"step_{drum.step:06d}.npz"))
+    drum.run(steps, progress=progress)
+    return _finish_drum(args, drum, png, folder, step_angle)
+
+
+def _absolute_paths(options):
+    for key in ("output", "onto", "clump", "checkpoint"):
+        if options.get(key):
+            options[key] = os.path.abspath(options[key])
+    return options
+
+
+def _attach_observers(args, drum, application):
+    """Attach the snapshots (``--every``) and the checkpoints
+    (``--checkpoint``) to ``drum``; the snapshot folder or None."""
     folder = None
     if args.every:
         folder = _snapshot_folder(args.output)
@@ -91,9 +115,56 @@ def cmd_drum(args):
                 rotating.packing.save(os.path.join(folder, f"step_{rotating.step:06d}.npz"))
 
         drum.attach(write_snapshot)
-        if not args.onto:
-            drum.packing.save(os.path.join(folder, f"step_{drum.step:06d}.npz"))
-    drum.run(steps, progress=progress)
+    if args.checkpoint:
+        import time
+
+        from ..checkpoint import write
+
+        last = [time.monotonic()]
+
+        def write_checkpoint(rotating, record):
+            if time.monotonic() - last[0] < args.checkpoint_every:
+                return
+            write(args.checkpoint, rotating.simulation, application=application,
+                  extra_meta={"drum": {"steps": rotating.step, "angle": rotating.angle},
+                              "drum_records": rotating.records})
+            last[0] = time.monotonic()
+
+        drum.attach(write_checkpoint)
+    return folder
+
+
+def resume_drum(args, checkpoint, application, png, progress):
+    """Finish the drum run of ``checkpoint`` (``btr resume``); the exit status."""
+    from ..applications.drum import RotatingDrum
+    from ..checkpoint import simulation_from
+
+    meta = checkpoint.meta
+    try:
+        step_angle = float(application["step_angle"])
+        first_step = int(application["first_step"])
+        remaining = int(application["steps"]) - (int(meta["drum"]["steps"]) - first_step)
+        records = list(meta["drum_records"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ConfigurationError(f"the checkpoint's metadata is damaged ({error})") from None
+    if remaining < 0:
+        raise ConfigurationError("the checkpoint's step count is damaged")
+    drum = RotatingDrum(packing=checkpoint, step_angle=step_angle, lift=args.lift,
+                        order=args.order, seed=args.seed)
+    # the run as the killed process had it: its operations, its steps before
+    drum.simulation = simulation_from(checkpoint)
+    drum._first_step = first_step
+    drum._angle_before = float(application["angle_before"])
+    drum.records = records
+    folder = _attach_observers(args, drum, application)
+    drum.run(remaining, progress=progress)
+    return _finish_drum(args, drum, png, folder, step_angle)
+
+
+def _finish_drum(args, drum, png, folder, step_angle):
+    """Write the drum's packing, picture and summary; remove the checkpoint."""
+    from ..analysis.drum import DrumSurface, RadialSegregation
+
     packing = drum.packing
     meta = packing.meta
     meta["drum"]["records"] = drum.records
@@ -109,6 +180,8 @@ def cmd_drum(args):
         except BaseException:
             os.unlink(args.output)  # all or nothing
             raise
+    if args.checkpoint and os.path.exists(args.checkpoint):
+        os.unlink(args.checkpoint)  # the run is done: nothing to resume
     summary = {"n": packing.n, "dim": packing.dim, "drum": packing.container.to_dict(),
                "sizes": packing.meta["operations"][0]["sizes"] if not args.onto else None,
                "steps": drum.step, "angle_deg": drum.angle, "step_angle_deg": step_angle,
@@ -181,6 +254,7 @@ def add_parsers(sub):
                       help="print a JSON summary with one record per step")
     drum.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     _add_size_options(drum, "default: eq. (1) in [0.1, 1] (2D), [0.5, 1] (3D)")
+    add_checkpoint_options(drum)
     drum.add_argument("--equal-volume", action="store_true",
                       help="with --rmin/--rmax: number density proportional to R^-3 (equal "
                            "volume per radius interval, the 3D meaning of equal mass) instead "
