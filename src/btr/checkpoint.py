@@ -211,6 +211,7 @@ def simulation_from(packing, rows=None):
     Raises:
         ConfigurationError: the metadata does not describe such a state.
     """
+    from .applications import drum, powder  # noqa: F401 (their operations register)
     from .containers import container_from_dict
     from .engine.operations import Operation, ParticleState
     from .engine.simulation import Simulation

@@ -1,10 +1,11 @@
 """``btr powder``: the nano-powder's fragmentation cycles (paper, Sec. 5), and
 ``btr fractal``: the fractal dimension and fragment sizes of a powder packing."""
 import json
+import os
 import sys
 
 from ..errors import ConfigurationError
-from ._common import check_writable, count_arg, positive_arg, seed_arg
+from ._common import add_checkpoint_options, check_writable, count_arg, positive_arg, seed_arg
 
 
 def _print_table(table):
@@ -22,8 +23,6 @@ def _print_table(table):
 
 def cmd_powder(args):
     """``btr powder``: deposit, run the cycles, write the packing and the table."""
-    from ..applications.powder import Powder
-
     if args.cycles < 0:
         raise ConfigurationError(f"the cycle count must be >= 0, got {args.cycles}")
     if args.initial_cluster < 1:
@@ -37,13 +36,70 @@ def cmd_powder(args):
         raise ConfigurationError(
             f"a block of {args.block:g} mean diameters is smaller than the largest particle")
     check_writable(args.output)
-    powder = Powder(args.count, args.width, depth=args.depth, dim=args.dim,
-                    sizes=(args.rmin, args.rmax), block=args.block,
-                    initial_cluster=args.initial_cluster, rotate=not args.keep_orientation,
-                    seed=args.seed)
+    powder = _powder(args)
+    application = None
+    if args.checkpoint:
+        check_writable(args.checkpoint, avoid=(args.output,))
+        options = {key: value for key, value in vars(args).items() if key != "func"}
+        for key in ("output", "checkpoint"):
+            options[key] = os.path.abspath(options[key])
+        application = {"command": "powder", "options": options, "png": None}
+    return _run_powder(args, powder, args.cycles, application)
+
+
+def _powder(args):
+    from ..applications.powder import Powder
+
+    return Powder(args.count, args.width, depth=args.depth, dim=args.dim,
+                  sizes=(args.rmin, args.rmax), block=args.block,
+                  initial_cluster=args.initial_cluster, rotate=not args.keep_orientation,
+                  seed=args.seed)
+
+
+def resume_powder(args, checkpoint, application, progress):
+    """Finish the powder run of ``checkpoint`` (``btr resume``); the exit status."""
+    from ..checkpoint import simulation_from
+
+    powder = _powder(args)
+    try:
+        table = list(checkpoint.meta["powder"]["table"])
+        done = int(table[-1]["cycle"]) if table else -1
+    except (KeyError, TypeError, ValueError, IndexError) as error:
+        raise ConfigurationError(f"the checkpoint's metadata is damaged ({error})") from None
+    if not -1 <= done <= args.cycles:
+        raise ConfigurationError("the checkpoint's cycle count is damaged")
+    # the run as the killed process had it: its operations, its table
+    powder.simulation = simulation_from(checkpoint)
+    powder.table = table
+    powder._cycles_done = done
+    return _run_powder(args, powder, args.cycles - max(done, 0), application)
+
+
+def _run_powder(args, powder, cycles, application):
+    """Run ``cycles`` cycles (and the initial deposit if not done), with
+    checkpoints after the deposit and each cycle; write and report."""
+    observer = None
+    if application is not None:
+        import time
+
+        from ..checkpoint import write
+
+        last = [time.monotonic()]
+
+        def observer(record, packing):
+            if time.monotonic() - last[0] < args.checkpoint_every:
+                return
+            write(args.checkpoint, powder.simulation, application=application,
+                  extra_meta={"powder": {"config": powder.config(),
+                                         "table": list(powder.table)}})
+            last[0] = time.monotonic()
+
     show = not args.quiet and not args.json
-    powder.run(args.cycles, progress=show and (sys.stderr.isatty() or args.progress))
+    powder.run(cycles, progress=show and (sys.stderr.isatty() or args.progress),
+               observer=observer)
     powder.packing.save(args.output)
+    if args.checkpoint and os.path.exists(args.checkpoint):
+        os.unlink(args.checkpoint)  # the run is done: nothing to resume
     if args.json:
         print(json.dumps({"output": args.output, "config": powder.config(),
                           "table": powder.table}, indent=2))
@@ -117,6 +173,7 @@ def add_parsers(sub):
     powder.add_argument("--progress", action="store_true",
                         help="a progress bar even when standard error is not a terminal")
     powder.add_argument("-q", "--quiet", action="store_true", help="no progress bar or table")
+    add_checkpoint_options(powder)
     powder.set_defaults(func=cmd_powder)
 
     fractal = sub.add_parser(
