@@ -53,7 +53,7 @@ CHECKPOINT_VERSION = 1
 #: a chunk takes about this long (seconds), at most the checkpoint interval
 CHUNK_SECONDS = 1.0
 #: the shortest chunk aimed at (seconds; ``every = 0`` writes after each)
-MIN_CHUNK_SECONDS = 0.02
+MIN_CHUNK_SECONDS = 0.005
 #: bounds on the particles of one chunk
 MIN_CHUNK, MAX_CHUNK, FIRST_CHUNK = 16, 1 << 22, 256
 
