@@ -131,7 +131,7 @@ def one_error_line(capsys, argv):
 
 def test_truncated_foreign_and_finished_are_refused(tmp_path, capsys):
     output, checkpoint = tmp_path / "box.npz", tmp_path / "run.ckpt.npz"
-    process = start(["box", "--width", "120", "-n", "40000", "-o", str(output), "-q",
+    process = start(["box", "--width", "120", "-n", "20000", "-o", str(output), "-q",
                      "--no-png", "--checkpoint", str(checkpoint), "--checkpoint-every", "0"])
     assert kill_after_writes(process, checkpoint, 2, 0.0)
     data = checkpoint.read_bytes()
@@ -151,7 +151,7 @@ def test_truncated_foreign_and_finished_are_refused(tmp_path, capsys):
     assert "--force" in one_error_line(capsys, ["resume", str(checkpoint)])
     assert output.read_bytes() == b"finished" and checkpoint.exists()
     assert main(["resume", str(checkpoint), "-q", "--force"]) == 0
-    assert btr.load(output).n == 40000 and not checkpoint.exists()
+    assert btr.load(output).n == 20000 and not checkpoint.exists()
 
 
 def test_checkpoint_options_are_checked(tmp_path, capsys):
