@@ -139,7 +139,7 @@ def test_damaged_progress_is_refused(tmp_path):
     with pytest.raises(Killed):
         btr.Simulation(btr.Box(20.0), seed=3).apply(
             Deposit(800, EQ1, chunks=KilledAfter(path, 100, 2)))
-    checkpoint, entry = load_checkpoint(path)
+    checkpoint, _ = load_checkpoint(path)
     for change in ({"done": 150}, {"n": 90}, {"frame_origin": [1.0]}):
         meta = checkpoint.meta
         meta["checkpoint"].update(change)
