@@ -78,6 +78,8 @@ def kill_and_resume(tmp_path, argv, seed, kills=1):
     process.wait()
     assert killed >= 1, "the run finished before it could be killed"
     assert output.exists() and not checkpoint.exists()
+    # nor the temporaries of writes killed half-way
+    assert not list(tmp_path.glob(".run.ckpt.npz.*"))
     return same_arrays(reference, output)
 
 

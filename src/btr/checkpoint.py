@@ -184,6 +184,23 @@ def write(path, simulation, new_positions=None, new_supports=None, new_radii=Non
             ids=ids).save(path)
 
 
+def remove(path):
+    """Remove the checkpoint ``path`` of a finished run and the temporary
+    files that writes of it killed half-way left beside it (see
+    :mod:`btr._atomic`)."""
+    import glob
+    import os
+
+    path = os.fspath(path)
+    directory, name = os.path.split(os.path.abspath(path))
+    extension = os.path.splitext(name)[1]
+    pattern = os.path.join(glob.escape(directory), f".{glob.escape(name)}.*{extension}")
+    for leftover in glob.glob(pattern):
+        os.unlink(leftover)
+    if os.path.exists(path):
+        os.unlink(path)
+
+
 def load_checkpoint(path):
     """Read a checkpoint: ``(packing, entry)``, the packing file and its
     ``checkpoint`` metadata entry.

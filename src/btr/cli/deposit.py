@@ -156,8 +156,10 @@ def finish_deposition(args, packing, png, n, what):
         except BaseException:
             os.unlink(args.output)  # all or nothing
             raise
-    if args.checkpoint and os.path.exists(args.checkpoint):
-        os.unlink(args.checkpoint)  # the run is done: nothing to resume
+    if args.checkpoint:
+        from ..checkpoint import remove
+
+        remove(args.checkpoint)  # the run is done: nothing to resume
     if not args.quiet:
         written = args.output + (f" and {png}" if png else "")
         print(f"deposited {n} {what} ({packing.n} in all): wrote {written}")

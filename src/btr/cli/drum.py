@@ -180,8 +180,10 @@ def _finish_drum(args, drum, png, folder, step_angle):
         except BaseException:
             os.unlink(args.output)  # all or nothing
             raise
-    if args.checkpoint and os.path.exists(args.checkpoint):
-        os.unlink(args.checkpoint)  # the run is done: nothing to resume
+    if args.checkpoint:
+        from ..checkpoint import remove
+
+        remove(args.checkpoint)  # the run is done: nothing to resume
     summary = {"n": packing.n, "dim": packing.dim, "drum": packing.container.to_dict(),
                "sizes": packing.meta["operations"][0]["sizes"] if not args.onto else None,
                "steps": drum.step, "angle_deg": drum.angle, "step_angle_deg": step_angle,

@@ -98,8 +98,10 @@ def _run_powder(args, powder, cycles, application):
     powder.run(cycles, progress=show and (sys.stderr.isatty() or args.progress),
                observer=observer)
     powder.packing.save(args.output)
-    if args.checkpoint and os.path.exists(args.checkpoint):
-        os.unlink(args.checkpoint)  # the run is done: nothing to resume
+    if args.checkpoint:
+        from ..checkpoint import remove
+
+        remove(args.checkpoint)  # the run is done: nothing to resume
     if args.json:
         print(json.dumps({"output": args.output, "config": powder.config(),
                           "table": powder.table}, indent=2))
