@@ -165,3 +165,8 @@ def test_checkpoint_options_are_checked(tmp_path, capsys):
     code = main(["box", "--width", "10", "-n", "10", "--clump", str(clump), "-o",
                  str(tmp_path / "c.npz"), "--no-png", "--checkpoint", str(tmp_path / "c.ck")])
     assert code == 2 and "checkpoints are not available" in capsys.readouterr().err
+    same = str(tmp_path / "same.npz")
+    code = main(["box", "--width", "10", "-n", "10", "-o", same, "--no-png",
+                 "--checkpoint", same])
+    assert code == 2 and "also the input or another output" in capsys.readouterr().err
+    assert not os.path.exists(same)
