@@ -14,13 +14,14 @@ import sys
 from .. import __version__
 from ..errors import BTRError
 from . import bench, deposit, drum, export, inspect, paper, powder, render, rerun
-from . import sweep
+from . import resume, sweep
 from ._common import EXIT_ERROR, EXIT_INVALID, Parser
 
 __all__ = ["EXIT_ERROR", "EXIT_INVALID", "build_parser", "main"]
 
 #: the command groups, in the order of ``btr --help``
-COMMAND_GROUPS = (deposit, drum, powder, inspect, render, rerun, export, paper, bench, sweep)
+COMMAND_GROUPS = (deposit, drum, powder, inspect, render, rerun, resume, export, paper, bench,
+                  sweep)
 
 
 def build_parser():

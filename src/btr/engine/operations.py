@@ -224,14 +224,20 @@ class Deposit(Operation):
             (not recorded in the metadata; see
             :meth:`Simulation.deposit <btr.engine.simulation.Simulation.deposit>`).
         progress: show a progress bar on standard error (not recorded).
+        chunks: a :class:`btr.checkpoint.Chunks` (not recorded), or None: run
+            in chunks of particles, calling its ``done(...)`` after each
+            (checkpoints) and, with its ``resume``, start from the
+            particles of an interrupted run of the same deposit. The result
+            is bitwise that of a run in one piece.
     """
 
     name = "deposit"
-    runtime_options = ("progress", "record_paths")
+    runtime_options = ("progress", "record_paths", "chunks")
 
     def __init__(self, n, sizes=None, source=None, max_events=DEFAULT_MAX_EVENTS,
-                 record_paths=0, progress=False):
+                 record_paths=0, progress=False, chunks=None):
         self.n = count(n, "particle count")
+        self.chunks = chunks
         self.max_events = count(max_events, "max_events", minimum=1)
         self.record_paths = count(record_paths, "record_paths")
         self.progress = bool(progress)
@@ -276,6 +282,9 @@ class Deposit(Operation):
             raise ConfigurationError(
                 f"radii must lie in [{MIN_RADIUS:g}, {MAX_RADIUS:g}] (squared lengths must "
                 f"neither underflow nor overflow)")
+        if self.chunks is not None and (self.record_paths or not batch.all_single):
+            raise ConfigurationError("checkpoints are not available for clusters or "
+                                     "recorded paths")
         if not batch.all_single:
             # rigid clusters: their own kernels (btr.engine.clusters)
             if self.record_paths:
@@ -307,11 +316,13 @@ class Deposit(Operation):
         first = state.n
         total = first + n
         origin = simulation.frame_origin(source)
+        if self.chunks is not None:
+            self.chunks.begin(simulation, done.to_dict(), origin)
         run = _deposit3d if dim == 3 else _deposit2d
         positions, supports, surface, probe, engine, paths = run(
             simulation, state, radii, new_radii, _chain(insert_x, insertions), first, total,
-            rmax, engine_seed,
-            self.max_events, self.progress, self.record_paths, origin)
+            rmax, engine_seed, self.max_events, self.progress, self.record_paths, origin,
+            self.chunks)
         bodies = body_supports = None  # single particles: nothing to store
         if state.bodies is not None:
             bodies = np.concatenate([state.bodies, state.n_bodies + batch.body])
@@ -330,7 +341,7 @@ class Deposit(Operation):
 
 
 def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax,
-               engine_seed, max_events, progress, record_paths, origin):
+               engine_seed, max_events, progress, record_paths, origin, chunks=None):
     origin = float(origin[0])
     positions = np.zeros((total, 2))
     positions[:first] = state.positions
@@ -339,10 +350,11 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
     supports[:first] = state.supports
     from .engine2d import Engine2D  # the 2D kernels only for 2D runs
 
-    engine = Engine2D(simulation.container, positions, radii, supports, first,
+    fixed = _resumed_rows(chunks, positions, supports, first, total)
+    engine = Engine2D(simulation.container, positions, radii, supports, fixed,
                       float(new_radii.min()), rmax, engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_x, first, total, max_events, progress, origin)
+    _run(engine, insert_x, first, total, max_events, progress, origin, chunks)
     # only the new rows go back to the user's frame: the old ones stay
     # exactly as they were (x - origin + origin may differ by one ulp)
     positions[first:, 0] += origin
@@ -355,7 +367,7 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
 
 
 def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rmax,
-               engine_seed, max_events, progress, record_paths, origin):
+               engine_seed, max_events, progress, record_paths, origin, chunks=None):
     ratio = rmax / float(radii.min())
     if ratio > APOLLONIAN_RATIO:
         # user -> Simulation.deposit -> Simulation.apply -> Deposit.apply -> here
@@ -371,10 +383,11 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     supports[:first] = state.supports
     from .engine3d import Engine3D  # the 3D kernels only for 3D runs
 
-    engine = Engine3D(simulation.container, positions, radii, supports, first, rmax,
+    fixed = _resumed_rows(chunks, positions, supports, first, total)
+    engine = Engine3D(simulation.container, positions, radii, supports, fixed, rmax,
                       engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_xy, first, total, max_events, progress, origin)
+    _run(engine, insert_xy, first, total, max_events, progress, origin, chunks)
     # as in 2D, only the new rows go back to the user's frame
     positions[first:, :2] += origin
     positions[:first] = state.positions
@@ -414,33 +427,60 @@ def _chain(first, rest):
     yield from rest
 
 
-def _run(engine, insertions, first, total, max_events, progress, origin):
-    """Run ``engine`` over the new particles ``first..total-1``, whose
-    insertion points come in chunks ``(start, points)`` (user frame; shifted
-    by ``origin`` into the engine's, in place)."""
+def _resumed_rows(chunks, positions, supports, first, total):
+    """Copy the rows an interrupted run of this deposit had fixed (engine
+    frame) into ``positions`` and ``supports``; the number of fixed rows."""
+    if chunks is None or chunks.resume is None:
+        return first
+    done_positions, done_supports = chunks.resume
+    fixed = first + done_positions.shape[0]
+    if done_positions.shape != (fixed - first, positions.shape[1]) \
+            or done_supports.shape != done_positions.shape or fixed > total:
+        raise ConfigurationError("the checkpoint's particles do not fit this deposit")
+    positions[first:fixed] = done_positions
+    supports[first:fixed] = done_supports
+    return fixed
+
+
+def _run(engine, insertions, first, total, max_events, progress, origin, chunks=None):
+    """Run ``engine`` over the new particles ``first..total-1`` (those it has
+    not fixed yet: a resumed deposit starts after its checkpoint's rows),
+    whose insertion points come in chunks ``(start, points)`` (user frame;
+    shifted by ``origin`` into the engine's, in place). With ``chunks`` (a
+    :class:`btr.checkpoint.Chunks`), the kernel stops after each of its
+    chunks of particles to let it write a checkpoint."""
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=total - first, unit="particle", unit_scale=True, desc="depositing",
-                   leave=False)
+        bar = tqdm(total=total - first, initial=engine.n_fixed - first, unit="particle",
+                   unit_scale=True, desc="depositing", leave=False)
     try:
         for start, points in insertions:
             points -= origin  # in place: one array of insertion points, not two
-            stop = first + start + points.shape[0]
-            _run_chunk(engine, points, first + start, stop, max_events, bar)
+            offset = first + start
+            stop = offset + points.shape[0]
+            if stop > engine.n_fixed:
+                _run_chunk(engine, points, offset, stop, max_events, bar, chunks, first, total)
     finally:
         if bar is not None:
             bar.close()
 
 
-def _run_chunk(engine, insert_x, first, total, max_events, bar):
-    if bar is None:
-        engine.run(insert_x, first, total, max_events)
+def _run_chunk(engine, insert_x, offset, end, max_events, bar, chunks, first, total):
+    """Particles ``engine.n_fixed..end-1``, entering at ``insert_x[n - offset]``."""
+    if bar is None and chunks is None:
+        engine.run(insert_x, offset, end, max_events)
         return
-    chunk = max(1000, bar.total // 200)
-    stop = first
-    while stop < total:
-        done, stop = stop, min(total, stop + chunk)
-        engine.run(insert_x, first, stop, max_events)
-        bar.update(stop - done)
+    step = max(1000, (total - first) // 200)
+    stop = engine.n_fixed
+    while stop < end:
+        done = stop
+        stop = min(end, stop + (chunks.size() if chunks is not None else step))
+        # a restart of the kernel at a particle changes nothing (its draws
+        # are keyed on the particle), so chunks give the same rows
+        engine.run(insert_x, offset, stop, max_events)
+        if bar is not None:
+            bar.update(stop - done)
+        if chunks is not None and stop < total:
+            chunks.done(engine, first, stop)
