@@ -5,6 +5,8 @@ full, seed 1), one JSON line per result:
     python benchmarks/drum_measure.py revs     # angle, segregation, wall layer per revolution
     python benchmarks/drum_measure.py angles   # the free surface and the flowing layer
                                                # against the step angle
+    python benchmarks/drum_measure.py creep3d  # 3D (spheres): one step at zero rotation
+    python benchmarks/drum_measure.py step3d   # 3D: seconds per step of 10^5 spheres
 
 "default" is btr's rule (support order, starts in place), "paper" the
 paper's (height order, lift by a tenth of the drum radius).
@@ -16,6 +18,22 @@ from btr.analysis.drum import DrumSurface, RadialSegregation, WallLayer, Flowing
 EQ1 = btr.EqualMassPerRadius(0.1, 1.0)
 def say(**kw):
     print(json.dumps(kw), flush=True)
+def creep(n, sizes, order, lift, dim=2):
+    """One step at zero rotation: the spheres or disks that move."""
+    d = RotatingDrum(n, sizes, fill=0.5, step_angle=0.0, order=order, seed=1, dim=dim)
+    if lift != "0":
+        d = RotatingDrum(n, sizes, fill=0.5, step_angle=0.0, order=order, seed=1, dim=dim,
+                         lift=0.1 * d.drum.radius)
+    before = d.packing
+    t = time.perf_counter()
+    d.run(1)
+    step_s = time.perf_counter() - t
+    after = d.packing
+    where = np.empty(n, int); where[before.ids] = np.arange(n)
+    shift = np.linalg.norm(after.positions - before.positions[where[after.ids]], axis=1) / after.radii
+    return dict(n=n, order=order, lift=lift, moved=int((shift > 1e-9).sum()),
+                moved_01=int((shift > 0.1).sum()), max_shift=float(shift.max()),
+                lift_short=d.records[0]["lift_short"], step_s=step_s)
 def variant(name, n, sizes, **kw):
     if name == "paper":   # height order, lift R/10
         radius = drum_for_fill(sizes.sample(n, np.random.default_rng(np.random.SeedSequence([1, 0, 0]))), 0.5).radius
@@ -37,6 +55,24 @@ if part == "creep":
                     shift = np.linalg.norm(after.positions - before.positions[where[after.ids]], axis=1) / after.radii
                     say(part="creep", n=n, sizes=sname, order=order, lift=lift, moved=int((shift > 1e-9).sum()),
                         moved_01=int((shift > 0.1).sum()), max_shift=float(shift.max()))
+elif part == "creep3d":
+    for n in (3000, 20000):
+        for sname, sizes in (("equal", btr.Monodisperse(0.5)), ("uniform", btr.Uniform(0.5, 1.0))):
+            for order, lift in (("supports", "0"), ("height", "R/10"), ("supports", "R/10"), ("height", "0")):
+                say(part="creep3d", sizes=sname, **creep(n, sizes, order, lift, dim=3))
+elif part == "step3d":   # as btr bench --drum --dim 3: 10^5 spheres, uniform (0.5, 1), seed 0
+    import statistics
+    RotatingDrum(300, btr.Uniform(0.5, 1.0), dim=3, seed=0).run(1)   # compile
+    t = time.perf_counter()
+    d = RotatingDrum(100_000, btr.Uniform(0.5, 1.0), dim=3, seed=0)
+    fill_s = time.perf_counter() - t
+    times = []
+    for _ in range(int(sys.argv[2]) if len(sys.argv) > 2 else 3):
+        t = time.perf_counter()
+        d.run(1)
+        times.append(time.perf_counter() - t)
+    say(part="step3d", n=100_000, fill_s=fill_s, step_s=times, median_step_s=statistics.median(times),
+        flowing=[r["flowing"] for r in d.records], btr=btr.__file__)
 elif part == "revs":
     for sname, sizes in (("eq1", EQ1), ("equal", btr.Monodisperse(0.3))):
         for vname in ("default", "paper"):

@@ -9,27 +9,27 @@ A step of the drum (Fig. 12 of the paper):
    vertically from its lifted position onto the wall and the particles
    already redeposited in this step, and rolling as usual.
 
-Where a particle starts (``lift``). In 2D each particle starts at its
-lifted place and moves from there by the rule (falls, rolls, comes to
-rest); a start that overlaps a particle already redeposited is raised to
-the first clear height above it on its vertical, and a start above the top
-of the drum is put on the top. With the paper's lift (a tenth of the
-drum's radius) every particle starts above those already redeposited on its
-vertical, so it lands on the first one below, as if dropped from above the
-drum; a larger lift gives the same packing. The default is no lift: each
-particle starts where the rotation put it. Only then can a particle that
-rests below the equator of a neighbour (a side contact above its centre)
-come back to the same place: dropped from above, it lands on that
-neighbour, rolls off it at its equator and ends elsewhere, so the paper's
-lift makes a drum creep even when it does not turn (measured: README). In
-3D every sphere is dropped from above the drum (the 3D kernel has no start
-heights). Each step counts the particles whose start lay below a particle
-already redeposited on their vertical (``lift_short``: where the paper's
-rule, taken literally, would start a particle inside the bed).
+Where a particle starts (``lift``), in 2D and 3D alike. Each particle
+starts at its lifted place and moves from there by the rule (falls, rolls,
+comes to rest); a start that overlaps a particle already redeposited is
+raised to the first clear height above it on its vertical, and a start
+above the top of the drum enters at the top, as from above. With the
+paper's lift (a tenth of the drum's radius) every particle starts above
+those already redeposited on its vertical, so it lands on the first one
+below, as if dropped from above the drum; a larger lift gives the same
+packing. The default is no lift: each particle starts where the rotation
+put it. Only then can a particle that rests below the equator of a
+neighbour (a side contact above its centre) come back to the same place:
+dropped from above, it lands on that neighbour, rolls off it at its
+equator and ends elsewhere, so the paper's lift makes a drum creep even
+when it does not turn (measured: README). Each step counts the particles
+whose start lay below a particle already redeposited on their vertical
+(``lift_short``: where the paper's rule, taken literally, would start a
+particle inside the bed).
 
 A particle whose vertical is full up to the drum wall (at the side where
 the turned bed stands against the wall) enters at the nearest abscissa
-towards the axis where it fits (2D kernel).
+towards the axis where it fits.
 
 The order of step 3 (``order``):
 
@@ -263,10 +263,10 @@ def drum_step(state, container, dim, angle, lift, order, seed, max_events):
         sequence = np.lexsort((np.arange(n), heights))
     radii = state.radii[sequence]
     insert = turned[sequence, 0] if dim == 2 else turned[sequence, :2]
-    # 2D: each particle starts at its lifted place (the kernel raises a start
+    # each particle starts at its lifted place (the kernel raises a start
     # that overlaps a particle already back to the first clear height above,
-    # and keeps it below the top of the drum); 3D: from above the drum
-    heights = np.ascontiguousarray(start[sequence, -1]) if dim == 2 else None
+    # and lets one above the top of the drum enter at the top)
+    heights = np.ascontiguousarray(start[sequence, -1])
     positions, supports, surface, events = redeposit(container, radii, insert, seed,
                                                      max_events, dim, heights)
     record = {"events": int(events)}

@@ -113,14 +113,18 @@ def scratch_arrays(capacity):
 
 
 @jit_inline
-def _fall_event(x, y, z, radius, floor_z, entry, reach_max, xyzr, head, links, top, cell, ncx,
-                ncy, period_x, period_y, buf, buf_ids, c_ids, nc):
+def _fall_event(x, y, z, radius, floor_z, entry, slack, reach_max, xyzr, head, links, top, cell,
+                ncx, ncy, period_x, period_y, buf, buf_ids, c_ids, nc):
     """A vertical fall from (x, y, z): the first contact sphere of a
     candidate below, or the floor (z = ``floor_z``: the radius, or where the
     line meets the drum wall). ``entry``: the fall starts where the sphere
     enters the drum, on its upper wall; a candidate whose contact sphere
     holds that start blocks the entry (status OVERLAP, its buffer slot as
-    the hit).
+    the hit). ``slack`` (relative): a contact sphere whose top lies at most
+    ``slack * (R + r_i)`` above the start stops the fall at once, at the
+    start (a start height on the spheres the sphere rests on, where the
+    rounding of the rotation put it a little below their tops); 0 for every
+    fall but the first from a start height.
 
     The candidates within a reach of the line are buffered (for the contact
     set at the end point). Returns ``(status, z, m, hit)``: the end height,
@@ -196,16 +200,66 @@ def _fall_event(x, y, z, radius, floor_z, entry, reach_max, xyzr, head, links, t
             # grazing lines pass beside (see the rolls)
             if d2 < (s * (1.0 - TOL_CONTACT)) ** 2 and not in_contact_set(c_ids, nc, k):
                 top_z = pz + math.sqrt(s * s - d2)
-                if top_z <= z and (top_z > best or (
-                        top_z == best and hit >= 0 and k < buf_ids[hit])):
-                    best = top_z
-                    hit = i
+                if top_z <= z + slack * s:
+                    # never above the start (a no-op without slack)
+                    top_z = smaller(top_z, z)
+                    if top_z > best or (top_z == best and hit >= 0 and k < buf_ids[hit]):
+                        best = top_z
+                        hit = i
                 elif entry and status == codes.OK and top_z > z \
                         and pz - math.sqrt(s * s - d2) < z - TOL_CONTACT * s:
                     status = codes.OVERLAP
                     hit = i
         iz -= 1
     return status, best, m, hit
+
+
+@jit_inline
+def _clear_height(x, y, z, radius, reach_max, xyzr, head, links, top, cell, ncx, ncy, period_x,
+                  period_y):
+    """The height to which a start at (x, y, z) must rise on its vertical
+    to leave the spheres it overlaps: the largest ``z_j + sqrt((R + r_j)^2
+    - d_j^2)`` (``d_j`` the horizontal distance) over the fixed spheres j
+    whose centres lie closer than ``(R + r_j) (1 - TOL_CONTACT)`` to it, or
+    ``z`` if none does (a sphere it touches within the tolerance, such as
+    its supports when it starts where it rested, does not count). Reads the
+    cell grid of all fixed spheres (the levels within a reach of z); once
+    per particle with a start height, again after each rise."""
+    cx = cell[0]
+    cy = cell[1]
+    cz = cell[2]
+    mask = head.shape[0] - 1
+    top_mask = top.shape[0] - 1
+    raised = z
+    ix_lo = int(math.floor((x - reach_max) / cx))
+    ix_hi = int(math.floor((x + reach_max) / cx))
+    iy_lo = int(math.floor((y - reach_max) / cy))
+    iy_hi = int(math.floor((y + reach_max) / cy))
+    if ncx > 0:
+        ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
+    if ncy > 0:
+        iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
+    iz_lo = larger(int(math.floor((z - reach_max) / cz)), 0)
+    iz_hi = int(math.floor((z + reach_max) / cz))
+    for ix in range(ix_lo, ix_hi + 1):
+        gap_x = box_gap(ix * cx, (ix + 1) * cx, x, x)
+        for iy in range(iy_lo, iy_hi + 1):
+            gap_y = box_gap(iy * cy, (iy + 1) * cy, y, y)
+            if gap_x * gap_x + gap_y * gap_y > reach_max * reach_max:
+                continue  # a corner column out of reach of the line
+            base = column_key(fold(ix, ncx), fold(iy, ncy))
+            for iz in range(iz_lo, smaller(iz_hi, int(top[base & top_mask])) + 1):
+                k = head[(base + iz) & mask]
+                while k >= 0:
+                    s = radius + xyzr[k, 3]
+                    dx = min_image(xyzr[k, 0] - x, period_x)
+                    dy = min_image(xyzr[k, 1] - y, period_y)
+                    dz = xyzr[k, 2] - z
+                    d2 = dx * dx + dy * dy
+                    if d2 + dz * dz < (s * (1.0 - TOL_CONTACT)) ** 2:
+                        raised = larger(raised, xyzr[k, 2] + math.sqrt(s * s - d2))
+                    k = links[k, 0]
+    return raised
 
 
 @jit_inline
@@ -715,13 +769,26 @@ def _can_move_towards_axis(x, axis_x, radius):
 
 
 @jit
-def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, supports, xyzr, head,
-          links, top, cell, ncx, ncy, table, period_x, period_y, seed, max_events, buf,
-          buf_ids, c_ids, c_n, c_s, c_slot, chosen, path_xyz, path_info, path_count, counters,
-          rests):
+def trace(start, stop, fix, insert_xy, insert_z, first_new, rmax, positions, radii, supports,
+          xyzr, head, links, top, cell, ncx, ncy, table, period_x, period_y, seed, max_events,
+          buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen, path_xyz, path_info, path_count,
+          counters, rests):
     """The paths of spheres ``start .. stop-1`` from their insertion points
     ``insert_xy[n - first_new]`` to rest, each computed against the fixed
-    spheres ``xyzr`` (N, 4), reading the packing only. With ``fix``, each is
+    spheres ``xyzr`` (N, 4), reading the packing only.
+
+    ``insert_z`` (K,) gives start heights (empty: from above, or from the
+    top of a drum): sphere n then starts at ``(insert_xy[n - first_new],
+    insert_z[n - first_new])`` and moves from there, as the drum's
+    redeposition from where the rotation put it. A start below the floor or
+    the drum's lower wall is put on it; a start that overlaps fixed spheres
+    is raised on its vertical to the first clear height
+    (:func:`_clear_height`, repeated until nothing overlaps); a start that
+    would lie above the top of the drum (its upper wall) enters there, as
+    from above. A sphere that starts touching its supports (within the
+    contact tolerance) is stable at once and does not move.
+
+    With ``fix``, each is
     then fixed (supports, position, cell) before the next starts; without,
     the rests go to ``rests`` (K, 6: x, y, z, three supports) and nothing is
     fixed (a batch against the same packing: a parallel deposit's
@@ -744,6 +811,7 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
             drum_az = table[row, HEIGHT]
             drum_size = table[row, SIZE]
             drum_marker = int(table[row, MARKER])
+    with_heights = insert_z.shape[0] > 0
     for n in range(start, stop):
         radius = radii[n]
         drum_rho = drum_size - radius
@@ -751,7 +819,34 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
         y = insert_xy[n - first_new, 1]
         reach_max = (radius + rmax) * (1.0 + TOL_CONTACT)
         z = np.inf
-        if drum_row >= 0:
+        # the first fall starts from a given height (and stops at once on
+        # spheres the start touches within the tolerance: its supports)
+        from_height = False
+        if with_heights:
+            x_w = wrap_x(x, period_x)
+            y_w = wrap_x(y, period_y)
+            z_top = np.inf
+            z = larger(insert_z[n - first_new], radius)  # not below the floor
+            if drum_row >= 0:
+                # inside the drum wall's cross-section at x (the lower wall
+                # lifts a start below it, the upper wall is the top)
+                half_chord = math.sqrt(larger(
+                    (drum_rho - (x_w - drum_ax)) * (drum_rho + (x_w - drum_ax)), 0.0))
+                z = larger(insert_z[n - first_new], drum_az - half_chord)
+                z_top = drum_az + half_chord
+            # raised out of the fixed spheres it overlaps; each rise leaves
+            # the sphere it rose through for good (a vertical line exits a
+            # ball once), so this ends
+            raised = _clear_height(x_w, y_w, z, radius, reach_max, xyzr, head, links, top, cell,
+                                   ncx, ncy, period_x, period_y)
+            while raised > z and z < z_top:
+                z = raised
+                raised = _clear_height(x_w, y_w, z, radius, reach_max, xyzr, head, links, top,
+                                       cell, ncx, ncy, period_x, period_y)
+            from_height = z < z_top
+            if not from_height:
+                z = np.inf  # at or above the top of the drum: it enters there
+        if drum_row >= 0 and not from_height:
             # where the packing reaches the drum wall above (x, y) (near the
             # wall, where a turned bed stands against it), the sphere enters
             # at the nearest x towards the axis where it fits, in steps of a
@@ -763,7 +858,7 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
                     (drum_rho - (x_w - drum_ax)) * (drum_rho + (x_w - drum_ax)), 0.0))
                 probe_status, _, _, _ = _fall_event(
                     x_w, wrap_x(y, period_y), drum_az + half_chord, radius,
-                    drum_az - half_chord, True, reach_max, xyzr, head, links, top, cell, ncx,
+                    drum_az - half_chord, True, 0.0, reach_max, xyzr, head, links, top, cell, ncx,
                     ncy, period_x, period_y, buf, buf_ids, c_ids, 0)
                 blocked = probe_status == codes.OVERLAP
                 if blocked:
@@ -799,6 +894,7 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
             if mode == FALL:
                 floor_z = radius
                 entry = False
+                slack = 0.0
                 if drum_row >= 0:
                     # where the vertical line meets the lower half of the wall;
                     # a sphere enters at the top of the drum (the upper half)
@@ -808,9 +904,15 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
                     if z == np.inf:
                         z = drum_az + half_chord
                         entry = True
-                status, z, m, hit = _fall_event(x, y, z, radius, floor_z, entry, reach_max, xyzr,
-                                                head, links, top, cell, ncx, ncy, period_x,
-                                                period_y, buf, buf_ids, c_ids, nc)
+                if from_height:
+                    # the start's own fall: never up to a wall rounded above
+                    # it, stopped at once by what it already touches
+                    floor_z = smaller(floor_z, z)
+                    slack = TOL_CONTACT
+                    from_height = False
+                status, z, m, hit = _fall_event(x, y, z, radius, floor_z, entry, slack,
+                                                reach_max, xyzr, head, links, top, cell, ncx, ncy,
+                                                period_x, period_y, buf, buf_ids, c_ids, nc)
                 if status == codes.OVERLAP:
                     # the entry is blocked: the detail names the sphere that
                     # blocks it as -2 - id (an overlap found later is >= 0)
@@ -968,11 +1070,13 @@ def trace(start, stop, fix, insert_xy, first_new, rmax, positions, radii, suppor
 
 
 @jit
-def deposit(spheres, grid, bounds, insert_xy, first_new, start, stop, rmax, seed, max_events,
-            counters, scratch, paths):
+def deposit(spheres, grid, bounds, insert_xy, insert_z, first_new, start, stop, rmax, seed,
+            max_events, counters, scratch, paths):
     """Deposit spheres ``start .. stop-1`` (radii already set).
 
-    ``insert_xy[n - first_new]`` is where sphere ``n`` enters (x, y).
+    ``insert_xy[n - first_new]`` is where sphere ``n`` enters (x, y), from
+    above or, with ``insert_z`` (K,; empty: none), from the height
+    ``insert_z[n - first_new]`` (see :func:`trace`).
     ``counters`` (3,) accumulates (events, largest event count of one
     sphere, candidates buffered). ``grid`` is the cell grid of
     :mod:`btr.backend.spatial3d`, ``bounds`` the container, ``scratch``
@@ -987,8 +1091,8 @@ def deposit(spheres, grid, bounds, insert_xy, first_new, start, stop, rmax, seed
     table, period_x, period_y = bounds
     buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen = scratch
     path_xyz, path_info, path_count = paths
-    return trace(start, stop, True, insert_xy, first_new, rmax, positions, radii, supports, xyzr,
-                 head, links, top, cell, ncx, ncy, table, period_x, period_y, seed, max_events,
-                 buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen, path_xyz, path_info,
-                 path_count, counters, np.empty((0, 6)))
+    return trace(start, stop, True, insert_xy, insert_z, first_new, rmax, positions, radii,
+                 supports, xyzr, head, links, top, cell, ncx, ncy, table, period_x, period_y,
+                 seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot, chosen, path_xyz,
+                 path_info, path_count, counters, np.empty((0, 6)))
 

@@ -20,6 +20,10 @@ _INITIAL_BUFFER = 512
 CELL_IN_RMAX = 2.0
 
 
+#: no start heights: every sphere enters from above
+_NO_START_HEIGHTS = np.empty(0)
+
+
 def _table_size(count):
     """A power of two at least twice ``count`` (and at least 1024)."""
     return 1 << max(int(2 * count - 1).bit_length(), 10)
@@ -73,14 +77,19 @@ class Engine3D(PathRecorder):
         self.n_fixed = n_fixed
         self.record_paths(0)
 
-    def run(self, insert_xy, first_new, stop, max_events):
+    def run(self, insert_xy, first_new, stop, max_events, insert_z=None):
         """Deposit spheres ``n_fixed .. stop-1``; ``insert_xy[n - first_new]``
-        is where sphere ``n`` enters."""
+        is where sphere ``n`` enters, from above or, with ``insert_z`` (K,
+        float64), from the height ``insert_z[n - first_new]``: a start that
+        overlaps fixed spheres is raised on its vertical to the first clear
+        height, one above the top of a drum enters there
+        (:func:`btr.backend.deposit3d.trace`)."""
+        insert_z = _NO_START_HEIGHTS if insert_z is None else insert_z
         scratch = deposit3d.scratch_arrays(self.buffer_capacity)
         while self.n_fixed < stop:
             status, particle, extra = deposit3d.deposit(
-                self.spheres, self.grid, self.bounds, insert_xy, first_new, self.n_fixed, stop,
-                self.rmax, self.seed, max_events, self.counters, scratch,
+                self.spheres, self.grid, self.bounds, insert_xy, insert_z, first_new,
+                self.n_fixed, stop, self.rmax, self.seed, max_events, self.counters, scratch,
                 PathBuffer(self.path_xyz, self.path_info, self.path_count))
             self.n_fixed = particle
             if status == codes.OK:

@@ -29,10 +29,10 @@ def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None):
         seed: uint64 engine seed (tie-breaking draws).
         max_events: bound on the falls and rolls of one particle.
         dim: 2 or 3.
-        heights: ``(N,)`` start heights (2D only; a start that overlaps a
-            particle already placed is raised to the first clear height
-            above it, and none lies above the top of a drum), or None: from
-            above.
+        heights: ``(N,)`` start heights (a start that overlaps a particle
+            already placed is raised to the first clear height above it on
+            its vertical, and one above the top of a drum enters there), or
+            None: from above.
 
     Returns:
         ``(positions (N, d), supports (N, d) int64, surface (N,) bool or None
@@ -49,14 +49,19 @@ def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None):
     rmax = float(radii.max())
     container.check_radius(rmax, dim)
     points = np.ascontiguousarray(container.fit(insert, radii, dim), dtype=np.float64)
+    start = None
+    if heights is not None:
+        start = np.ascontiguousarray(heights, dtype=np.float64)
+        if start.shape != (n,):
+            raise ConfigurationError(f"{n} particles need {n} start heights, got an array of "
+                                     f"shape {start.shape}")
+        if not np.isfinite(start).all():
+            raise ConfigurationError("the start heights must be finite")
     if dim == 2:
         engine = Engine2D(container, positions, radii, supports, 0, float(radii.min()), rmax,
                           seed)
-        start = None if heights is None else np.ascontiguousarray(heights, dtype=np.float64)
         engine.run(points, 0, n, max_events, start)
         return positions, supports, engine.in_surface, engine.events
-    if heights is not None:
-        raise ConfigurationError("start heights are for 2D redepositions")
     engine = Engine3D(container, positions, radii, supports, 0, rmax, seed)
-    engine.run(points, 0, n, max_events)
+    engine.run(points, 0, n, max_events, start)
     return positions, supports, None, engine.events
