@@ -141,3 +141,66 @@ def test_applications_drum_particles_added_later_get_new_ids():
     np.testing.assert_array_equal(ids[:300], packing.ids)
     assert ids[300:].tolist() == list(range(300, 320))
     assert btr.validate(more.packing).ok
+
+
+# -- 3D: spheres start where the rotation put them ----------------------------------
+
+SPHERES = [btr.Monodisperse(0.5), btr.Uniform(0.5, 1.0)]
+
+
+def _moved(before, after):
+    """Each particle's displacement between two packings, in its radii."""
+    where = np.empty(before.n, dtype=np.int64)
+    where[before.ids] = np.arange(before.n)
+    return np.linalg.norm(after.positions - before.positions[where[after.ids]],
+                          axis=1) / after.radii
+
+
+@pytest.mark.parametrize("sizes", SPHERES, ids=["equal", "uniform"])
+def test_applications_drum_3d_a_still_step_moves_no_sphere(sizes):
+    drum = RotatingDrum(3000, sizes, fill=0.5, seed=5, dim=3, step_angle=0.0)
+    before = drum.packing
+    drum.run(1)
+    after = drum.packing
+    assert _moved(before, after).max() < 1e-9
+    assert drum.records[0]["flowing"] == 0
+    assert drum.records[0]["events"] == 3000   # each sphere stable where it starts
+    report = btr.validate(after)
+    assert report.ok, report.lines()
+
+
+def test_applications_drum_3d_a_larger_lift_gives_the_same_packing():
+    sizes = btr.Uniform(0.5, 1.0)
+    radius = RotatingDrum(1000, sizes, fill=0.5, seed=7, dim=3).drum.radius
+    for order in ("supports", "height"):
+        runs = {}
+        for lift_in_radii in (0.0, 0.3, 1.0):   # none, just enough, and far more
+            runs[lift_in_radii] = RotatingDrum(1000, sizes, fill=0.5, seed=7, order=order,
+                                               dim=3, lift=lift_in_radii * radius).run(2)
+        enough, more = runs[0.3], runs[1.0]
+        assert all(record["lift_short"] == 0 for run in (enough, more) for record in run.records)
+        np.testing.assert_array_equal(enough.packing.positions, more.packing.positions)
+        np.testing.assert_array_equal(enough.packing.ids, more.packing.ids)
+        in_place = runs[0.0].packing.positions
+        if order == "supports":
+            # below that the lift matters: starts in place give another packing
+            assert not np.array_equal(in_place, enough.packing.positions)
+        else:
+            # in height order every sphere already back is lower: a start in
+            # place is above all of them on its vertical or inside one, and
+            # rises out of it; so no lift at all gives the same packing too
+            np.testing.assert_array_equal(in_place, enough.packing.positions)
+
+
+def test_applications_drum_3d_rotating_steps_validate_and_the_drum_then_stays_still():
+    drum = RotatingDrum(2000, btr.Uniform(0.5, 1.0), fill=0.5, seed=3, dim=3)
+    drum.run(3)
+    packing = drum.packing
+    report = btr.validate(packing)
+    assert report.ok, report.lines()
+    assert sorted(packing.ids.tolist()) == list(range(2000))
+    rows = np.arange(packing.n)[:, None]
+    assert np.all((packing.supports < 0) | (packing.supports < rows))
+    # stopped after turning, the drum keeps its bed as it is
+    still = RotatingDrum(packing=packing, step_angle=0.0).run(1)
+    assert _moved(packing, still.packing).max() < 1e-9
