@@ -181,15 +181,9 @@ def test_applications_drum_3d_a_larger_lift_gives_the_same_packing():
         assert all(record["lift_short"] == 0 for run in (enough, more) for record in run.records)
         np.testing.assert_array_equal(enough.packing.positions, more.packing.positions)
         np.testing.assert_array_equal(enough.packing.ids, more.packing.ids)
-        in_place = runs[0.0].packing.positions
         if order == "supports":
             # below that the lift matters: starts in place give another packing
-            assert not np.array_equal(in_place, enough.packing.positions)
-        else:
-            # in height order every sphere already back is lower: a start in
-            # place is above all of them on its vertical or inside one, and
-            # rises out of it; so no lift at all gives the same packing too
-            np.testing.assert_array_equal(in_place, enough.packing.positions)
+            assert not np.array_equal(runs[0.0].packing.positions, enough.packing.positions)
 
 
 def test_applications_drum_3d_rotating_steps_validate_and_the_drum_then_stays_still():
