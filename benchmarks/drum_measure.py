@@ -66,12 +66,14 @@ elif part == "step3d":   # as btr bench --drum --dim 3: 10^5 spheres, uniform (0
     t = time.perf_counter()
     d = RotatingDrum(100_000, btr.Uniform(0.5, 1.0), dim=3, seed=0)
     fill_s = time.perf_counter() - t
-    times = []
+    times, cpu = [], []   # wall and process CPU seconds (the CPU time is less noisy on a loaded machine)
     for _ in range(int(sys.argv[2]) if len(sys.argv) > 2 else 3):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         d.run(1)
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
     say(part="step3d", n=100_000, fill_s=fill_s, step_s=times, median_step_s=statistics.median(times),
+        cpu_s=cpu, median_cpu_s=statistics.median(cpu),
         flowing=[r["flowing"] for r in d.records], btr=btr.__file__)
 elif part == "revs":
     for sname, sizes in (("eq1", EQ1), ("equal", btr.Monodisperse(0.3))):
