@@ -27,9 +27,9 @@ def _trace(engine, insert_xy, fix, rests):
     paths = PathBuffer(np.zeros((0, 3)), np.zeros((0, 4), dtype=np.int64),
                        np.zeros(3, dtype=np.int64))
     first = engine.n_fixed
-    return deposit3d.trace(first, first + insert_xy.shape[0], fix, insert_xy, first, engine.rmax,
-                           *spheres, *grid, *bounds, np.uint64(1), 100_000, *scratch, *paths,
-                           np.zeros(3, dtype=np.int64), rests)
+    return deposit3d.trace(first, first + insert_xy.shape[0], fix, insert_xy, np.empty(0), first,
+                           engine.rmax, *spheres, *grid, *bounds, np.uint64(1), 100_000, *scratch,
+                           *paths, np.zeros(3, dtype=np.int64), rests)
 
 
 def test_deposit3d_trace_without_fixing_gives_each_rest_on_the_unchanged_packing():

@@ -238,8 +238,8 @@ def _run(engine, insert_xy, fix=True, rests=None, record=0):
                        np.zeros(3, dtype=np.int64))
     first = engine.n_fixed
     rests = np.zeros((0, 6)) if rests is None else rests
-    status, particle, extra = trace(first, first + insert_xy.shape[0], fix, insert_xy, first,
-                                    engine.rmax, *engine.spheres, *engine.grid, *engine.bounds,
+    status, particle, extra = trace(first, first + insert_xy.shape[0], fix, insert_xy,
+                                    np.empty(0), first, engine.rmax, *engine.spheres, *engine.grid, *engine.bounds,
                                     np.uint64(1), 100_000, *deposit3d.scratch_arrays(4096),
                                     *paths, np.zeros(3, dtype=np.int64), rests)
     assert status == codes.OK, (status, particle, extra)
