@@ -55,6 +55,11 @@ groove of the wall and a sphere, not a circle, is parametrised by the angle
 about the axis, its events solved by the bracketed root searches of
 :mod:`btr.backend.groove3d`.
 
+Start heights (the drum's redeposition, :func:`trace`): a sphere may start
+at a given height instead of from above; a start inside fixed spheres rises
+on its vertical to the first clear height (:func:`_clear_height`), one that
+touches its supports stops at once (the first fall's ``slack``).
+
 Coordinates: floor at z = 0; the boundaries and periods are those of the
 table (:mod:`btr.backend.boundaries`); periodic axes store x, y in [0,
 period).
