@@ -37,6 +37,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .._checks import count, positive_finite
+from ..backend.jit import jit
 from ..backend.tolerances import TOL_CONTACT
 from ..containers import Box
 from ..engine.operations import DEFAULT_MAX_EVENTS, Deposit, Operation, ParticleState
@@ -50,6 +51,8 @@ from ..sizes import BodyBatch, Uniform
 DEFAULT_BLOCK_DIAMETERS = 50.0
 #: default radii (paper, Sec. 5)
 DEFAULT_SIZES = (0.9, 1.1)
+#: particles per chunk of the array operations on all particles (memory)
+_CHUNK = 1 << 16
 
 
 def block_index(positions, block, offset, origin=None):
@@ -76,6 +79,134 @@ def block_index(positions, block, offset, origin=None):
     cells = np.floor((positions - shift) / block).astype(np.int64)
     _, index = np.unique(cells, axis=0, return_inverse=True)
     return index.ravel().astype(np.int64)
+
+
+@jit
+def _block_components(positions, radii, block, shift, tol, side, corner, shape, labels):
+    """The fragments of :func:`fragment_labels` without a pair list: the
+    particles sorted into cells of ``side`` (at least the largest contact
+    distance) by a counting sort, every pair of neighbouring cells tested
+    with the contact test of :func:`btr.neighbors.contact_pairs` (the same
+    floating-point operations: ``sqrt(dx^2 + dy^2 (+ dz^2)) <= (r_i + r_j)
+    (1 + tol)``), pairs in different blocks skipped, components joined by
+    union-find; ``labels`` (N,) receives the fragment of each particle,
+    numbered by its first particle. Returns the number of fragments.
+    Memory: four int64 arrays of N (cells, order, parents) and one of the
+    cells, instead of the pair arrays (about 10 numbers per pair)."""
+    n = radii.shape[0]
+    dim = positions.shape[1]
+    cells = 1
+    for axis in range(dim):
+        cells *= shape[axis]
+    cell_of = np.empty(n, dtype=np.int64)
+    cell_start = np.zeros(cells + 1, dtype=np.int64)
+    for i in range(n):
+        c = 0
+        for axis in range(dim):
+            c = c * shape[axis] + int((positions[i, axis] - corner[axis]) / side)
+        cell_of[i] = c
+        cell_start[c + 1] += 1
+    for c in range(cells):
+        cell_start[c + 1] += cell_start[c]
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        order[cell_start[c]] = i
+        cell_start[c] += 1
+    # cell_start[c] is now the end of cell c: shift back to the starts
+    for c in range(cells, 0, -1):
+        cell_start[c] = cell_start[c - 1]
+    cell_start[0] = 0
+    parent = cell_of  # reused: the cells are not needed any more
+    for i in range(n):
+        parent[i] = i
+    index = np.empty(3, dtype=np.int64)
+    low = np.empty(3, dtype=np.int64)
+    high = np.empty(3, dtype=np.int64)
+    delta = np.empty(3)
+    scale = 1.0 + tol
+    for i in range(n):
+        for axis in range(3):
+            index[axis] = 0
+            low[axis] = 0
+            high[axis] = 0
+        for axis in range(dim):
+            index[axis] = int((positions[i, axis] - corner[axis]) / side)
+            low[axis] = max(index[axis] - 1, 0)
+            high[axis] = min(index[axis] + 1, shape[axis] - 1)
+        for a in range(low[0], high[0] + 1):
+            for b in range(low[1], high[1] + 1):
+                for e in range(low[2], high[2] + 1):
+                    if dim == 2:
+                        c = a * shape[1] + b
+                    else:
+                        c = (a * shape[1] + b) * shape[2] + e
+                    for slot in range(cell_start[c], cell_start[c + 1]):
+                        j = order[slot]
+                        if j <= i:
+                            continue
+                        square = 0.0
+                        for axis in range(dim):
+                            delta[axis] = positions[j, axis] - positions[i, axis]
+                            square += delta[axis] * delta[axis]
+                        if math.sqrt(square) > (radii[i] + radii[j]) * scale:
+                            continue
+                        same = True
+                        for axis in range(dim):
+                            if math.floor((positions[i, axis] - shift[axis]) / block) != \
+                                    math.floor((positions[j, axis] - shift[axis]) / block):
+                                same = False
+                        if not same:
+                            continue
+                        # union: the larger root under the smaller, so that a
+                        # root is its component's first particle
+                        ri = i
+                        while parent[ri] != ri:
+                            parent[ri] = parent[parent[ri]]
+                            ri = parent[ri]
+                        rj = j
+                        while parent[rj] != rj:
+                            parent[rj] = parent[parent[rj]]
+                            rj = parent[rj]
+                        if ri != rj:
+                            if ri < rj:
+                                parent[rj] = ri
+                            else:
+                                parent[ri] = rj
+    count_ = 0
+    for i in range(n):
+        root = i
+        while parent[root] != root:
+            root = parent[root]
+        parent[i] = root
+        if root == i:
+            labels[i] = count_
+            count_ += 1
+        else:
+            labels[i] = labels[root]
+    return count_
+
+
+def _lean_labels(positions, radii, block, shift, tol):
+    """:func:`fragment_labels`'s labels from :func:`_block_components`."""
+    n = radii.shape[0]
+    dim = positions.shape[1]
+    labels = np.empty(n, dtype=np.int64)
+    if n == 0:
+        return labels
+    corner = positions.min(axis=0)
+    extent = positions.max(axis=0) - corner
+    # cells at least the largest contact distance, at most about N of them
+    side = 2.0 * float(radii.max()) * (1.0 + tol) * (1.0 + 1e-9)
+    side = max(side, float(np.prod(extent)) ** (1.0 / dim) / n ** (1.0 / dim))
+    shape = (extent // side).astype(np.int64) + 1
+    while int(np.prod(shape)) > 2 * n + 8:
+        side *= 1.25
+        shape = (extent // side).astype(np.int64) + 1
+    _block_components(np.ascontiguousarray(positions), np.ascontiguousarray(radii),
+                      float(block), np.ascontiguousarray(shift, dtype=np.float64), float(tol),
+                      side, corner, shape, labels)
+    return labels
 
 
 def fragment_labels(positions, radii, container, block, offset, tol=TOL_CONTACT):
@@ -110,6 +241,8 @@ def fragment_labels(positions, radii, container, block, offset, tol=TOL_CONTACT)
     blocks = block_index(positions, block, offset)
     if n == 0:
         return np.zeros(0, dtype=np.int64), blocks
+    if not np.any(container.periods(positions.shape[1]) > 0):
+        return _lean_labels(positions, radii, block, offset, tol), blocks
     i, j, *_ = contact_pairs(positions, radii, container, tol)
     keep = blocks[i] == blocks[j]
     i, j = i[keep], j[keep]
@@ -162,10 +295,16 @@ def body_batch(positions, radii, body, rotations=None):
     total = np.bincount(body, weight, minlength=n_bodies)
     centre = np.stack([np.bincount(body, weight * positions[:, axis], minlength=n_bodies)
                        for axis in range(dim)], axis=1) / total[:, None]
-    offsets = positions - centre[body]
-    if rotations is not None:
-        offsets = np.einsum("mij,mj->mi", rotations[body], offsets)
-    return BodyBatch(radii, np.ascontiguousarray(offsets), body), centre
+    del weight
+    # in chunks: the gathered centres and rotations of all particles at once
+    # were the powder cycle's largest temporaries (5 and 9 numbers per particle)
+    offsets = np.empty_like(positions)
+    for start in range(0, positions.shape[0], _CHUNK):
+        part = slice(start, start + _CHUNK)
+        offsets[part] = positions[part] - centre[body[part]]
+        if rotations is not None:
+            offsets[part] = np.einsum("mij,mj->mi", rotations[body[part]], offsets[part])
+    return BodyBatch(radii, offsets, body), centre
 
 
 def horizontal_extent(batch):
@@ -341,17 +480,25 @@ class PowderCycle(Operation):
                 f"(diameter {2.0 * float(state.radii.max()):g})")
         rng = np.random.default_rng(simulation.seed_sequence(0))
         offset = rng.uniform(0.0, self.block, dim)
-        labels, _ = fragment_labels(state.positions, state.radii, simulation.container,
-                                    self.block, offset)
+        if np.any(simulation.container.periods(dim) > 0):
+            labels, _ = fragment_labels(state.positions, state.radii, simulation.container,
+                                        self.block, offset)
+        else:  # the same labels without the blocks and the pair list (memory)
+            labels = _lean_labels(state.positions, state.radii, self.block, offset,
+                                  TOL_CONTACT)
         n_fragments = int(labels.max()) + 1 if labels.size else 0
         order = rng.permutation(n_fragments)
         rank = np.empty(n_fragments, dtype=np.int64)
         rank[order] = np.arange(n_fragments)
-        # particles by drop order, within a fragment by their index
-        rows = np.lexsort((np.arange(labels.size), rank[labels]))
-        body = rank[labels][rows]
+        # particles by drop order, within a fragment by their index (a stable
+        # sort: the order of np.lexsort((arange, key)) without its arrays)
+        body = rank[labels]
+        del labels
+        rows = np.argsort(body, kind="stable")
+        body = body[rows]
         rotations = random_rotations(n_fragments, dim, rng) if self.rotate else None
         batch, _ = body_batch(state.positions[rows], state.radii[rows], body, rotations)
+        del rows
         insert = fitted_positions(batch, simulation.container.lateral_extent(dim), rng)
         done = PowderCycle(self.block, self.rotate, self.max_events)
         done.fragment_sizes = np.bincount(body, minlength=n_fragments)
@@ -384,11 +531,20 @@ def strip_fraction(packing, mean_height):
 
 def cycle_record(packing, cycle, fragment_sizes, seconds):
     """The per-cycle record of the powder's table (JSON-ready dict)."""
-    from ..analysis import SurfaceHeight, bulk_summary
+    from ..analysis import SurfaceHeight
+    from ..analysis.packing_fraction import PackingFraction
+    from ..analysis.report import BULK_MARGIN_DIAMETERS
+    from ..analysis.windows import bulk_window
 
     height = SurfaceHeight().compute(packing).mean_height
     sizes, counts = np.unique(np.asarray(fragment_sizes, dtype=np.int64), return_counts=True)
-    bulk = bulk_summary(packing)["packing_fraction_bulk"] if packing.n else None
+    bulk = None
+    if packing.n:
+        # bulk_summary's fraction, without its contact counts (a pair list
+        # of the whole packing: the largest array of a cycle's record)
+        window = bulk_window(packing, BULK_MARGIN_DIAMETERS)
+        fraction = PackingFraction(window=window).compute(packing).fraction
+        bulk = float(fraction) if fraction is not None and math.isfinite(fraction) else None
     return {"cycle": int(cycle), "mean_height": float(height),
             "packing_fraction": strip_fraction(packing, height),
             "packing_fraction_bulk": bulk,

@@ -286,13 +286,22 @@ def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_event
             positions[first:, axis] = fold(positions[first:, axis],
                                            container.periods(dim)[axis])
     positions[:first] = state.positions
-    supports = np.concatenate([state.supports, supports_new])
-    old_bodies = state.bodies if state.bodies is not None else np.arange(first, dtype=np.int64)
-    old_body_supports = state.body_supports if state.body_supports is not None else \
-        body_supports_from_supports(state.supports, old_bodies)
-    bodies = np.concatenate([old_bodies, state.n_bodies + body]).astype(np.int64)
-    all_body_supports = np.concatenate([old_body_supports.reshape(-1, dim, 2),
-                                        body_supports]).astype(np.int64)
+    if first == 0:
+        # onto nothing (the powder's cycles): the new arrays are the state,
+        # no concatenated copies (the same values)
+        supports = supports_new
+        bodies = body.astype(np.int64, copy=True)
+        all_body_supports = body_supports.astype(np.int64, copy=False)
+    else:
+        supports = np.concatenate([state.supports, supports_new])
+        old_bodies = state.bodies if state.bodies is not None else \
+            np.arange(first, dtype=np.int64)
+        old_body_supports = state.body_supports if state.body_supports is not None else \
+            body_supports_from_supports(state.supports, old_bodies)
+        bodies = np.concatenate([old_bodies, state.n_bodies + body]).astype(np.int64,
+                                                                            copy=False)
+        all_body_supports = np.concatenate([old_body_supports.reshape(-1, dim, 2),
+                                            body_supports]).astype(np.int64, copy=False)
     surface = None
     probe = float(batch.radii.min())
     if dim == 2:
