@@ -40,6 +40,7 @@ from .._checks import count, positive_finite
 from ..backend.jit import jit
 from ..backend.tolerances import TOL_CONTACT
 from ..containers import Box
+from ..engine.clusters import surface_flags_2d
 from ..engine.operations import DEFAULT_MAX_EVENTS, Deposit, Operation, ParticleState
 from ..engine.simulation import Simulation
 from ..errors import ConfigurationError
@@ -358,14 +359,46 @@ def _explicit_bodies(batch):
     return ExplicitBodies(batch, rotate=False)
 
 
-def _drop(simulation, batch, insert, max_events, progress):
+def _drop(simulation, batch, insert, max_events, progress, surface=True):
     """Deposit the bodies of ``batch`` at ``insert`` into the (current) state
-    of ``simulation`` with the engine's cluster deposit."""
+    of ``simulation`` with the engine's cluster deposit.
+
+    Bodies of several particles go straight to
+    :func:`btr.engine.clusters.deposit_bodies` with the streams and the
+    recentred offsets a :class:`~btr.engine.operations.Deposit` of
+    :class:`btr.ExplicitBodies` would use (the same packing; ``batch``'s
+    offsets are recentred in place); ``surface=False`` leaves a 2D state's surface flags to the
+    caller (:func:`btr.engine.clusters.surface_flags_2d`). Returns the new
+    state (also made the simulation's)."""
+    from ..engine.clusters import deposit_bodies
     from ..sources import InsertionPoints
 
-    deposit = Deposit(batch.n_bodies, _explicit_bodies(batch), InsertionPoints(insert),
-                      max_events=max_events, progress=progress)
-    deposit.apply(simulation)
+    source = InsertionPoints(insert)
+    if batch.all_single:  # the single-particle engine, as a Deposit routes them
+        Deposit(batch.n_bodies, _explicit_bodies(batch), source, max_events=max_events,
+                progress=progress).apply(simulation)
+        return simulation.state
+    # recentred as btr.ExplicitBodies recentres (the same operations), in
+    # place: its copy of the bodies would come on top of ours
+    from ..clumps import _weights
+
+    weights = _weights(batch.radii, batch.dim)
+    total = np.bincount(batch.body, weights=weights)
+    offsets = batch.offsets
+    centre = np.stack([np.bincount(batch.body, weights=weights * offsets[:, axis])
+                       for axis in range(batch.dim)], axis=1) / total[:, None]
+    del weights
+    for start in range(0, offsets.shape[0], _CHUNK):
+        part = slice(start, start + _CHUNK)
+        offsets[part] -= centre[batch.body[part]]
+    simulation.paths = {}
+    rng = np.random.default_rng(simulation.seed_sequence(0))
+    engine_seed = simulation.seed_sequence(1).generate_state(1, dtype=np.uint64)[0]
+    state = deposit_bodies(simulation, simulation.state, batch, source, rng, engine_seed,
+                           max_events, progress, surface=surface)
+    simulation.replace_state(state)
+    simulation.last_engine = None
+    return state
 
 
 def chains(k, n, sizes, rng, dim):
@@ -507,10 +540,16 @@ class PowderCycle(Operation):
             return done
         simulation.replace_state(ParticleState.empty(dim))
         try:
-            _drop(simulation, batch, insert, self.max_events, self.progress)
+            new = _drop(simulation, batch, insert, self.max_events, self.progress,
+                        surface=False)
         except BaseException:
             simulation.replace_state(state)
             raise
+        if dim == 2 and new.surface is None:
+            # the flags' scratch once the old state and the bodies are gone
+            del state, batch, insert
+            new.surface = surface_flags_2d(simulation.container, new.positions, new.radii,
+                                           new.probe)
         return done
 
 
@@ -693,6 +732,7 @@ class Powder:
                 self.table.append(record)
                 if observer is not None:
                     observer(record, packing)
+                del packing  # not held through the next cycle (memory)
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(phi=f"{record['packing_fraction']:.3f}")

@@ -232,7 +232,7 @@ def _keep_inside(container, points, lo, hi, dim):
 
 
 def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_events,
-                   progress=False):
+                   progress=False, surface=True):
     """Deposit the bodies of ``batch`` onto ``state`` (what
     :meth:`Deposit.apply <btr.engine.operations.Deposit.apply>` does for a
     batch that is not all single particles).
@@ -248,6 +248,10 @@ def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_event
         engine_seed: uint64 seed of the kernel's draws.
         max_events: the most events of one body.
         progress: show a progress bar.
+        surface: compute the 2D surface flags (False: the state's
+            ``surface`` is None, and the caller sets it with
+            :func:`surface_flags_2d` once it has let go of the old state: the
+            powder, whose flags' scratch would otherwise come on top of both).
 
     Returns:
         The new :class:`~btr.engine.operations.ParticleState`.
@@ -302,15 +306,23 @@ def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_event
                                                                             copy=False)
         all_body_supports = np.concatenate([old_body_supports.reshape(-1, dim, 2),
                                             body_supports]).astype(np.int64, copy=False)
-    surface = None
+    flags = None
     probe = float(batch.radii.min())
-    if dim == 2:
-        from ..backend import cluster2d
-
-        surface = np.zeros(total, dtype=np.bool_)
-        cluster2d.surface_flags(positions, radii, probe, _planes_only(container, 2), surface)
-    return ParticleState(positions, radii, supports, bodies, all_body_supports, surface,
+    if dim == 2 and surface:
+        flags = surface_flags_2d(container, positions, radii, probe)
+    return ParticleState(positions, radii, supports, bodies, all_body_supports, flags,
                          probe)
+
+
+def surface_flags_2d(container, positions, radii, probe):
+    """``(N,)`` bool: the disks of a 2D packing that a disk of radius
+    ``probe`` can still touch (what :func:`deposit_bodies` stores as the
+    state's surface; :func:`btr.backend.cluster2d.surface_flags`)."""
+    from ..backend import cluster2d
+
+    flags = np.zeros(radii.shape[0], dtype=np.bool_)
+    cluster2d.surface_flags(positions, radii, probe, _planes_only(container, 2), flags)
+    return flags
 
 
 # -- kinematic stability -------------------------------------------------------------
