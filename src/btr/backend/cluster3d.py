@@ -22,7 +22,8 @@ starts to open the other, which is linear in ``cos t, sin t`` because the
 dot products of vectors that turn together do not change). The first root
 in the descending sense is taken; no small steps.
 
-After every motion all contacts within ``TOL_CONTACT`` are gathered and the
+After every motion all contacts within ``TOL_CONTACT`` (``JAM_GAP`` for a
+body wedged in a creep, see :data:`CREEP_DROP`) are gathered and the
 feasible motion (every other contact opens or is tangent and curves away,
 decided by derivatives) that lowers ``g`` fastest (descent of ``g`` per unit
 of its displacement) is taken. None: the cluster is stable. A cluster that
@@ -71,6 +72,21 @@ CONTACT_CAPACITY = 512
 MOTION_CAPACITY = 4096
 #: a rotation whose root lies beyond this angle does not happen
 NO_EVENT = 10.0
+#: an event that lowers the centre of mass by less than this (relative to the
+#: body's smallest radius) is a creep step: its length is set by the contact
+#: tolerance, not by the geometry (a motion that opens one contact meets the
+#: next one, opened by the motion before, after it has travelled about
+#: TOL_CONTACT / angle; seed 3000124 of the stress scan cycled through six
+#: pivots, hinges and falls lowering g by 1e-9..2e-8 each, 100 000 events)
+CREEP_DROP = 100.0 * TOL_CONTACT
+#: this many creep steps in a row: the body is wedged, and the decision counts
+#: every contact within JAM_GAP (relative gap): with all the contacts the
+#: creep keeps opening and meeting again, no motion is feasible and it is held
+CREEP_EVENTS = 32
+#: the contact gap of a wedged body's decision and of the stability check
+#: (a larger contact set only removes feasible motions, so every body the
+#: kernel fixes, wedged or not, passes the check)
+JAM_GAP = 100.0 * TOL_CONTACT
 
 # motions
 FALL = codes.FALL
@@ -531,8 +547,9 @@ def _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct):
 @jit
 def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, ncx, ncy,
                     period_x, period_y, table, buf_ids, known, stamp, visit, ct_k, ct_obj,
-                    ct_row, ct_c):
-    """All contacts (relative gap <= TOL_CONTACT) of the accessible spheres
+                    ct_row, ct_c, gap_tol):
+    """All contacts (relative gap <= ``gap_tol``: TOL_CONTACT, or JAM_GAP for a
+    wedged body, then with ``known = -1``) of the accessible spheres
     ``acc_rows[:n_acc]`` (local rows of ``bpos``) with fixed spheres and
     boundaries, sorted; returns their number, -1 when ``buf_ids`` is too
     small, -2 when there are more than ``CONTACT_CAPACITY``.
@@ -560,7 +577,7 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
     ox = 0.5 * (lo_x + hi_x)
     oy = 0.5 * (lo_y + hi_y)
     oz = 0.5 * (lo_z + hi_z)
-    scale = 1.0 + 4.0 * TOL_CONTACT
+    scale = 1.0 + 4.0 * gap_tol
     reach_max = (radius + cell[2] * 0.5) * scale
     if known >= 0:
         m = known
@@ -585,7 +602,7 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
             dx = bpos[k, 0] - cx
             dy = bpos[k, 1] - cy
             dz = bpos[k, 2] - cz
-            if math.sqrt(dx * dx + dy * dy + dz * dz) - s <= TOL_CONTACT * s:
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - s <= gap_tol * s:
                 if nct == ct_k.shape[0]:
                     return -2
                 ct_k[nct] = k
@@ -603,7 +620,7 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
         for a in range(n_acc):
             k = acc_rows[a]
             gap = side * (bpos[k, axis] - table[row, OFFSET]) - brad[k]
-            if gap <= TOL_CONTACT * brad[k]:
+            if gap <= gap_tol * brad[k]:
                 if nct == ct_k.shape[0]:
                     return -2
                 ct_k[nct] = k
@@ -697,6 +714,10 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
         events = 0
         known = 0  # it enters above every fixed sphere: no contact yet
         still = 0
+        creep = 0  # creep steps in a row (see CREEP_DROP)
+        rmin_body = brad[0]
+        for k in range(size):
+            rmin_body = smaller(rmin_body, brad[k])
         while True:
             for k in range(size):
                 for axis in range(3):
@@ -706,9 +727,11 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 bpos[k, 1] += gy
                 bpos[k, 2] += gz
             visit += 1
+            wedged = creep >= CREEP_EVENTS
             nct = gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell,
-                                  ncx, ncy, period_x, period_y, table, buf_ids, known, stamp,
-                                  visit, ct_k, ct_obj, ct_row, ct_c)
+                                  ncx, ncy, period_x, period_y, table, buf_ids,
+                                  -1 if wedged else known, stamp, visit, ct_k, ct_obj, ct_row,
+                                  ct_c, JAM_GAP if wedged else TOL_CONTACT)
             if nct == -1:
                 return codes.BUFFER_FULL, b, 0
             if nct == -2:
@@ -720,6 +743,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
             events += 1
             if events > max_events:
                 return codes.MAX_EVENTS, b, 0
+            gz_before = gz
             if kind == FALL:
                 # drop to the floor, then to the first sphere met below
                 drop = 1e300
@@ -1048,6 +1072,10 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 for r in range(3):
                     for c in range(3):
                         q[r, c] = qn[r, c]
+            if gz_before - gz < CREEP_DROP * rmin_body:
+                creep += 1
+            else:
+                creep = 0
             if still > MAX_STILL_EVENTS:
                 return codes.STUCK, b, events
         counters[0] += events
@@ -1127,7 +1155,12 @@ def stable_check(positions, radii, rows, n_before, table, period_x, period_y, se
                  motion):
     """The motion :func:`decide` chooses for the body made of ``rows`` (all of
     its spheres are tested) against the spheres ``0 .. n_before - 1`` (brute
-    force) and the boundaries; returns its kind (``STABLE`` when none)."""
+    force) and the boundaries; returns its kind (``STABLE`` when none). As
+    the kernel fixes a body held by its contacts within ``TOL_CONTACT`` or,
+    wedged in a creep, by those within ``JAM_GAP`` (:data:`CREEP_DROP`), the
+    body is held when either set holds it (more contacts are not only more
+    constraints but also more pivots: the two are tested one after the
+    other); otherwise the kind is the motion of the first set."""
     size = rows.shape[0]
     bpos = np.empty((size, 3))
     brad = np.empty(size)
@@ -1157,37 +1190,44 @@ def stable_check(positions, radii, rows, n_before, table, period_x, period_y, se
     ct_obj = np.empty(cap, dtype=np.int64)
     ct_row = np.empty(cap, dtype=np.int64)
     ct_c = np.empty((cap, 3))
-    nct = 0
-    for j in range(n_before):
-        for k in range(size):
-            s = brad[k] + radii[j]
-            cx = bpos[k, 0] + min_image(positions[j, 0] - bpos[k, 0], period_x)
-            cy = bpos[k, 1] + min_image(positions[j, 1] - bpos[k, 1], period_y)
-            cz = positions[j, 2]
-            dx = bpos[k, 0] - cx
-            dy = bpos[k, 1] - cy
-            dz = bpos[k, 2] - cz
-            if math.sqrt(dx * dx + dy * dy + dz * dz) - s <= TOL_CONTACT * s and nct < cap:
-                ct_k[nct] = k
-                ct_obj[nct] = j
-                ct_row[nct] = -1
-                ct_c[nct, 0] = cx
-                ct_c[nct, 1] = cy
-                ct_c[nct, 2] = cz
-                nct += 1
-    for row in range(table.shape[0]):
-        if table[row, TYPE] != PLANE:
-            continue
-        axis = int(table[row, AXIS])
-        side = table[row, SIDE]
-        for k in range(size):
-            gap = side * (bpos[k, axis] - table[row, OFFSET]) - brad[k]
-            if gap <= TOL_CONTACT * brad[k] and nct < cap:
-                ct_k[nct] = k
-                ct_obj[nct] = int(table[row, MARKER])
-                ct_row[nct] = row
-                nct += 1
-    _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
-    kind, _ = decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, 0, 0,
-                     motion)
-    return kind
+    first_kind = STABLE
+    for attempt in range(2):
+        gap_tol = TOL_CONTACT if attempt == 0 else JAM_GAP
+        nct = 0
+        for j in range(n_before):
+            for k in range(size):
+                s = brad[k] + radii[j]
+                cx = bpos[k, 0] + min_image(positions[j, 0] - bpos[k, 0], period_x)
+                cy = bpos[k, 1] + min_image(positions[j, 1] - bpos[k, 1], period_y)
+                cz = positions[j, 2]
+                dx = bpos[k, 0] - cx
+                dy = bpos[k, 1] - cy
+                dz = bpos[k, 2] - cz
+                if math.sqrt(dx * dx + dy * dy + dz * dz) - s <= gap_tol * s and nct < cap:
+                    ct_k[nct] = k
+                    ct_obj[nct] = j
+                    ct_row[nct] = -1
+                    ct_c[nct, 0] = cx
+                    ct_c[nct, 1] = cy
+                    ct_c[nct, 2] = cz
+                    nct += 1
+        for row in range(table.shape[0]):
+            if table[row, TYPE] != PLANE:
+                continue
+            axis = int(table[row, AXIS])
+            side = table[row, SIDE]
+            for k in range(size):
+                gap = side * (bpos[k, axis] - table[row, OFFSET]) - brad[k]
+                if gap <= gap_tol * brad[k] and nct < cap:
+                    ct_k[nct] = k
+                    ct_obj[nct] = int(table[row, MARKER])
+                    ct_row[nct] = row
+                    nct += 1
+        _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
+        kind, _ = decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, 0, 0,
+                         motion)
+        if kind == STABLE:
+            return STABLE
+        if attempt == 0:
+            first_kind = kind
+    return first_kind
