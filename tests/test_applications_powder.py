@@ -273,3 +273,35 @@ def test_a_small_3d_powder_run_validates_and_reruns():
     assert np.array_equal(btr.rerun(packing).positions, packing.positions)
     assert packing.n_bodies == powder.table[-1]["n_fragments"]
     assert all(0.0 < row["packing_fraction"] < 0.75 for row in powder.table)
+
+
+@pytest.mark.parametrize("block", [2.5, 6.0, 1e4])
+def test_the_lean_labels_are_those_of_the_pair_list(box_packing, block):
+    # walled containers take the union-find kernel, periodic ones the pair
+    # list of contact_pairs; a period far wider than the packing has no seam
+    offset = np.array([0.3, 1.7])
+    lean, _ = fragment_labels(box_packing.positions, box_packing.radii, box_packing.container,
+                              block, offset)
+    paired, _ = fragment_labels(box_packing.positions, box_packing.radii,
+                                btr.PeriodicBox(400.0), block, offset)
+    assert np.array_equal(lean, paired)
+
+
+def test_a_3d_powder_continued_from_its_file_is_the_run_in_one_go(tmp_path):
+    one_go = Powder(300, 15.0, dim=3, block=2.5, seed=4).run(3).packing
+    path = tmp_path / "part.npz"
+    Powder(300, 15.0, dim=3, block=2.5, seed=4).run(1).packing.save(path)
+    continued = Powder.continued(btr.load(path)).run(2).packing
+    for name in ("positions", "radii", "supports", "bodies", "body_supports"):
+        assert np.array_equal(getattr(one_go, name), getattr(continued, name)), name
+    assert one_go.meta["operations"] == continued.meta["operations"]
+
+
+def test_continued_refuses_a_record_that_does_not_fit(tmp_path):
+    packing = Powder(200, 40.0, block=4.0, seed=2).run(1).packing
+    meta = dict(packing.meta)
+    meta["operations"] = meta["operations"][:1]
+    broken = btr.Packing(packing.positions, packing.radii, packing.supports, meta,
+                         bodies=packing.bodies, body_supports=packing.body_supports)
+    with pytest.raises(ConfigurationError, match="does not match"):
+        Powder.continued(broken)

@@ -75,3 +75,44 @@ def test_a_small_run_writes_the_packing_and_its_table(tmp_path, capsys):
                         "1", "--initial-cluster", "1", "-o", str(tmp_path / "p1.npz")],
                        capsys)
     assert code == 0 and "wrote" in out and "cycle" in out
+
+
+def test_onto_continues_the_cycles_bit_for_bit(tmp_path, capsys):
+    common = ["--width", "60", "--block", "5", "--seed", "3", "-q"]
+    whole, part, rest = (str(tmp_path / name) for name in ("whole.npz", "part.npz", "rest.npz"))
+    assert run(["powder", "-n", "600", *common, "--cycles", "3", "-o", whole], capsys)[0] == 0
+    assert run(["powder", "-n", "600", *common, "--cycles", "1", "-o", part], capsys)[0] == 0
+    assert run(["powder", "--onto", part, "--cycles", "2", "-q", "-o", rest], capsys)[0] == 0
+    one_go, continued = btr.load(whole), btr.load(rest)
+    for name in ("positions", "radii", "supports", "bodies", "body_supports", "surface"):
+        assert np.array_equal(getattr(one_go, name), getattr(continued, name)), name
+    assert one_go.meta["operations"] == continued.meta["operations"]
+    assert continued.meta["initial_count"] == 0
+    assert [row["cycle"] for row in continued.meta["powder"]["table"]] == [0, 1, 2, 3]
+    # the continued file replays as the run in one go does
+    assert np.array_equal(btr.rerun(continued).positions, one_go.positions)
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["-n", "100"], "do not give -n"),
+    (["--block", "7"], "--block differ"),
+])
+def test_onto_refuses_other_parameters(tmp_path, capsys, extra, message):
+    part = str(tmp_path / "part.npz")
+    assert run(["powder", "-n", "300", "--width", "60", "--block", "5", "--cycles", "0",
+                "-q", "-o", part], capsys)[0] == 0
+    target = tmp_path / "out.npz"
+    code, _, err = run(["powder", "--onto", part, "--cycles", "1", "-o", str(target), *extra],
+                       capsys)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not target.exists()
+
+
+def test_onto_a_file_that_is_not_a_powder(tmp_path, capsys):
+    plain = tmp_path / "box.npz"
+    simulation = btr.Simulation(btr.Box(20.0), seed=1)
+    simulation.deposit(50)
+    simulation.packing.save(plain)
+    code, _, err = run(["powder", "--onto", str(plain), "--cycles", "1", "-o",
+                        str(tmp_path / "out.npz")], capsys)
+    assert code == 2 and "not a powder packing" in err

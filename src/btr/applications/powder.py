@@ -664,6 +664,57 @@ class Powder:
         self._cycles_done = -1
         self._last_sizes = None
 
+    @classmethod
+    def continued(cls, packing):
+        """The powder run saved in ``packing`` (a file of :attr:`packing`),
+        ready to continue its cycles: ``run(k)`` then gives, bit for bit,
+        the packing of the run in one go with ``k`` more cycles (its
+        operations are kept, so each cycle draws from the streams it would
+        have had; the table goes on; its ``seconds`` are new timings).
+
+        Raises:
+            ConfigurationError: ``packing`` is not a powder packing, or does
+                not fit its own record.
+        """
+        meta = packing.meta
+        record = meta.get("powder")
+        if not isinstance(record, dict) or not isinstance(record.get("config"), dict) \
+                or not isinstance(record.get("table"), list) or not record["table"]:
+            raise ConfigurationError("not a powder packing (no powder record in its metadata)")
+        config = record["config"]
+        operations = meta.get("operations") or []
+        names = [op.get("name") for op in operations if isinstance(op, dict)]
+        cycles = len(record["table"]) - 1
+        if names != [PowderStart.name] + [PowderCycle.name] * cycles:
+            raise ConfigurationError(
+                f"the powder record ({cycles} cycles) does not match the file's operations "
+                f"({', '.join(map(str, names)) or 'none'})")
+        try:
+            max_events = int(operations[-1].get("max_events", DEFAULT_MAX_EVENTS))
+            powder = cls(config["n"], config["width"], depth=config["depth"],
+                         dim=config["dim"], sizes=(config["rmin"], config["rmax"]),
+                         block=config["block"], initial_cluster=config["initial_cluster"],
+                         rotate=config["rotate"], seed=config["seed"], max_events=max_events)
+        except (KeyError, TypeError, ValueError) as error:
+            raise ConfigurationError(f"the powder record is incomplete: {error}") from None
+        if packing.dim != powder.dim or packing.n != powder.n or \
+                packing.container != powder.simulation.container:
+            raise ConfigurationError(
+                f"the packing ({packing.n} particles, {packing.dim}D, {packing.container!r}) "
+                f"is not the one its powder record describes")
+        simulation = powder.simulation
+        radii = np.array(packing.radii)
+        simulation.replace_state(ParticleState(
+            np.array(packing.positions), radii, np.array(packing.supports),
+            np.array(packing.bodies), np.array(packing.body_supports),
+            np.array(packing.surface) if powder.dim == 2 else None,
+            float(radii.min()) if radii.size else None))
+        # the operations so far: they key the streams of the next cycles
+        simulation._operations = [Operation.from_dict(op) for op in operations]
+        powder.table = [dict(row) for row in record["table"]]
+        powder._cycles_done = cycles
+        return powder
+
     @property
     def block_length(self):
         """Side of the blocks in length units."""

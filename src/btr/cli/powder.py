@@ -21,11 +21,64 @@ def _print_table(table):
 
 
 def cmd_powder(args):
-    """``btr powder``: deposit, run the cycles, write the packing and the table."""
-    from ..applications.powder import Powder
-
+    """``btr powder``: deposit (or ``--onto FILE``: continue), run the
+    cycles, write the packing and the table."""
     if args.cycles < 0:
         raise ConfigurationError(f"the cycle count must be >= 0, got {args.cycles}")
+    if args.onto:
+        powder = _continued(args)
+    else:
+        powder = _new_powder(args)
+    show = not args.quiet and not args.json
+    powder.run(args.cycles, progress=show and (sys.stderr.isatty() or args.progress))
+    powder.packing.save(args.output)
+    if args.json:
+        print(json.dumps({"output": args.output, "config": powder.config(),
+                          "table": powder.table}, indent=2))
+    elif not args.quiet:
+        _print_table(powder.table)
+        print(f"wrote {args.output}")
+    return 0
+
+
+#: the options --onto takes from the file, with the names of its config
+_FROM_FILE = (("block", "block"), ("rmin", "rmin"), ("rmax", "rmax"),
+              ("initial_cluster", "initial_cluster"), ("seed", "seed"))
+
+
+def _continued(args):
+    """The powder of ``--onto FILE``, its cycles continued (bit for bit as
+    the run in one go): the particles, box and parameters are the file's."""
+    from ..applications.powder import Powder
+    from ..packing import load
+
+    check_writable(args.output, avoid=(args.onto,))
+    given = [name for name, value in (("-n", args.count), ("--width", args.width),
+                                      ("--depth", args.depth)) if value is not None]
+    if given:
+        raise ConfigurationError(f"--onto continues the file's powder: do not give "
+                                 f"{', '.join(given)}")
+    powder = Powder.continued(load(args.onto))
+    config = powder.config()
+    differ = [f"--{option.replace('_', '-')}" for option, key in _FROM_FILE
+              if getattr(args, option) != _DEFAULTS[option]
+              and getattr(args, option) != config[key]]
+    if args.dim != _DEFAULTS["dim"] and args.dim != config["dim"]:
+        differ.append("--dim")
+    if args.keep_orientation and config["rotate"]:
+        differ.append("--keep-orientation")
+    if differ:
+        raise ConfigurationError(f"{', '.join(differ)} differ from {args.onto}'s powder "
+                                 f"(--onto continues it with its own parameters)")
+    return powder
+
+
+def _new_powder(args):
+    """The powder of the command's options (the initial deposit not made yet)."""
+    from ..applications.powder import Powder
+
+    if args.count is None or args.width is None:
+        raise ConfigurationError("give -n and --width (or --onto FILE to continue a powder)")
     if args.initial_cluster < 1:
         raise ConfigurationError(
             f"the initial cluster size must be at least 1, got {args.initial_cluster}")
@@ -37,20 +90,10 @@ def cmd_powder(args):
         raise ConfigurationError(
             f"a block of {args.block:g} mean diameters is smaller than the largest particle")
     check_writable(args.output)
-    powder = Powder(args.count, args.width, depth=args.depth, dim=args.dim,
-                    sizes=(args.rmin, args.rmax), block=args.block,
-                    initial_cluster=args.initial_cluster, rotate=not args.keep_orientation,
-                    seed=args.seed)
-    show = not args.quiet and not args.json
-    powder.run(args.cycles, progress=show and (sys.stderr.isatty() or args.progress))
-    powder.packing.save(args.output)
-    if args.json:
-        print(json.dumps({"output": args.output, "config": powder.config(),
-                          "table": powder.table}, indent=2))
-    elif not args.quiet:
-        _print_table(powder.table)
-        print(f"wrote {args.output}")
-    return 0
+    return Powder(args.count, args.width, depth=args.depth, dim=args.dim,
+                  sizes=(args.rmin, args.rmax), block=args.block,
+                  initial_cluster=args.initial_cluster, rotate=not args.keep_orientation,
+                  seed=args.seed)
 
 
 def cmd_fractal(args):
@@ -87,15 +130,20 @@ def cmd_fractal(args):
     return 0
 
 
+#: the defaults of the options --onto takes from the file
+_DEFAULTS = {"dim": 2, "rmin": 0.9, "rmax": 1.1, "block": 50.0, "initial_cluster": 3,
+             "seed": 1}
+
+
 def add_parsers(sub):
     """The ``powder`` and ``fractal`` commands."""
     powder = sub.add_parser(
         "powder", help="the nano-powder: cut into blocks and sediment again, cycle after "
                        "cycle (paper Sec. 5)")
-    powder.add_argument("-n", "--count", type=count_arg, required=True,
-                        help="number of particles")
-    powder.add_argument("--width", type=positive_arg, required=True,
-                        help="distance between the walls")
+    powder.add_argument("-n", "--count", type=count_arg, default=None,
+                        help="number of particles (required unless --onto)")
+    powder.add_argument("--width", type=positive_arg, default=None,
+                        help="distance between the walls (required unless --onto)")
     powder.add_argument("--depth", type=positive_arg, default=None,
                         help="3D: depth of the box (default: the width)")
     powder.add_argument("--dim", type=int, choices=(2, 3), default=2)
@@ -114,6 +162,9 @@ def add_parsers(sub):
                         help="packing file to write (default powder.npz)")
     powder.add_argument("--json", action="store_true",
                         help="print the configuration and the per-cycle table as JSON")
+    powder.add_argument("--onto", default=None, metavar="FILE",
+                        help="continue the cycles of the powder in FILE (a btr powder output), "
+                             "bit for bit as the run in one go")
     powder.add_argument("--progress", action="store_true",
                         help="a progress bar even when standard error is not a terminal")
     powder.add_argument("-q", "--quiet", action="store_true", help="no progress bar or table")
