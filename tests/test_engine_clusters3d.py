@@ -286,3 +286,22 @@ def test_degenerate_lattice_of_insertion_points(container, shape):
     positions, radii, body_start, _ = deposit(container, shape, n, 1, 12.0, rotate=False,
                                               insert=insert)
     check_bed(container, positions, radii, body_start, 12.0)
+
+
+@pytest.mark.parametrize("seed", [3000124, 3000167, 3000213])
+def test_a_body_wedged_in_a_creep_is_held(seed):
+    # stress scan runs (stress/scan_clusters3d.py): in 3000124 a body of four
+    # spheres cycled through pivots on four spheres, a hinge and a fall, each
+    # lowering its centre of mass by 1e-9..2e-8 (steps set by the contact
+    # tolerance), until the 10^5 event limit; now it is held by its contacts
+    # within JAM_GAP. 3000167 and 3000213 failed the stability check of a
+    # first version that checked with the wide contacts alone (more contacts
+    # are also more pivots): a body is held by either set
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "stress" / "scan_clusters3d.py"
+    spec = importlib.util.spec_from_file_location("scan_clusters3d", path)
+    scan = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(scan)
+    scan.one_run(seed)  # deposits and checks the bed (overlaps, walls, every body held)
