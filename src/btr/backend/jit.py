@@ -5,10 +5,21 @@ tolerance tests (exact ties are the normal case, see the deposition kernel).
 Set ``BTR_BOUNDSCHECK=1`` in the environment to compile every kernel with
 bounds checking (slow; for debugging), and ``BTR_NO_CACHE=1`` to bypass the
 on-disk cache (needed to inspect the generated code).
+
+The parallel kernels (:func:`jit_parallel`, the speculative 2D deposit of
+:mod:`btr.backend.parallel2d`) run on Numba's OpenMP threading layer, or its
+own ``workqueue`` layer where OpenMP is missing; TBB is never required. Set
+``NUMBA_THREADING_LAYER`` to choose another. The number of threads is the
+caller's (``threads=``, ``--threads``, default :func:`default_threads`).
 """
 import os
 
 import numba
+
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    # omp where libgomp is there, else Numba's own workqueue (always built
+    # in); tbb, an optional dependency, only if neither loads
+    numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 JIT_OPTIONS = {
     "cache": os.environ.get("BTR_NO_CACHE", "0") != "1",
@@ -28,3 +39,34 @@ def jit_inline(function):
     for small helpers on the per-event path, where a call with many array
     arguments would cost more than the helper itself."""
     return numba.njit(inline="always", **JIT_OPTIONS)(function)
+
+
+def jit_parallel(function):
+    """Like :func:`jit`, with ``parallel=True``: for a kernel whose
+    ``numba.prange`` loop runs on several threads."""
+    return numba.njit(parallel=True, **JIT_OPTIONS)(function)
+
+
+def default_threads():
+    """The number of threads of a deposit when none is given: the
+    environment variable ``BTR_THREADS`` if set (a positive integer), else
+    every core Numba uses (``NUMBA_NUM_THREADS``, by default all cores)."""
+    value = os.environ.get("BTR_THREADS", "").strip()
+    if value:
+        try:
+            threads = int(value)
+        except ValueError:
+            threads = 0
+        if threads < 1:
+            from ..errors import ConfigurationError
+
+            raise ConfigurationError(f"BTR_THREADS must be a positive integer, not {value!r}")
+        return threads
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def use_threads(threads):
+    """Let the parallel kernels run on ``threads`` threads (at most the
+    ``NUMBA_NUM_THREADS`` that Numba started with; more lanes of work than
+    threads are fine, the result does not depend on either)."""
+    numba.set_num_threads(max(1, min(int(threads), int(numba.config.NUMBA_NUM_THREADS))))

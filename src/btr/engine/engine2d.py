@@ -239,3 +239,125 @@ class Engine2D(PathRecorder):
     def surface_count(self):
         """Number of particles currently in the surface set."""
         return int(self.in_surface[: self.n_fixed].sum())
+
+    # parallel deposition (btr.backend.parallel2d) ---------------------------
+    #: the largest batch of the parallel deposit (the size of its scratch)
+    MAX_BATCH = 4096
+    #: recorded path entries per lane of a parallel batch (a path that does not
+    #: fit is traced again at the commit)
+    LANE_PATH_ENTRIES = 1 << 16
+
+    def parallel_eligible(self, insert_y=None):
+        """Whether :meth:`run_threads` speculates: not while paths are
+        recorded, not with given start heights nor in a drum (their entry
+        reads the hash grid of all disks)."""
+        curved = any(int(row[table.TYPE]) != table.PLANE for row in self.bounds.table)
+        return insert_y is None and not curved and self.path_xyz.shape[0] == 0
+
+    def run_threads(self, insert_x, first_new, stop, max_events, threads, batch=None,
+                    insert_y=None):
+        """As :meth:`run`, with the batches speculated on ``threads`` lanes
+        (:mod:`btr.backend.parallel2d`): the same packing, bit for bit.
+        ``batch`` fixes the batch size (None: adapt it to the conflict
+        rate). Falls back to :meth:`run` where the speculation does not
+        apply (:meth:`parallel_eligible`). The counts of batches, speculated
+        and recomputed paths accumulate in :attr:`parallel_stats`."""
+        from ..backend import parallel2d
+        from ..backend.jit import use_threads
+
+        if not self.parallel_eligible(insert_y):
+            self.run(insert_x, first_new, stop, max_events, insert_y)
+            return
+        lanes = max(1, int(threads))
+        use_threads(lanes)
+        scratch = self._parallel_scratch(lanes)
+        fixed = 0 if batch is None else max(1, min(int(batch), self.MAX_BATCH))
+        size = fixed or self._parallel_batch
+        state, coverage, grid = self._state()
+        while self.n_fixed < stop:
+            columns = self._columns()
+            ncol = self.col_count.shape[0]
+            if self._bucket_head.shape[0] != ncol:
+                self._bucket_head = np.full(ncol, -1, dtype=np.int64)
+                self._bucket_stamp = np.full(ncol, -1, dtype=np.int64)
+            s = deposit2d.make_scratch(self.col_ids.shape[1], self.buffer_columns)
+            lane_scratch = self._lane_scratch(lanes)
+            status, particle, extra, size = parallel2d.deposit_parallel(
+                self.n_fixed, stop, lanes, size, fixed, first_new, insert_x, _NO_START_HEIGHTS,
+                self.positions, self.radii, self.supports, self.masks, self.in_surface,
+                self.probe, self.head, self.next, float(self.cell), int(self.ncx),
+                columns.data, columns.ids, columns.count, columns.x0, columns.width,
+                columns.clamp, self.bounds.table, float(self.bounds.periods[0]), self.rmax,
+                self.seed, int(max_events), s.buf, s.buf_ids, s.c_ids, s.c_n, s.c_s, s.c_slot,
+                self.counters, *lane_scratch, *scratch, self._bucket_head, self._bucket_stamp,
+                *self._commit_scratch, self._parallel_counts)
+            if not fixed:
+                self._parallel_batch = size
+            self.n_fixed = particle
+            if status == codes.OK:
+                return
+            if status == codes.GROW_RANGE:
+                ncol = self.col_count.shape[0]
+                x_needed = self.col_x0 + (extra + 0.5) * self.col_w
+                if extra < 0:
+                    x_needed = self.col_x0 + (extra - 0.5) * self.col_w
+                self._grow_range(x_needed)
+                self._rebuild()
+            elif status == codes.GROW_CAPACITY:
+                self._grow_capacity()
+                self._rebuild()
+            elif status == codes.BUFFER_FULL:  # pragma: no cover - only a drum wall fills it
+                self.buffer_columns *= 2
+            else:
+                raise_for_status(status, particle, extra, max_events)
+
+    @property
+    def parallel_stats(self):
+        """Counts of the parallel deposit so far: batches, speculated paths,
+        recomputed paths (their conflict rate), batches whose change lists
+        filled up, and the current batch size."""
+        from ..backend import parallel2d
+
+        counts = self._parallel_counts
+        speculated = int(counts[parallel2d.STAT_SPECULATED])
+        recomputed = int(counts[parallel2d.STAT_RECOMPUTED])
+        return {"batches": int(counts[parallel2d.STAT_BATCHES]), "speculated": speculated,
+                "recomputed": recomputed,
+                "conflict_rate": recomputed / speculated if speculated else 0.0,
+                "saturated": int(counts[parallel2d.STAT_SATURATED]),
+                "batch": int(self._parallel_batch)}
+
+    def _parallel_scratch(self, lanes):
+        """The per-batch arrays, allocated once per engine (a few MB)."""
+        if getattr(self, "_batch_arrays", None) is None:
+            size = self.MAX_BATCH
+            entries = 16 * size
+            self._batch_arrays = (
+                np.zeros((size, 4)), np.full(size, -1, dtype=np.int64),
+                np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64),
+                np.zeros(entries), np.zeros(entries), np.zeros(entries),
+                np.full(entries, -1, dtype=np.int64))
+            self._bucket_head = np.zeros(0, dtype=np.int64)
+            self._bucket_stamp = np.zeros(0, dtype=np.int64)
+            self._commit_scratch = (
+                np.zeros(512, dtype=np.int64), np.zeros((1, 4)), np.zeros(3, dtype=np.int64),
+                np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64),
+                np.zeros(3, dtype=np.int64))
+            self._parallel_counts = np.zeros(5, dtype=np.int64)
+            self._parallel_batch = 8 * lanes
+            self._lanes = None
+        return self._batch_arrays
+
+    def _lane_scratch(self, lanes):
+        """The scratch of each lane (rebuilt when the lanes or the column
+        capacity change): as :func:`deposit2d.make_scratch`, with paths."""
+        key = (lanes, self.col_ids.shape[1], self.buffer_columns)
+        if self._lanes != key:
+            one = deposit2d.make_scratch(self.col_ids.shape[1], self.buffer_columns)
+            entries = self.LANE_PATH_ENTRIES
+            self._lane_arrays = tuple(
+                np.zeros((lanes,) + a.shape, dtype=a.dtype) for a in one) + (
+                np.zeros((lanes, entries, 2)), np.zeros((lanes, entries, 3), dtype=np.int64),
+                np.zeros((lanes, 3), dtype=np.int64), np.zeros((lanes, 3), dtype=np.int64))
+            self._lanes = key
+        return self._lane_arrays

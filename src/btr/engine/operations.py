@@ -25,6 +25,7 @@ Example:
     True
 """
 import abc
+import functools
 import math
 import warnings
 
@@ -32,12 +33,16 @@ import numpy as np
 
 from .._checks import count
 from ..backend import codes
+from ..backend.jit import default_threads
 from ..errors import ConfigurationError
 from ..packing import body_supports_from_supports
 from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
 from ..sources import Source, source_from_dict
 from .engine2d import Engine2D
 from .engine3d import Engine3D
+
+#: smaller 2D deposits are not worth a parallel batch
+PARALLEL_MIN_PARTICLES = 64
 
 #: Rmax / Rmin above which a small sphere passes through the gap between
 #: three touching large ones
@@ -208,13 +213,17 @@ class Deposit(Operation):
             (not recorded in the metadata; see
             :meth:`Simulation.deposit <btr.engine.simulation.Simulation.deposit>`).
         progress: show a progress bar on standard error (not recorded).
+        threads: threads of a 2D deposit of single disks (not recorded: the
+            packing is the same bits for any number); None: ``BTR_THREADS``
+            or all cores (:func:`btr.backend.jit.default_threads`).
     """
 
     name = "deposit"
-    runtime_options = ("progress", "record_paths")
+    runtime_options = ("progress", "record_paths", "threads")
 
     def __init__(self, n, sizes=None, source=None, max_events=DEFAULT_MAX_EVENTS,
-                 record_paths=0, progress=False):
+                 record_paths=0, progress=False, threads=None):
+        self.threads = None if threads is None else count(threads, "threads", minimum=1)
         self.n = count(n, "particle count")
         self.max_events = count(max_events, "max_events", minimum=1)
         self.record_paths = count(record_paths, "record_paths")
@@ -289,7 +298,8 @@ class Deposit(Operation):
         run = _deposit3d if dim == 3 else _deposit2d
         positions, supports, surface, probe, engine, paths = run(
             simulation, state, radii, new_radii, insert_x, first, total, rmax, engine_seed,
-            self.max_events, self.progress, self.record_paths, origin)
+            self.max_events, self.progress, self.record_paths, origin,
+            **({"threads": self.threads} if dim == 2 else {}))
         bodies = body_supports = None  # single particles: nothing to store
         if state.bodies is not None:
             bodies = np.concatenate([state.bodies, state.n_bodies + batch.body])
@@ -308,7 +318,7 @@ class Deposit(Operation):
 
 
 def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax,
-               engine_seed, max_events, progress, record_paths, origin):
+               engine_seed, max_events, progress, record_paths, origin, threads=None):
     origin = float(origin[0])
     positions = np.zeros((total, 2))
     positions[:first] = state.positions
@@ -319,7 +329,11 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
     engine = Engine2D(simulation.container, positions, radii, supports, first,
                       float(new_radii.min()), rmax, engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_x, first, total, max_events, progress)
+    run = engine.run
+    threads = default_threads() if threads is None else threads
+    if threads > 1 and total - first >= PARALLEL_MIN_PARTICLES:  # the same bits, in parallel
+        run = functools.partial(engine.run_threads, threads=threads)
+    _run(run, insert_x, first, total, max_events, progress)
     # only the new rows go back to the user's frame: the old ones stay
     # exactly as they were (x - origin + origin may differ by one ulp)
     positions[first:, 0] += origin
@@ -350,7 +364,7 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     engine = Engine3D(simulation.container, positions, radii, supports, first, rmax,
                       engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_xy, first, total, max_events, progress)
+    _run(engine.run, insert_xy, first, total, max_events, progress)
     # as in 2D, only the new rows go back to the user's frame
     positions[first:, :2] += origin
     positions[:first] = state.positions
@@ -365,9 +379,9 @@ def _deposit3d(simulation, state, radii, new_radii, insert_xy, first, total, rma
     return positions, supports, None, float(new_radii.min()), engine, paths
 
 
-def _run(engine, insert_x, first, total, max_events, progress):
+def _run(run, insert_x, first, total, max_events, progress):
     if not progress:
-        engine.run(insert_x, first, total, max_events)
+        run(insert_x, first, total, max_events)
         return
     from tqdm import tqdm
 
@@ -377,5 +391,5 @@ def _run(engine, insert_x, first, total, max_events, progress):
         stop = first
         while stop < total:
             stop = min(total, stop + chunk)
-            engine.run(insert_x, first, stop, max_events)
+            run(insert_x, first, stop, max_events)
             bar.update(stop - bar.n - first)
