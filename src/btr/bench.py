@@ -808,3 +808,136 @@ def run_drum_benchmark(sizes=None, dim=2, steps=5, seed=1, log=None):
             "parameters": {"dim": dim, "steps": steps, "seed": seed, "sizes": radii.to_dict(),
                            "fill": 0.5},
             "runs": runs}
+
+
+# -- parallel 2D deposition (btr bench --threads) ------------------------------------
+#: the batch sizes of the parallel benchmark (None: adaptive)
+THREAD_BATCHES = (None, 64, 256, 1024)
+
+
+def _engine_inputs(kind, n, seed, width):
+    """Container, radii and insertion abscissae of a 2D heap (``kind``
+    "heap": eq. (1) radii from a point source) or box rain ("box": radius 1
+    into a box ``width`` wide), drawn as :class:`~btr.engine.operations.Deposit` draws
+    them."""
+    from .sources import UniformRain
+
+    rng = np.random.default_rng(seed)
+    if kind == "heap":
+        container, sizes, source = OpenFloor(), EqualMassPerRadius(*HEAP_RADII), PointSource(0.0)
+    else:
+        container, sizes, source = Box(width), Monodisperse(BOX_RADIUS), UniformRain()
+    radii = sizes.sample_bodies(n, rng, 2).radii
+    insert_x = np.array(source.sample(radii, container, rng, 2), dtype=np.float64)
+    return container, radii, insert_x
+
+
+def _engine_deposit(inputs, threads, batch, seed):
+    """One deposit straight on :class:`~btr.engine.engine2d.Engine2D`:
+    ``threads`` 0 is the sequential kernel, else the speculated batches on
+    that many lanes. Returns (engine, seconds of the deposit)."""
+    from .engine.engine2d import Engine2D
+
+    container, radii, insert_x = inputs
+    n = radii.shape[0]
+    positions = np.zeros((n, 2))
+    supports = np.full((n, 2), -1, dtype=np.int64)
+    engine = Engine2D(container, positions, radii, supports, 0, float(radii.min()),
+                      float(radii.max()), seed)
+    x = insert_x.copy()
+    gc.collect()
+    start = time.perf_counter()
+    if threads == 0:
+        engine.run(x, 0, n, 10 ** 6)
+    else:
+        engine.run_threads(x, 0, n, 10 ** 6, threads, batch=batch)
+    return engine, time.perf_counter() - start
+
+
+def _fix_seconds(inputs, reference, seed):
+    """The time to fix every particle of a finished packing again
+    (:func:`~btr.backend.deposit2d.register_existing`: cells, coverage,
+    surface columns): the serial part of the parallel deposit besides its
+    conflict test."""
+    from .engine.engine2d import Engine2D
+
+    container, radii, _ = inputs
+    n = radii.shape[0]
+    start = time.perf_counter()
+    Engine2D(container, reference.positions.copy(), radii, reference.supports.copy(), n,
+             float(radii.min()), float(radii.max()), seed)
+    return time.perf_counter() - start
+
+
+def run_threads_benchmark(box_ns=(100_000, 1_000_000), heap_ns=(10_000, 100_000),
+                          threads=2, batches=THREAD_BATCHES, repeats=3, box_width=1e4, seed=1,
+                          log=None):
+    """Speed and conflict rate of the parallel 2D deposit, in one process.
+
+    For each case (box rain of each ``box_ns``, heap of each ``heap_ns``)
+    and batch size (None: adaptive), the runs alternate between the
+    sequential kernel, the speculated path on one lane and on ``threads``
+    lanes, ``repeats`` times; the medians give the speedup over the
+    sequential kernel and the single-lane overhead. The fraction of
+    recomputed paths does not depend on the machine. Every parallel packing
+    is checked against the sequential one, bit for bit.
+
+    Returns:
+        dict: ``machine``, ``parameters`` and ``runs``: one record per case
+        and batch size (``kind``, ``n``, ``batch``, medians ``sequential_s``,
+        ``one_lane_s``, ``parallel_s``, ``fix_s`` (:func:`_fix_seconds`), ``speedup``,
+        ``one_lane_overhead``,
+        ``conflict_rate``, ``sequential_fraction`` (particles deposited in
+        sequential stretches), ``final_batch``, ``identical``).
+    """
+    say = log or (lambda line: None)
+    runs = []
+    cases = [("box", n) for n in box_ns] + [("heap", n) for n in heap_ns]
+    for kind, n in cases:
+        inputs = _engine_inputs(kind, n, seed, box_width)
+        reference, _ = _engine_deposit(inputs, 0, None, seed)  # warm-up and reference
+        _engine_deposit(inputs, 1, None, seed)
+        _engine_deposit(inputs, threads, None, seed)
+        for batch in batches:
+            times = {0: [], 1: [], threads: []}
+            identical = True
+            stats = None
+            for _ in range(repeats):
+                for lanes in (0, 1, threads):
+                    engine, seconds = _engine_deposit(inputs, lanes, batch, seed)
+                    times[lanes].append(seconds)
+                    identical &= engine.positions.tobytes() == reference.positions.tobytes()
+                    identical &= engine.supports.tobytes() == reference.supports.tobytes()
+                    if lanes == threads:
+                        stats = engine.parallel_stats
+            sequential = float(np.median(times[0]))
+            fix = _fix_seconds(inputs, reference, seed)
+            one_lane = float(np.median(times[1]))
+            parallel = float(np.median(times[threads]))
+            record = {"kind": kind, "n": int(n), "batch": batch, "threads": int(threads),
+                      "sequential_s": sequential, "fix_s": fix, "one_lane_s": one_lane,
+                      "parallel_s": parallel, "speedup": sequential / parallel,
+                      "one_lane_overhead": one_lane / sequential - 1.0,
+                      "conflict_rate": stats["conflict_rate"],
+                      "sequential_fraction": stats["sequential"] / n,
+                      "final_batch": stats["batch"], "identical": bool(identical),
+                      "runs": {str(k): [float(v) for v in times[k]] for k in times}}
+            runs.append(record)
+            say(format_threads_record(record))
+    return {"machine": machine_info(),
+            "parameters": {"box_ns": list(box_ns), "heap_ns": list(heap_ns),
+                           "threads": threads, "batches": list(batches), "repeats": repeats,
+                           "box_width": box_width, "seed": seed},
+            "runs": runs}
+
+
+def format_threads_record(record):
+    """One line of the parallel benchmark's table."""
+    batch = "adaptive" if record["batch"] is None else str(record["batch"])
+    return (f"{record['kind']} N={record['n']} batch={batch}: sequential "
+            f"{record['sequential_s']:.3f} s (fixing {record['fix_s']:.3f} s), 1 lane {record['one_lane_s']:.3f} s "
+            f"({100 * record['one_lane_overhead']:+.0f} %), {record['threads']} threads "
+            f"{record['parallel_s']:.3f} s, speedup {record['speedup']:.2f}, recomputed "
+            f"{100 * record['conflict_rate']:.1f} %, sequential stretches "
+            f"{100 * record['sequential_fraction']:.0f} %, final batch {record['final_batch']}"
+            f"{'' if record['identical'] else ', NOT IDENTICAL'}")

@@ -42,7 +42,12 @@ test of ``j`` reads the buckets of the columns within reach of its path.
 The batch size adapts to the measured fraction of recomputed paths (the
 conflict rate): it doubles while fewer than 1 in 32 paths of a batch are
 traced again, and halves when more than 1 in 8 are, between the number of
-lanes and the size of the scratch.
+lanes and the size of the scratch. Where even the smallest batches (one
+particle per lane) trace more than 3 in 8 paths again -- a heap, whose
+paths all run down the same two flanks -- speculation costs more than it
+gives: the next particles are deposited sequentially (a stretch of 256,
+doubling while the conflict rate stays high, up to 65536), then a window of
+64 particles is speculated again.
 """
 import math
 
@@ -59,7 +64,7 @@ from .tolerances import TOL_CONTACT
 
 __all__ = ["CONFLICT_MARGIN", "fall_distance", "arc_distance", "path_distance", "commit",
            "deposit_parallel", "STAT_BATCHES", "STAT_SPECULATED", "STAT_RECOMPUTED",
-           "STAT_STAMP", "STAT_SATURATED"]
+           "STAT_STAMP", "STAT_SATURATED", "STAT_SEQUENTIAL"]
 
 #: relative margin of the conflict test: a thousand times the contact
 #: tolerance, far above the rounding of the path points and of the
@@ -72,9 +77,15 @@ STAT_SPECULATED = 1
 STAT_RECOMPUTED = 2
 STAT_STAMP = 3  # the bucket stamp of the last batch (the engine keeps it)
 STAT_SATURATED = 4  # batches whose change lists filled up (the rest traced again)
+STAT_SEQUENTIAL = 5  # particles deposited in sequential stretches
 
-# commit outcomes of one particle: accepted, or traced again
-_NEAR_CAPACITY = 512
+#: the particles of the smallest batches over which the conflict rate is judged
+_WINDOW = 64
+#: the first sequential stretch (particles) when speculation does not pay;
+#: it doubles each time up to the last
+_STRETCH_FIRST = 256
+_STRETCH_LAST = 65536
+
 
 
 # -- the distance from a point to a path ---------------------------------------------
@@ -100,11 +111,14 @@ def _arc_distance_relative(wx, wy, sx, sy, ex, ey):
     best = smaller(math.sqrt((wx - sx) ** 2 + (wy - sy) ** 2),
                    math.sqrt((wx - ex) ** 2 + (wy - ey) ** 2))
     turn = sx * ey - sy * ex
-    if turn != 0.0:
-        # w lies in the arc's sector: the nearest point of the circle is on the arc
-        if (sx * wy - sy * wx) * turn >= 0.0 and (wx * ey - wy * ex) * turn >= 0.0:
-            rho = 0.5 * (math.sqrt(sx * sx + sy * sy) + math.sqrt(ex * ex + ey * ey))
-            best = smaller(best, math.fabs(math.sqrt(wx * wx + wy * wy) - rho))
+    after_start = sx * wy - sy * wx
+    before_end = wx * ey - wy * ex
+    # w lies in the arc's sector: the nearest point of the circle is on the
+    # arc (signs compared, not multiplied: products of tiny crosses underflow)
+    if (turn > 0.0 and after_start >= 0.0 and before_end >= 0.0) or (
+            turn < 0.0 and after_start <= 0.0 and before_end <= 0.0):
+        rho = 0.5 * (math.sqrt(sx * sx + sy * sy) + math.sqrt(ex * ex + ey * ey))
+        best = smaller(best, math.fabs(math.sqrt(wx * wx + wy * wy) - rho))
     return best
 
 
@@ -229,7 +243,7 @@ def commit(lo, hi, first_new, insert_x, insert_y, positions, radii, supports, ma
     The remaining arguments are those of :func:`~btr.backend.deposit2d.trace`
     (the scratch of the committing thread), ``near`` (512,) int64 scratch,
     ``one_rest`` (1, 4), ``local_counters`` (3,), an empty path buffer
-    ``no_xy``, ``no_info``, ``no_count`` and ``stats`` (5,) int64 (counts
+    ``no_xy``, ``no_info``, ``no_count`` and ``stats`` (6,) int64 (counts
     added to the ``STAT_*`` slots).
 
     Returns ``(status, particle, extra)`` as :func:`~btr.backend.deposit2d.trace`:
@@ -368,7 +382,7 @@ def deposit_parallel(start, stop, lanes, batch, fixed_batch, first_new, insert_x
     and :data:`~btr.backend.paths.PathBuffer`). ``batch`` is the first
     batch size; with ``fixed_batch`` it stays, else it adapts to the
     conflict rate between ``lanes`` and ``rests.shape[0]``. The remaining
-    arrays are the scratch of :func:`commit`. ``stats`` (5,) int64
+    arrays are the scratch of :func:`commit`. ``stats`` (6,) int64
     accumulates the ``STAT_*`` counts.
 
     Returns ``(status, particle, extra, batch)``: as
@@ -379,7 +393,22 @@ def deposit_parallel(start, stop, lanes, batch, fixed_batch, first_new, insert_x
     status = codes.OK
     particle = stop
     extra = 0
+    sequential_left = 0
+    stretch = _STRETCH_FIRST
+    window_count = 0
+    window_recomputed = 0
     while n < stop and status == codes.OK:
+        if sequential_left > 0:
+            hi = min(n + sequential_left, stop)
+            status, particle, extra = trace(
+                n, hi, True, insert_x, insert_y, first_new, positions, radii, supports, masks,
+                in_surface, probe, head, nxt, cell, ncx, col_data, col_ids, col_count, col_x0,
+                col_w, clamp, table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n,
+                c_s, c_slot, no_xy, no_info, no_count, counters, one_rest)
+            stats[STAT_SEQUENTIAL] += particle - n
+            sequential_left -= particle - n
+            n = particle
+            continue
         hi = min(n + batch, stop)
         count = hi - n
         for lane in prange(lanes):
@@ -425,8 +454,21 @@ def deposit_parallel(start, stop, lanes, batch, fixed_batch, first_new, insert_x
         n = particle
         recomputed = stats[STAT_RECOMPUTED] - before
         if fixed_batch == 0 and status == codes.OK:
+            if batch == lanes and lanes > 1:
+                window_count += count
+                window_recomputed += recomputed
+                if window_count >= _WINDOW:
+                    if 8 * window_recomputed > 3 * window_count:
+                        sequential_left = stretch
+                        stretch = min(2 * stretch, _STRETCH_LAST)
+                    else:
+                        stretch = _STRETCH_FIRST
+                    window_count = 0
+                    window_recomputed = 0
             if 32 * recomputed < count and count == batch:
                 batch = min(2 * batch, max_batch)
+                window_count = 0
+                window_recomputed = 0
             elif 8 * recomputed > count:
                 batch = max(batch // 2, lanes)
     for lane in range(lanes):

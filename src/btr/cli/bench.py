@@ -2,6 +2,7 @@
 import json
 import sys
 
+from ..errors import ConfigurationError
 from ._common import check_writable, count_arg, positive_arg, seed_arg
 
 
@@ -14,6 +15,8 @@ def cmd_bench(args):
 
     if args.drum is not None or args.powder is not None:
         return _application_bench(args, bench, log)
+    if args.threads is not None:
+        return _threads_bench(args, bench, log)
     if args.png:
         check_writable(args.png, picture=True)
     result = bench.run_benchmark(max_n=args.max_n, min_n=args.min_n, repeats=args.repeats,
@@ -53,6 +56,22 @@ def _application_bench(args, bench, log):
     return 0
 
 
+def _threads_bench(args, bench, log):
+    """``btr bench --threads N``: the parallel 2D deposit against the sequential one."""
+    if args.dim != 2:
+        raise ConfigurationError("--threads is for 2D deposits")
+    result = bench.run_threads_benchmark(
+        box_ns=(args.box_n,) if args.box_n else (), heap_ns=(10_000, 100_000) if args.heap_n is None else args.heap_n,
+        threads=args.threads, repeats=args.repeats, box_width=args.box_width or 1e4,
+        seed=args.seed, log=log)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for record in result["runs"]:
+            print(bench.format_threads_record(record))
+    return 0
+
+
 def add_parsers(sub):
     """The ``bench`` command."""
     bench = sub.add_parser("bench", help="CPU time against N (the paper's Fig. 15)")
@@ -79,4 +98,10 @@ def add_parsers(sub):
     bench.add_argument("--powder", type=count_arg, nargs="*", default=None, metavar="N",
                        help="time the powder's cycles instead (2D, a box 2.6 sqrt(N) wide, "
                             "blocks of 5 and 10 diameters; default N = 6000 and 24000)")
+    bench.add_argument("--threads", type=count_arg, default=None, metavar="N",
+                       help="time the parallel 2D deposit on N threads instead, against "
+                            "the sequential kernel and one lane (box rain of --box-n, "
+                            "heaps of --heap-n; speedup and recomputed paths)")
+    bench.add_argument("--heap-n", type=count_arg, nargs="*", default=None, metavar="N",
+                       help="with --threads: the heaps (default 10000 100000)")
     bench.set_defaults(func=cmd_bench)

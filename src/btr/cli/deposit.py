@@ -81,10 +81,14 @@ def _add_run_options(parser, default_output):
     parser.add_argument("--dim", type=int, choices=(2, 3), default=None,
                         help="2 (disks, default) or 3 (spheres); with --onto: the file's")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    parser.add_argument("--threads", type=count_arg, default=None, metavar="N",
+                        help="threads of a 2D deposit (the same packing for any N; default "
+                             "BTR_THREADS or all cores)")
 
 
 def _run_deposition(args, container, sizes, source):
     """Deposit, save the packing and its picture (all or nothing); exit status."""
+    from ..engine.operations import Deposit
     from ..engine.simulation import DEFAULT_MAX_EVENTS, ApollonianWarning, Simulation
     from ..packing import load
 
@@ -113,9 +117,9 @@ def _run_deposition(args, container, sizes, source):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ApollonianWarning)
         sim = Simulation(container, seed=args.seed, packing=base, dim=dim)
-        sim.deposit(n, sizes, source, progress=not args.quiet and sys.stderr.isatty(),
-                    max_events=DEFAULT_MAX_EVENTS if args.max_events is None
-                    else args.max_events)
+        sim.apply(Deposit(n, sizes, source, progress=not args.quiet and sys.stderr.isatty(),
+                          max_events=DEFAULT_MAX_EVENTS if args.max_events is None
+                          else args.max_events, threads=args.threads))
     for warning in caught:  # one line each, not a Python warning dump
         print(f"btr: note: {warning.message}", file=sys.stderr)
     packing = sim.packing

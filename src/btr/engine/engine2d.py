@@ -315,7 +315,8 @@ class Engine2D(PathRecorder):
     def parallel_stats(self):
         """Counts of the parallel deposit so far: batches, speculated paths,
         recomputed paths (their conflict rate), batches whose change lists
-        filled up, and the current batch size."""
+        filled up, particles deposited in sequential stretches (where
+        speculation did not pay) and the current batch size."""
         from ..backend import parallel2d
 
         counts = self._parallel_counts
@@ -325,6 +326,7 @@ class Engine2D(PathRecorder):
                 "recomputed": recomputed,
                 "conflict_rate": recomputed / speculated if speculated else 0.0,
                 "saturated": int(counts[parallel2d.STAT_SATURATED]),
+                "sequential": int(counts[parallel2d.STAT_SEQUENTIAL]),
                 "batch": int(self._parallel_batch)}
 
     def _parallel_scratch(self, lanes):
@@ -343,7 +345,7 @@ class Engine2D(PathRecorder):
                 np.zeros(512, dtype=np.int64), np.zeros((1, 4)), np.zeros(3, dtype=np.int64),
                 np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64),
                 np.zeros(3, dtype=np.int64))
-            self._parallel_counts = np.zeros(5, dtype=np.int64)
+            self._parallel_counts = np.zeros(6, dtype=np.int64)
             self._parallel_batch = 8 * lanes
             self._lanes = None
         return self._batch_arrays
