@@ -69,7 +69,7 @@ def _engine_run(case, seed, threads, batch):
     if threads == 0:
         engine.run(insert_x, 0, n, 10 ** 6)
     else:
-        engine.run_threads(insert_x, 0, n, 10 ** 6, threads, batch=batch)
+        engine.run_threads(insert_x, 0, n, 10 ** 6, threads, batch=batch, tune=False)
     return engine
 
 
@@ -131,3 +131,45 @@ def test_threads_must_be_positive():
 
 def test_threads_are_not_recorded():
     assert "threads" not in Deposit(10, threads=2).to_dict()
+
+
+def test_timed_chunks_give_the_sequential_packing():
+    # chunks of 1000 particles, each speculated or sequential by its timing
+    sequential = _engine_run("box_eq1", 7, 0, None)
+    container, args, sizes, source, n = CASES["box_eq1"]
+    container = container(*args)
+    rng = np.random.default_rng(7)
+    n = 5000
+    radii = sizes.sample_bodies(n, rng, 2).radii
+    insert_x = np.array(source.sample(radii, container, rng, 2), dtype=np.float64)
+    engines = []
+    for threads in (0, 2):
+        engine = Engine2D(container, np.zeros((n, 2)), radii, np.full((n, 2), -1, np.int64), 0,
+                          float(radii.min()), float(radii.max()), 7)
+        if threads:
+            engine.run_threads(insert_x.copy(), 0, n, 10 ** 6, threads)
+            # the first chunk speculated, the second sequential: both were timed
+            assert engine._tune_seconds[True] is not None
+            assert engine._tune_seconds[False] is not None
+        else:
+            engine.run(insert_x.copy(), 0, n, 10 ** 6)
+        engines.append(engine)
+    assert engines[0].positions.tobytes() == engines[1].positions.tobytes()
+    assert engines[0].supports.tobytes() == engines[1].supports.tobytes()
+    assert sequential.n_fixed == CASES["box_eq1"][4]
+
+
+def test_the_threads_option_of_the_command_line(tmp_path, capsys):
+    from btr.cli import main
+
+    files = []
+    for threads in ("1", "2"):
+        out = str(tmp_path / f"box{threads}.npz")
+        assert main(["box", "--width", "30", "-n", "300", "--threads", threads, "--no-png",
+                     "-q", "-o", out]) == 0
+        files.append(btr.load(out))
+    assert files[0].positions.tobytes() == files[1].positions.tobytes()
+    assert main(["box", "--width", "30", "-n", "30", "--threads", "0", "--no-png", "-q",
+                 "-o", str(tmp_path / "no.npz")]) == 2
+    assert "threads" in capsys.readouterr().err
+    assert not (tmp_path / "no.npz").exists()

@@ -850,7 +850,7 @@ def _engine_deposit(inputs, threads, batch, seed):
     if threads == 0:
         engine.run(x, 0, n, 10 ** 6)
     else:
-        engine.run_threads(x, 0, n, 10 ** 6, threads, batch=batch)
+        engine.run_threads(x, 0, n, 10 ** 6, threads, batch=batch, tune=False)
     return engine, time.perf_counter() - start
 
 

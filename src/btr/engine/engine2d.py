@@ -7,6 +7,7 @@ kernel's random draws are counter-based, such restarts do not change the
 result.
 """
 import math
+import time
 
 import numpy as np
 
@@ -254,20 +255,68 @@ class Engine2D(PathRecorder):
         curved = any(int(row[table.TYPE]) != table.PLANE for row in self.bounds.table)
         return insert_y is None and not curved and self.path_xyz.shape[0] == 0
 
+    #: particles per timed chunk of :meth:`run_threads` (at most)
+    TUNE_CHUNK = 20_000
+    #: after this many chunks, the slower way is timed again (the interval
+    #: doubles, up to 1024 chunks, while it stays slower)
+    TUNE_RECHECK = 8
+
     def run_threads(self, insert_x, first_new, stop, max_events, threads, batch=None,
-                    insert_y=None):
+                    insert_y=None, tune=True):
         """As :meth:`run`, with the batches speculated on ``threads`` lanes
         (:mod:`btr.backend.parallel2d`): the same packing, bit for bit.
         ``batch`` fixes the batch size (None: adapt it to the conflict
         rate). Falls back to :meth:`run` where the speculation does not
         apply (:meth:`parallel_eligible`). The counts of batches, speculated
-        and recomputed paths accumulate in :attr:`parallel_stats`."""
-        from ..backend import parallel2d
-        from ..backend.jit import use_threads
+        and recomputed paths accumulate in :attr:`parallel_stats`.
 
+        With ``tune``, the deposit runs in chunks (1/16 of it, between 1000
+        and :data:`TUNE_CHUNK` particles), each speculated or sequential,
+        whichever took less time per particle when last timed (the slower
+        way is timed again after :data:`TUNE_RECHECK` chunks, then twice as
+        late each time it is still slower): on a machine
+        whose other work keeps the threads waiting, a batch's threads may
+        start milliseconds late. The packing does not depend on the choice.
+        """
         if not self.parallel_eligible(insert_y):
             self.run(insert_x, first_new, stop, max_events, insert_y)
             return
+        self._parallel_scratch(threads)
+        if not tune:
+            self._run_speculated(insert_x, first_new, stop, max_events, threads, batch)
+            return
+        chunk = int(min(self.TUNE_CHUNK, max(1000, (stop - self.n_fixed) // 16)))
+        while self.n_fixed < stop:
+            begin = self.n_fixed
+            end = min(stop, begin + chunk)
+            seconds = self._tune_seconds
+            recheck = False
+            if seconds[True] is None or seconds[False] is None:
+                speculate = seconds[True] is None
+            else:
+                faster = seconds[True] <= seconds[False]
+                self._tune_chunks += 1
+                recheck = self._tune_chunks >= self._tune_interval
+                speculate = faster != recheck
+            clock = time.perf_counter()
+            if speculate:
+                self._run_speculated(insert_x, first_new, end, max_events, threads, batch)
+            else:
+                self.run(insert_x, first_new, end, max_events)
+                self._tuned_sequential += end - begin
+            seconds[speculate] = (time.perf_counter() - clock) / (end - begin)
+            if recheck:
+                # the slower way still slower: time it again twice as late
+                still_slower = seconds[speculate] > seconds[not speculate]
+                self._tune_interval = min(2 * self._tune_interval, 1024) if still_slower \
+                    else self.TUNE_RECHECK
+                self._tune_chunks = 0
+
+    def _run_speculated(self, insert_x, first_new, stop, max_events, threads, batch):
+        """:meth:`run_threads` without the timing: every batch speculated."""
+        from ..backend import parallel2d
+        from ..backend.jit import use_threads
+
         lanes = max(1, int(threads))
         use_threads(lanes)
         scratch = self._parallel_scratch(lanes)
@@ -315,8 +364,9 @@ class Engine2D(PathRecorder):
     def parallel_stats(self):
         """Counts of the parallel deposit so far: batches, speculated paths,
         recomputed paths (their conflict rate), batches whose change lists
-        filled up, particles deposited in sequential stretches (where
-        speculation did not pay) and the current batch size."""
+        filled up, particles deposited sequentially (stretches where
+        speculation did not pay, chunks where it took longer) and the
+        current batch size."""
         from ..backend import parallel2d
 
         counts = self._parallel_counts
@@ -326,7 +376,7 @@ class Engine2D(PathRecorder):
                 "recomputed": recomputed,
                 "conflict_rate": recomputed / speculated if speculated else 0.0,
                 "saturated": int(counts[parallel2d.STAT_SATURATED]),
-                "sequential": int(counts[parallel2d.STAT_SEQUENTIAL]),
+                "sequential": int(counts[parallel2d.STAT_SEQUENTIAL]) + self._tuned_sequential,
                 "batch": int(self._parallel_batch)}
 
     def _parallel_scratch(self, lanes):
@@ -346,6 +396,10 @@ class Engine2D(PathRecorder):
                 np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64),
                 np.zeros(3, dtype=np.int64))
             self._parallel_counts = np.zeros(6, dtype=np.int64)
+            self._tuned_sequential = 0
+            self._tune_seconds = {True: None, False: None}
+            self._tune_chunks = 0
+            self._tune_interval = self.TUNE_RECHECK
             self._parallel_batch = 8 * lanes
             self._lanes = None
         return self._batch_arrays

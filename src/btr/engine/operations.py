@@ -41,8 +41,9 @@ from ..sources import Source, source_from_dict
 from .engine2d import Engine2D
 from .engine3d import Engine3D
 
-#: smaller 2D deposits are not worth a parallel batch
-PARALLEL_MIN_PARTICLES = 64
+#: 2D deposits of fewer particles take well under a second: without an
+#: explicit ``threads`` they run sequentially
+PARALLEL_MIN_PARTICLES = 20_000
 
 #: Rmax / Rmin above which a small sphere passes through the gap between
 #: three touching large ones
@@ -330,8 +331,9 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
                       float(new_radii.min()), rmax, engine_seed)
     engine.record_paths(record_paths)
     run = engine.run
-    threads = default_threads() if threads is None else threads
-    if threads > 1 and total - first >= PARALLEL_MIN_PARTICLES:  # the same bits, in parallel
+    if threads is None:  # the default: all cores, for deposits where it can matter
+        threads = default_threads() if total - first >= PARALLEL_MIN_PARTICLES else 1
+    if threads > 1:  # the same bits, in parallel
         run = functools.partial(engine.run_threads, threads=threads)
     _run(run, insert_x, first, total, max_events, progress)
     # only the new rows go back to the user's frame: the old ones stay
