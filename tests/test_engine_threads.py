@@ -173,3 +173,20 @@ def test_the_threads_option_of_the_command_line(tmp_path, capsys):
                  "-o", str(tmp_path / "no.npz")]) == 2
     assert "threads" in capsys.readouterr().err
     assert not (tmp_path / "no.npz").exists()
+
+
+def test_the_threads_benchmark(capsys):
+    from btr.cli import main
+
+    assert main(["bench", "--threads", "2", "--box-n", "1500", "--box-width", "200",
+                 "--heap-n", "300", "--repeats", "1", "--json"]) == 0
+    import json
+
+    result = json.loads(capsys.readouterr().out)
+    runs = result["runs"]
+    assert {(r["kind"], r["batch"]) for r in runs} == {
+        (kind, batch) for kind in ("box", "heap") for batch in (None, 64, 256, 1024)}
+    for record in runs:
+        assert record["identical"]
+        assert 0.0 <= record["conflict_rate"] <= 1.0
+        assert record["sequential_s"] > 0 and record["fix_s"] > 0
