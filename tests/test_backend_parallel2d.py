@@ -1,5 +1,6 @@
 """The distance from a point to a speculated path (btr.backend.parallel2d),
 against brute force: points sampled densely along fall segments and roll arcs."""
+import itertools
 import math
 
 import numpy as np
@@ -92,7 +93,7 @@ def recorded_heap():
 
 def _sampled_path(entries, positions, samples=2001):
     points = []
-    for (_, _, x0, y0), (kind, partner, x1, y1) in zip(entries, entries[1:]):
+    for (_, _, x0, y0), (kind, partner, x1, y1) in itertools.pairwise(entries):
         if kind == codes.PATH_FALL:
             top = y0 if np.isfinite(y0) else y1 + 1e3
             points.append(np.column_stack([np.full(samples, x1), np.linspace(y1, top, samples)]))

@@ -62,9 +62,9 @@ from .scalar import larger, smaller
 from .spatial2d import column_of, column_span, fold_column, wrap_dx
 from .tolerances import TOL_CONTACT
 
-__all__ = ["CONFLICT_MARGIN", "fall_distance", "arc_distance", "path_distance", "commit",
-           "deposit_parallel", "STAT_BATCHES", "STAT_SPECULATED", "STAT_RECOMPUTED",
-           "STAT_STAMP", "STAT_SATURATED", "STAT_SEQUENTIAL"]
+__all__ = ["CONFLICT_MARGIN", "STAT_BATCHES", "STAT_RECOMPUTED", "STAT_SATURATED",
+           "STAT_SEQUENTIAL", "STAT_SPECULATED", "STAT_STAMP", "arc_distance", "commit",
+           "deposit_parallel", "fall_distance", "path_distance"]
 
 #: relative margin of the conflict test: a thousand times the contact
 #: tolerance, far above the rounding of the path points and of the
@@ -333,8 +333,7 @@ def commit(lo, hi, first_new, insert_x, insert_y, positions, radii, supports, ma
         register_fixed(j, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
                        col_data, col_ids, col_count, col_x0, col_w, clamp, table, period)
         counters[0] += events
-        if events > counters[1]:
-            counters[1] = events
+        counters[1] = larger(counters[1], events)
         counters[2] += kept
         # the changes for the particles after j in this batch
         for q in range(-1, n_near):
@@ -421,7 +420,7 @@ def deposit_parallel(start, stop, lanes, batch, fixed_batch, first_new, insert_x
                 l_path_count[lane, 0] = 0
                 l_path_count[lane, 1] = 0
                 l_path_count[lane, 2] = 0
-                lane_status, lane_particle, lane_extra = trace(
+                lane_status, lane_particle, _ = trace(
                     a, b, False, insert_x, insert_y, first_new, positions, radii, supports,
                     masks, in_surface, probe, head, nxt, cell, ncx, col_data, col_ids,
                     col_count, col_x0, col_w, clamp, table, period, rmax, seed, max_events,

@@ -322,7 +322,6 @@ class Engine2D(PathRecorder):
         scratch = self._parallel_scratch(lanes)
         fixed = 0 if batch is None else max(1, min(int(batch), self.MAX_BATCH))
         size = fixed or self._parallel_batch
-        state, coverage, grid = self._state()
         while self.n_fixed < stop:
             columns = self._columns()
             ncol = self.col_count.shape[0]
