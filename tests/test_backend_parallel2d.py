@@ -61,10 +61,12 @@ def test_arc_distance_is_the_nearest_point_of_the_arc(px, py, rho, start, turn, 
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.floats(0.0, 8.0), st.floats(0.0, 5.0), st.floats(0.5, 2.0), st.floats(0.0, math.pi),
-       st.floats(-1.5, 1.5), st.floats(0.0, 8.0), st.floats(-2.0, 6.0), st.floats(3.0, 8.0))
+@given(st.floats(0.0, 8.0), st.floats(0.0, 5.0), st.floats(0.5, 1.0), st.floats(0.0, math.pi),
+       st.floats(-1.5, 1.5), st.floats(0.0, 8.0), st.floats(-2.0, 6.0), st.floats(4.0, 8.0))
 def test_arc_distance_in_a_periodic_box_takes_the_nearest_image(px, py, rho, start, turn, cx,
                                                                 cy, period):
+    # a period is at least 8 Rmax (PeriodicBox.check_radius), a roll radius
+    # R + r at most 2 Rmax: the period is at least 4 rho
     end = start + turn
     angles = np.linspace(start, end, SAMPLES)
     points = np.column_stack([px + rho * np.cos(angles), py + rho * np.sin(angles)])

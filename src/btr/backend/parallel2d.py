@@ -127,7 +127,9 @@ def arc_distance(cx, cy, px, py, sx, sy, ex, ey, period):
     """Distance from (cx, cy) to the roll arc about (px, py) from the start
     (sx, sy) to the end (ex, ey) (absolute points; the arc less than a half
     turn). With ``period`` > 0 every image of the point within one period
-    counts (a narrow periodic box)."""
+    counts (a narrow periodic box); the arc's radius is then at most a
+    quarter period (a period is at least 8 Rmax, a roll radius at most
+    2 Rmax), so its ends' offsets from the centre are minimum images."""
     sdx = wrap_dx(sx - px, period)
     edx = wrap_dx(ex - px, period)
     wx = wrap_dx(cx - px, period)
