@@ -83,6 +83,9 @@ def _add_run_options(parser, default_output):
                         help="2 (disks, default) or 3 (spheres); with --onto: the file's")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     add_checkpoint_options(parser)
+    parser.add_argument("--threads", type=count_arg, default=None, metavar="N",
+                        help="threads of a 2D deposit (the same packing for any N; default "
+                             "BTR_THREADS, else 1)")
 
 
 def _run_deposition(args, container, sizes, source):
@@ -125,7 +128,8 @@ def _run_deposition(args, container, sizes, source):
         sim = Simulation(container, seed=args.seed, packing=base, dim=dim)
         sim.apply(Deposit(n, sizes, source, max_events=DEFAULT_MAX_EVENTS
                           if args.max_events is None else args.max_events,
-                          progress=not args.quiet and sys.stderr.isatty(), chunks=chunks))
+                          progress=not args.quiet and sys.stderr.isatty(), chunks=chunks,
+                          threads=args.threads))
     for warning in caught:  # one line each, not a Python warning dump
         print(f"btr: note: {warning.message}", file=sys.stderr)
     from ..clumps import Clumps

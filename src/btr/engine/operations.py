@@ -25,6 +25,7 @@ Example:
     True
 """
 import abc
+import functools
 import math
 import warnings
 
@@ -36,6 +37,10 @@ from ..errors import ConfigurationError
 from ..packing import body_supports_from_supports
 from ..sizes import Monodisperse, SizeDistribution, sizes_from_dict
 from ..sources import Source, source_from_dict
+
+#: 2D deposits of fewer particles take well under a second: without an
+#: explicit ``threads`` they run sequentially
+PARALLEL_MIN_PARTICLES = 20_000
 
 #: Rmax / Rmin above which a small sphere passes through the gap between
 #: three touching large ones
@@ -229,13 +234,17 @@ class Deposit(Operation):
             (checkpoints) and, with its ``resume``, start from the
             particles of an interrupted run of the same deposit. The result
             is bitwise that of a run in one piece.
+        threads: threads of a 2D deposit of single disks (not recorded: the
+            packing is the same bits for any number); None: ``BTR_THREADS``,
+            else one (:func:`btr.backend.jit.default_threads`).
     """
 
     name = "deposit"
-    runtime_options = ("progress", "record_paths", "chunks")
+    runtime_options = ("progress", "record_paths", "chunks", "threads")
 
     def __init__(self, n, sizes=None, source=None, max_events=DEFAULT_MAX_EVENTS,
-                 record_paths=0, progress=False, chunks=None):
+                 record_paths=0, progress=False, chunks=None, threads=None):
+        self.threads = None if threads is None else count(threads, "threads", minimum=1)
         self.n = count(n, "particle count")
         self.chunks = chunks
         self.max_events = count(max_events, "max_events", minimum=1)
@@ -322,7 +331,7 @@ class Deposit(Operation):
         positions, supports, surface, probe, engine, paths = run(
             simulation, state, radii, new_radii, _chain(insert_x, insertions), first, total,
             rmax, engine_seed, self.max_events, self.progress, self.record_paths, origin,
-            self.chunks)
+            self.chunks, **({"threads": self.threads} if dim == 2 else {}))
         bodies = body_supports = None  # single particles: nothing to store
         if state.bodies is not None:
             bodies = np.concatenate([state.bodies, state.n_bodies + batch.body])
@@ -341,7 +350,8 @@ class Deposit(Operation):
 
 
 def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax,
-               engine_seed, max_events, progress, record_paths, origin, chunks=None):
+               engine_seed, max_events, progress, record_paths, origin, chunks=None,
+               threads=None):
     origin = float(origin[0])
     positions = np.zeros((total, 2))
     positions[:first] = state.positions
@@ -354,7 +364,14 @@ def _deposit2d(simulation, state, radii, new_radii, insert_x, first, total, rmax
     engine = Engine2D(simulation.container, positions, radii, supports, fixed,
                       float(new_radii.min()), rmax, engine_seed)
     engine.record_paths(record_paths)
-    _run(engine, insert_x, first, total, max_events, progress, origin, chunks)
+    run = engine.run
+    if threads is None:  # BTR_THREADS, for deposits where it can matter; else one
+        from ..backend.jit import default_threads
+
+        threads = default_threads() if total - first >= PARALLEL_MIN_PARTICLES else 1
+    if threads > 1:  # the same bits, in parallel
+        run = functools.partial(engine.run_threads, threads=threads)
+    _run(engine, insert_x, first, total, max_events, progress, origin, chunks, run)
     # only the new rows go back to the user's frame: the old ones stay
     # exactly as they were (x - origin + origin may differ by one ulp)
     positions[first:, 0] += origin
@@ -442,13 +459,16 @@ def _resumed_rows(chunks, positions, supports, first, total):
     return fixed
 
 
-def _run(engine, insertions, first, total, max_events, progress, origin, chunks=None):
+def _run(engine, insertions, first, total, max_events, progress, origin, chunks=None,
+         run=None):
     """Run ``engine`` over the new particles ``first..total-1`` (those it has
     not fixed yet: a resumed deposit starts after its checkpoint's rows),
     whose insertion points come in chunks ``(start, points)`` (user frame;
     shifted by ``origin`` into the engine's, in place). With ``chunks`` (a
     :class:`btr.checkpoint.Chunks`), the kernel stops after each of its
-    chunks of particles to let it write a checkpoint."""
+    chunks of particles to let it write a checkpoint. ``run`` runs the
+    kernel (default ``engine.run``; the parallel 2D deposit is another)."""
+    run = engine.run if run is None else run
     bar = None
     if progress:
         from tqdm import tqdm
@@ -461,16 +481,17 @@ def _run(engine, insertions, first, total, max_events, progress, origin, chunks=
             offset = first + start
             stop = offset + points.shape[0]
             if stop > engine.n_fixed:
-                _run_chunk(engine, points, offset, stop, max_events, bar, chunks, first, total)
+                _run_chunk(engine, run, points, offset, stop, max_events, bar, chunks, first,
+                           total)
     finally:
         if bar is not None:
             bar.close()
 
 
-def _run_chunk(engine, insert_x, offset, end, max_events, bar, chunks, first, total):
+def _run_chunk(engine, run, insert_x, offset, end, max_events, bar, chunks, first, total):
     """Particles ``engine.n_fixed..end-1``, entering at ``insert_x[n - offset]``."""
     if bar is None and chunks is None:
-        engine.run(insert_x, offset, end, max_events)
+        run(insert_x, offset, end, max_events)
         return
     step = max(1000, (total - first) // 200)
     stop = engine.n_fixed
@@ -479,7 +500,7 @@ def _run_chunk(engine, insert_x, offset, end, max_events, bar, chunks, first, to
         stop = min(end, stop + (chunks.size() if chunks is not None else step))
         # a restart of the kernel at a particle changes nothing (its draws
         # are keyed on the particle), so chunks give the same rows
-        engine.run(insert_x, offset, stop, max_events)
+        run(insert_x, offset, stop, max_events)
         if bar is not None:
             bar.update(stop - done)
         if chunks is not None and stop < total:
