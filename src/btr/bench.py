@@ -1104,7 +1104,7 @@ def _engine_inputs(kind, n, seed, width):
 
     rng = np.random.default_rng(seed)
     if kind == "heap":
-        container, sizes, source = OpenFloor(), EqualMassPerRadius(*HEAP_RADII), PointSource(0.0)
+        container, sizes, source = OpenFloor(), Eq1(*HEAP_RADII), PointSource(0.0)
     else:
         container, sizes, source = Box(width), Monodisperse(BOX_RADIUS), UniformRain()
     radii = sizes.sample_bodies(n, rng, 2).radii

@@ -344,6 +344,7 @@ class RotatingDrum:
         if dim not in (2, 3):
             raise ConfigurationError(f"dim must be 2 or 3, got {dim!r}")
         seed = count(seed, "seed")
+        sizes = sizes.for_dim(dim)  # the law the fill draws (EqualMassPerRadius: by dimension)
         if drum is None:
             radii = sizes.sample(n, _fill_rng(seed))
             drum = drum_for_fill(radii, fill, dim, depth)
