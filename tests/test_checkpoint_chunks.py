@@ -156,20 +156,3 @@ def test_clusters_and_recorded_paths_are_refused():
         sim.apply(Deposit(10, EQ1, record_paths=100, chunks=Chunks(None)))
 
 
-@pytest.mark.parametrize("with_extras", [False, True])
-def test_checkpoint_files_hold_the_arrays_of_packing_files(tmp_path, with_extras):
-    from btr.applications.drum import RotatingDrum
-    from btr.checkpoint import _save
-
-    if with_extras:  # initial particles, ids
-        base = RotatingDrum(200, btr.Monodisperse(0.5), fill=0.5, seed=2).run(1).packing
-        packing = RotatingDrum(packing=base).run(1).packing
-    else:
-        packing = btr.Simulation(btr.Box(10.0), seed=1).deposit(80, EQ1).packing
-    packing.save(tmp_path / "packing.npz")
-    _save(packing, tmp_path / "checkpoint.npz")
-    with np.load(tmp_path / "packing.npz") as saved, \
-            np.load(tmp_path / "checkpoint.npz") as fast:
-        assert sorted(saved.files) == sorted(fast.files)
-        for name in saved.files:
-            assert np.array_equal(saved[name], fast[name]), name

@@ -158,10 +158,12 @@ def write(path, simulation, new_positions=None, new_supports=None, new_radii=Non
              "application": application or {}, "deposit": None}
     if new_positions is None:
         meta["checkpoint"] = entry
-        _save(Packing(snapshot.positions, snapshot.radii, snapshot.supports, meta,
-                      (lambda: snapshot.surface), bodies=state.bodies,
-                      body_supports=state.body_supports, initial=snapshot.initial,
-                      ids=state.ids), path)
+        # 3D flags nobody asked for stay uncomputed (the file keeps their probe)
+        lazy = snapshot.dim == 3 and not snapshot.surface_computed
+        Packing(snapshot.positions, snapshot.radii, snapshot.supports, meta,
+                None if lazy else snapshot.surface, bodies=state.bodies,
+                body_supports=state.body_supports, initial=snapshot.initial, ids=state.ids,
+                surface_probe=snapshot.surface_probe if lazy else None).save(path)
         return
     first, k = state.n, new_positions.shape[0]
     dim = simulation.dim
@@ -178,38 +180,10 @@ def write(path, simulation, new_positions=None, new_supports=None, new_radii=Non
         ids = np.concatenate([state.ids, int(state.ids.max(initial=-1)) + 1 + np.arange(k)])
     surface = np.zeros(first + k, dtype=bool) if dim == 3 or new_surface is None \
         else new_surface
-    _save(Packing(np.concatenate([state.positions, new_positions]),
-                  np.concatenate([state.radii, new_radii]), supports, meta, surface,
-                  bodies=bodies, body_supports=body_supports, initial=snapshot.initial,
-                  ids=ids), path)
-
-
-def _save(packing, path):
-    """Write ``packing`` as :meth:`Packing.save <btr.packing.Packing.save>`
-    does, but without compression: a checkpoint of 10^6 disks takes 0.2 s
-    instead of 4 s (zlib), for three times the bytes; :func:`btr.load`
-    reads both. The arrays are those of :meth:`Packing.save` (format
-    version 2, :mod:`btr.packing`); a test checks that both files hold the
-    same arrays."""
-    import json
-
-    from ._atomic import atomic_open
-    from .packing import FORMAT_NAME, FORMAT_VERSION
-
-    meta = dict(packing.meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
-    arrays = dict(positions=packing.positions, radii=packing.radii,
-                  supports=packing.supports, surface=packing.surface,
-                  bodies=packing.bodies, body_supports=packing.body_supports)
-    if packing.stored_ids is not None:
-        arrays["ids"] = packing.stored_ids
-    if packing.n_bodies != packing.n:
-        arrays["clusters"] = packing.bodies
-    initial = packing.initial
-    if initial is not None and initial.n:
-        for name in ("positions", "radii", "supports", "surface", "bodies", "body_supports"):
-            arrays[f"initial_{name}"] = getattr(initial, name)
-    with atomic_open(path) as stream:
-        np.savez(stream, meta=np.array(json.dumps(meta)), **arrays)
+    Packing(np.concatenate([state.positions, new_positions]),
+            np.concatenate([state.radii, new_radii]), supports, meta, surface,
+            bodies=bodies, body_supports=body_supports, initial=snapshot.initial,
+            ids=ids).save(path)
 
 
 def remove(path):

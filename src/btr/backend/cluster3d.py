@@ -56,6 +56,9 @@ from .scalar import larger, smaller
 from .spatial3d import box_candidates, column_key, fold, grid_insert, min_image
 from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
 from .tolerances import (
+    CREEP_DROP,
+    CREEP_EVENTS,
+    JAM_GAP,
     MAX_STILL_EVENTS,
     TOL_CONTACT,
     TOL_DIRECTION,
@@ -72,21 +75,6 @@ CONTACT_CAPACITY = 512
 MOTION_CAPACITY = 4096
 #: a rotation whose root lies beyond this angle does not happen
 NO_EVENT = 10.0
-#: an event that lowers the centre of mass by less than this (relative to the
-#: body's smallest radius) is a creep step: its length is set by the contact
-#: tolerance, not by the geometry (a motion that opens one contact meets the
-#: next one, opened by the motion before, after it has travelled about
-#: TOL_CONTACT / angle; seed 3000124 of the stress scan cycled through six
-#: pivots, hinges and falls lowering g by 1e-9..2e-8 each, 100 000 events)
-CREEP_DROP = 100.0 * TOL_CONTACT
-#: this many creep steps in a row: the body is wedged, and the decision counts
-#: every contact within JAM_GAP (relative gap): with all the contacts the
-#: creep keeps opening and meeting again, no motion is feasible and it is held
-CREEP_EVENTS = 32
-#: the contact gap of a wedged body's decision and of the stability check
-#: (a larger contact set only removes feasible motions, so every body the
-#: kernel fixes, wedged or not, passes the check)
-JAM_GAP = 100.0 * TOL_CONTACT
 
 # motions
 FALL = codes.FALL

@@ -60,16 +60,12 @@ from .deposit2d import register_fixed, trace
 from .jit import jit, jit_inline, jit_parallel
 from .scalar import larger, smaller
 from .spatial2d import column_of, column_span, fold_column, wrap_dx
-from .tolerances import TOL_CONTACT
+from .tolerances import CONFLICT_MARGIN, TOL_CONTACT
 
 __all__ = ["CONFLICT_MARGIN", "STAT_BATCHES", "STAT_RECOMPUTED", "STAT_SATURATED",
            "STAT_SEQUENTIAL", "STAT_SPECULATED", "STAT_STAMP", "arc_distance", "commit",
            "deposit_parallel", "fall_distance", "path_distance"]
 
-#: relative margin of the conflict test: a thousand times the contact
-#: tolerance, far above the rounding of the path points and of the
-#: distances, far below a diameter (a false conflict costs a recomputation)
-CONFLICT_MARGIN = 1000.0 * TOL_CONTACT
 
 #: slots of ``stats`` (int64) of :func:`deposit_parallel`
 STAT_BATCHES = 0

@@ -50,3 +50,26 @@ TOL_PARALLEL = 1e-12
 TOL_START = 1e-9
 #: the same, as progress tan(t / 2)
 START_PROGRESS = 0.5 * TOL_START
+
+# -- rigid clusters in 3D ------------------------------------------------------
+#: an event that lowers the centre of mass by less than this (relative to the
+#: body's smallest radius) is a creep step: its length is set by the contact
+#: tolerance, not by the geometry (a motion that opens one contact meets the
+#: next one, opened by the motion before, after it has travelled about
+#: TOL_CONTACT / angle; seed 3000124 of the stress scan cycled through six
+#: pivots, hinges and falls lowering g by 1e-9..2e-8 each, 100 000 events)
+CREEP_DROP = 100.0 * TOL_CONTACT
+#: this many creep steps in a row: the body is wedged, and the decision counts
+#: every contact within JAM_GAP (relative gap): with all the contacts the
+#: creep keeps opening and meeting again, no motion is feasible and it is held
+CREEP_EVENTS = 32
+#: the contact gap of a wedged body's decision and of the stability check
+#: (a larger contact set only removes feasible motions, so every body the
+#: kernel fixes, wedged or not, passes the check)
+JAM_GAP = 100.0 * TOL_CONTACT
+
+# -- the parallel 2D deposit -----------------------------------------------------
+#: relative margin of the conflict test: a thousand times the contact
+#: tolerance, far above the rounding of the path points and of the
+#: distances, far below a diameter (a false conflict costs a recomputation)
+CONFLICT_MARGIN = 1000.0 * TOL_CONTACT
