@@ -99,6 +99,14 @@ def test_a_wide_box_accepts_most_speculated_paths():
     _same(sequential, sim)
 
 
+def test_simulation_deposit_takes_threads():
+    sim = btr.Simulation(btr.Box(2000.0), seed=1).deposit(
+        4000, btr.Monodisperse(1.0), btr.UniformRain(), threads=2)
+    assert sim.last_engine.parallel_stats["speculated"] > 0  # the parallel kernel ran
+    _same(btr.Simulation(btr.Box(2000.0), seed=1).deposit(
+        4000, btr.Monodisperse(1.0), btr.UniformRain(), threads=1), sim)
+
+
 def test_a_deposit_onto_a_packing_in_parallel():
     base = _packing("box_eq1", 1)
     for threads in (1, 2):

@@ -201,7 +201,7 @@ class Simulation:
         return self
 
     def deposit(self, n, sizes=None, source=None, progress=False,
-                max_events=DEFAULT_MAX_EVENTS, record_paths=0):
+                max_events=DEFAULT_MAX_EVENTS, record_paths=0, threads=None):
         """Deposit ``n`` particles, one after the other (applies a
         :class:`~btr.engine.operations.Deposit`).
 
@@ -221,12 +221,16 @@ class Simulation:
                 too small, the deposit raises
                 :class:`~btr.errors.DepositionError` at its end and leaves
                 the simulation as it was.
+            threads: threads of a 2D deposit (the same packing for any
+                number; None: ``BTR_THREADS``, else one). See
+                :class:`~btr.engine.operations.Deposit`.
 
         Returns:
             self, so that calls chain.
         """
         return self.apply(Deposit(n, sizes, source, max_events=max_events,
-                                  record_paths=record_paths, progress=progress))
+                                  record_paths=record_paths, progress=progress,
+                                  threads=threads))
 
     @classmethod
     def from_meta(cls, meta, base=None, progress=False):

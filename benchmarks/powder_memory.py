@@ -1,0 +1,72 @@
+"""Peak resident memory, stage by stage, of a 2D powder run: the initial
+deposit of chains of 3, then cycles (README, "Memory" of the powder):
+
+    /usr/bin/time -f "%e s %M KB" python benchmarks/powder_memory.py N WIDTH CYCLES [BLOCK]
+
+e.g. ``1e6 3266 1 50`` and the paper's ``6e6 8000 1 50``. A sampling thread
+reads /proc/self/statm; each stage logs its peak.
+"""
+import sys, threading, time, os, hashlib, resource
+import numpy as np
+import btr
+from btr.applications import powder as P
+from btr.engine import clusters as C
+from btr.backend import cluster2d
+
+n = int(float(sys.argv[1])); width = float(sys.argv[2]); cycles = int(sys.argv[3])
+block = float(sys.argv[4]) if len(sys.argv) > 4 else 50.0
+page = os.sysconf("SC_PAGE_SIZE")
+def rss():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * page
+log = []  # [label, peak]
+cur = ["start", 0]
+lock = threading.Lock()
+stop = False
+def sampler():
+    while not stop:
+        r = rss()
+        with lock:
+            if r > cur[1]: cur[1] = r
+        time.sleep(0.002)
+def enter(label):
+    with lock:
+        r = rss()
+        if r > cur[1]: cur[1] = r
+        log.append(tuple(cur)); cur[0] = label; cur[1] = r
+t = threading.Thread(target=sampler, daemon=True); t.start()
+def wrap(mod, name):
+    f = getattr(mod, name)
+    def g(*a, **k):
+        enter(name)
+        try: return f(*a, **k)
+        finally: enter("after " + name)
+    setattr(mod, name, g)
+for name in ("fragment_labels", "body_batch", "fitted_positions", "random_rotations",
+             "cycle_record", "chains", "_drop"):
+    wrap(P, name)
+for name in ("run_clusters2d", "insertion_points", "deposit_bodies"):
+    wrap(C, name)
+wrap(cluster2d, "surface_flags")
+import btr.engine.operations as O
+import btr.neighbors as NB
+wrap(NB, "contact_pairs"); P.contact_pairs = NB.contact_pairs
+P.Powder(3000, 120, dim=2, block=10, initial_cluster=3, seed=5).run(1)
+import gc; gc.collect()
+log.clear(); cur[0]='warm'; cur[1]=0
+base = rss()
+t0 = time.time()
+pw = P.Powder(n, width, dim=2, block=block, initial_cluster=3, seed=1)
+pw.run(cycles)
+enter("end")
+stop = True; time.sleep(0.01)
+pk = pw.simulation.packing
+h = hashlib.sha256(np.ascontiguousarray(pk.positions).tobytes() + pk.supports.tobytes()
+                   + np.asarray(pk.bodies).tobytes() + np.asarray(pk.body_supports).tobytes()
+                   + np.asarray(pk.surface).tobytes()).hexdigest()[:16]
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(f"N={n} hash={h} time={time.time()-t0:.1f}s base={base/1e6:.0f}MB peak={peak/1e6:.0f}MB "
+      f"B/particle={peak/n:.0f} (above base {(peak-base)/n:.0f})")
+for s, v in log:
+    print(f"  {s:28s} {v/1e6:8.0f} MB  {(v-base)/n:6.0f} B/p above base")
+print("cycle seconds", [round(r["seconds"], 1) for r in pw.table])
