@@ -53,7 +53,7 @@ from .jit import jit, jit_inline
 from .motion3d import choose_supports
 from .rng import uniform
 from .scalar import larger, smaller
-from .spatial3d import box_candidates, column_key, fold, grid_insert, min_image
+from .spatial3d import box_candidates, cell_span, column_key, fold, grid_insert, min_image
 from .table import AXIS, MARKER, OFFSET, PLANE, SIDE, TYPE
 from .tolerances import (
     CREEP_DROP,
@@ -753,14 +753,8 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 reach = radius + rmax_fixed
                 ox = 0.5 * (lo_x + hi_x)
                 oy = 0.5 * (lo_y + hi_y)
-                ix_lo = int(math.floor((lo_x - reach) / cx_side))
-                ix_hi = int(math.floor((hi_x + reach) / cx_side))
-                iy_lo = int(math.floor((lo_y - reach) / cy_side))
-                iy_hi = int(math.floor((hi_y + reach) / cy_side))
-                if ncx > 0:
-                    ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
-                if ncy > 0:
-                    iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
+                ix_lo, ix_hi = cell_span(lo_x, hi_x, reach, cx_side, ncx)
+                iy_lo, iy_hi = cell_span(lo_y, hi_y, reach, cy_side, ncy)
                 level = -1
                 found = 0
                 for ix in range(ix_lo, ix_hi + 1):

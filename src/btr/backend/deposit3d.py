@@ -83,7 +83,7 @@ from .motion3d import decide as _decide  # noqa: F401  (the tests' name)
 from .paths import record_path
 from .scalar import box_gap, larger, smaller
 from .spatial2d import wrap_x
-from .spatial3d import box_candidates, column_key, fold, grid_insert, min_image
+from .spatial3d import box_candidates, cell_span, column_key, fold, grid_insert, min_image
 from .tolerances import MAX_CONTACTS, START_PROGRESS, TOL_CONTACT
 
 #: the fixed spheres: centres (N, 3), radii (N,), supports (N, 3) int64, and
@@ -147,14 +147,8 @@ def _fall_event(x, y, z, radius, floor_z, entry, slack, reach_max, xyzr, head, l
     m = 0
     hit = -1
     best = floor_z  # the floor
-    ix_lo = int(math.floor((x - reach_max) / cx))
-    ix_hi = int(math.floor((x + reach_max) / cx))
-    iy_lo = int(math.floor((y - reach_max) / cy))
-    iy_hi = int(math.floor((y + reach_max) / cy))
-    if ncx > 0:
-        ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
-    if ncy > 0:
-        iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
+    ix_lo, ix_hi = cell_span(x, x, reach_max, cx, ncx)
+    iy_lo, iy_hi = cell_span(y, y, reach_max, cy, ncy)
     iz_hi = -1
     for ix in range(ix_lo, ix_hi + 1):
         for iy in range(iy_lo, iy_hi + 1):
@@ -236,14 +230,8 @@ def _clear_height(x, y, z, radius, reach_max, xyzr, head, links, top, cell, ncx,
     mask = head.shape[0] - 1
     top_mask = top.shape[0] - 1
     raised = z
-    ix_lo = int(math.floor((x - reach_max) / cx))
-    ix_hi = int(math.floor((x + reach_max) / cx))
-    iy_lo = int(math.floor((y - reach_max) / cy))
-    iy_hi = int(math.floor((y + reach_max) / cy))
-    if ncx > 0:
-        ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
-    if ncy > 0:
-        iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
+    ix_lo, ix_hi = cell_span(x, x, reach_max, cx, ncx)
+    iy_lo, iy_hi = cell_span(y, y, reach_max, cy, ncy)
     iz_lo = larger(int(math.floor((z - reach_max) / cz)), 0)
     iz_hi = int(math.floor((z + reach_max) / cz))
     for ix in range(ix_lo, ix_hi + 1):

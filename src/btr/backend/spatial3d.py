@@ -114,6 +114,18 @@ def grid_build(positions, count, head, links, top, cell, ncx, ncy):
         grid_insert(particle, positions, head, links, top, cell, ncx, ncy)
 
 
+@jit_inline
+def cell_span(lo, hi, reach, side, ncells):
+    """First and last cell (unwrapped) along one axis of cells of ``side``
+    that a search over ``[lo - reach, hi + reach]`` reads; with a period of
+    ``ncells`` cells (> 0), at most one period of them."""
+    first = int(math.floor((lo - reach) / side))
+    last = int(math.floor((hi + reach) / side))
+    if ncells > 0:
+        last = smaller(last, first + ncells - 1)
+    return first, last
+
+
 @jit
 def box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max, reach_scale,
                    x_lo, x_hi, y_lo, y_hi, z_lo, z_hi, ox, oy, oz, cell, ncx, ncy,
@@ -144,16 +156,10 @@ def box_candidates(head, links, top, xyzr, buf_ids, radius, reach_max, reach_sca
     cx = cell[0]
     cy = cell[1]
     cz = cell[2]
-    ix_lo = int(math.floor((x_lo - reach_max) / cx))
-    ix_hi = int(math.floor((x_hi + reach_max) / cx))
-    iy_lo = int(math.floor((y_lo - reach_max) / cy))
-    iy_hi = int(math.floor((y_hi + reach_max) / cy))
+    ix_lo, ix_hi = cell_span(x_lo, x_hi, reach_max, cx, ncx)
+    iy_lo, iy_hi = cell_span(y_lo, y_hi, reach_max, cy, ncy)
     iz_lo = larger(int(math.floor((z_lo - reach_max) / cz)), 0)
     iz_hi = int(math.floor((z_hi + reach_max) / cz))
-    if ncx > 0:
-        ix_hi = smaller(ix_hi, ix_lo + ncx - 1)
-    if ncy > 0:
-        iy_hi = smaller(iy_hi, iy_lo + ncy - 1)
     # the box as centre and half sides, relative to (ox, oy, oz)
     box_x = 0.5 * (x_lo + x_hi) - ox
     box_y = 0.5 * (y_lo + y_hi) - oy
