@@ -957,6 +957,8 @@ def format_command_table(result):
         ok = "" if record["ok"] is None else ("yes" if record["ok"] else "NO")
         lines.append(f"| `{record['command']}` | {record['seconds']:.2f} | {runs} "
                      f"| {record['cpu_seconds']:.2f} | {deposit} | {target} | {ok} |")
+    return "\n".join(lines)
+
 
 # --- large runs on one machine (btr bench --large) ---------------------------
 
