@@ -7,6 +7,9 @@ full, seed 1), one JSON line per result:
                                                # against the step angle
     python benchmarks/drum_measure.py creep3d  # 3D (spheres): one step at zero rotation
     python benchmarks/drum_measure.py step3d   # 3D: seconds per step of 10^5 spheres
+    python benchmarks/drum_measure.py avalanche [N] [STEPS]
+                                               # the events of each disk in step STEPS + 1
+                                               # (default 10^5 disks, after 30 steps)
 
 "default" is btr's rule (support order, starts in place), "paper" the
 paper's (height order, lift by a tenth of the drum radius).
@@ -109,3 +112,45 @@ elif part == "angles":
                 out[f"flowing_{th}"] = f.fraction
                 out[f"thickness_{th}"] = f.thickness
             say(**out)
+elif part == "avalanche":
+    # where a flowing step's events go: the step after STEPS steps replayed
+    # disk by disk (the same packing: a deposit continued one disk at a time
+    # is the deposit), counting each disk's falls and rolls
+    import btr.engine.redeposit as redeposit_module
+    from btr.applications.drum import rotate
+    n = int(sys.argv[2]) if len(sys.argv) > 2 else 100_000
+    steps = int(sys.argv[3]) if len(sys.argv) > 3 else 30
+    d = RotatingDrum(n, EQ1, fill=0.5, seed=1)
+    d.run(steps)
+    per_disk = []
+
+    class CountingEngine(redeposit_module.Engine2D):
+        def run(self, insert_x, first_new, stop, max_events, insert_y=None):
+            before = self.events
+            for k in range(self.n_fixed, stop):
+                super().run(insert_x, first_new, k + 1, max_events, insert_y)
+                per_disk.append(self.events - before)
+                before = self.events
+
+    before = d.packing
+    plain = redeposit_module.Engine2D
+    redeposit_module.Engine2D = CountingEngine
+    try:
+        d.run(1)
+    finally:
+        redeposit_module.Engine2D = plain
+    after = d.packing
+    events = np.array(per_disk)
+    where = np.empty(n, int)
+    where[before.ids] = np.arange(n)
+    axis = d.drum.rotation_axis()
+    turned = rotate(before.positions[where[after.ids]], axis, math.radians(d.step_angle))
+    travel = np.linalg.norm(after.positions - turned, axis=1)
+    long = events > 50
+    say(part="avalanche", n=n, after_steps=steps, events_per_disk=float(events.mean()),
+        percentiles_50_90_99_100=np.percentile(events, [50, 90, 99, 100]).tolist(),
+        long_rollers=int(long.sum()), long_share_of_events=float(events[long].sum() / events.sum()),
+        long_mean_events=float(events[long].mean()), long_mean_travel=float(travel[long].mean()),
+        long_start_height=float(np.median(turned[long, 1] - axis[1])),
+        long_end_height=float(np.median(after.positions[long, 1] - axis[1])),
+        drum_radius=d.drum.radius)

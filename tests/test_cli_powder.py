@@ -77,6 +77,23 @@ def test_a_small_run_writes_the_packing_and_its_table(tmp_path, capsys):
     assert code == 0 and "wrote" in out and "cycle" in out
 
 
+def test_fractal_fits_up_to_half_the_block_of_the_run(tmp_path, capsys):
+    target = tmp_path / "powder.npz"
+    assert run(["powder", "-n", "600", "--width", "50", "--block", "6", "--cycles", "1",
+                "--seed", "3", "-q", "-o", str(target)], capsys)[0] == 0
+    diameter = 2.0 * float(btr.load(target).radii.mean())
+    code, out, _ = run(["fractal", str(target), "--margin", "1", "--json"], capsys)
+    assert code == 0
+    # half the block (3 diameters); the start moves to half of that
+    assert np.allclose(json.loads(out)["fit_range"], [1.5 * diameter, 3.0 * diameter])
+    code, out, _ = run(["fractal", str(target), "--margin", "1", "--rmax", "2.5", "--json"],
+                       capsys)
+    assert code == 0 and np.allclose(json.loads(out)["fit_range"],
+                                     [1.25 * diameter, 2.5 * diameter])
+    code, _, err = run(["fractal", str(target), "--rmin", "3", "--rmax", "2"], capsys)
+    assert code == 2 and "must start below its end" in err
+
+
 def test_onto_continues_the_cycles_bit_for_bit(tmp_path, capsys):
     common = ["--width", "60", "--block", "5", "--seed", "3", "-q"]
     whole, part, rest = (str(tmp_path / name) for name in ("whole.npz", "part.npz", "rest.npz"))

@@ -757,24 +757,44 @@ def run_powder_benchmark(systems=POWDER_SYSTEMS, blocks=POWDER_BLOCKS, cycles=3,
 
 #: drum sizes of ``btr bench --drum`` (particles), 2D and 3D
 DRUM_SIZES = {2: (10_000, 100_000), 3: (10_000,)}
+#: ``btr bench --drum``: the flowed bed is timed after this many steps. The
+#: fill leaves the surface flat, and the bed turns nearly rigidly until its
+#: surface passes the rule's angle of repose (about 70 degrees: some 20 steps
+#: of 3.6); from then on an avalanche runs down the surface in every step
+#: (README: the events per particle peak near step 30 and settle by step 50)
+DRUM_FLOWED_STEPS = 50
 
 
-def run_drum_benchmark(sizes=None, dim=2, steps=5, seed=1, log=None):
+def run_drum_benchmark(sizes=None, dim=2, steps=5, seed=1, log=None, flowed=DRUM_FLOWED_STEPS):
     """Time the rotating drum (:class:`btr.applications.drum.RotatingDrum`):
     the fill and the steps, against N, half full, default rule.
+
+    The first steps after the fill are cheap: the bed turns nearly rigidly
+    (2--3 events per particle) until its surface passes the angle of
+    repose. From then on every step carries an avalanche down the free
+    surface whose particles roll about one event per particle passed, over
+    a chord that grows as the drum's radius, so the events per particle of
+    a step grow as sqrt(N). So the steps are timed twice: ``steps``
+    right after the fill, and ``steps`` more once ``flowed`` steps have
+    turned the bed (the cost of a revolution is the second).
 
     Args:
         sizes: particle counts (default :data:`DRUM_SIZES` of ``dim``).
         dim: 2 (eq. (1) radii in (0.1, 1)) or 3 (radii uniform in (0.5, 1)).
-        steps: steps timed per size (>= 1; the median is reported).
+        steps: steps timed per size and phase (>= 1; medians are reported).
         seed: seed of every run.
         log: called with a progress line after each size.
+        flowed: the step after which the flowed bed is timed (0: not timed;
+            otherwise at least ``steps``).
 
     Returns:
         dict with ``machine``, ``parameters`` and ``runs``: per N the drum
-        radius, ``fill_seconds``, ``step_seconds`` (each step),
-        ``median_step_seconds``, ``us_per_particle_step`` and the
-        extrapolated ``revolution_seconds`` (100 steps).
+        radius, ``fill_seconds``, ``step_seconds`` (each step after the
+        fill), ``median_step_seconds``, ``us_per_particle_step``,
+        ``events_per_particle`` (the median step's mean falls and rolls),
+        the same with the prefix ``flowed_`` for the steps after
+        ``flowed`` (None if not timed), and ``revolution_seconds``: 100
+        steps at the flowed median (the first median if not timed).
     """
     import statistics
 
@@ -782,32 +802,65 @@ def run_drum_benchmark(sizes=None, dim=2, steps=5, seed=1, log=None):
     from .sizes import EqualMassPerRadius, Uniform
 
     steps = count(steps, "steps", minimum=1)
+    flowed = count(flowed, "flowed steps")
+    if 0 < flowed < steps:
+        raise ConfigurationError(f"the flowed bed is timed after at least the {steps} steps "
+                                 f"timed from the fill, got {flowed}")
     sizes = DRUM_SIZES[dim] if sizes is None else tuple(count(n, "drum size", minimum=1)
                                                          for n in sizes)
     radii = EqualMassPerRadius(0.1, 1.0) if dim == 2 else Uniform(0.5, 1.0)
     RotatingDrum(300, radii, dim=dim, seed=seed).run(1)   # compile, outside the timing
+
+    def timed(drum, n):
+        times, events = [], []
+        for _ in range(steps):
+            start = time.perf_counter()
+            drum.run(1)
+            times.append(time.perf_counter() - start)
+            events.append(drum.records[-1]["events"] / n)
+        return times, statistics.median(times), statistics.median(events)
+
     runs = []
     for n in sizes:
         start = time.perf_counter()
         drum = RotatingDrum(n, radii, dim=dim, seed=seed)
         fill = time.perf_counter() - start
-        times = []
-        for _ in range(steps):
-            start = time.perf_counter()
-            drum.run(1)
-            times.append(time.perf_counter() - start)
-        median = statistics.median(times)
-        runs.append({"n": n, "drum_radius": drum.drum.radius, "fill_seconds": fill,
-                     "step_seconds": times, "median_step_seconds": median,
-                     "us_per_particle_step": 1e6 * median / n,
-                     "revolution_seconds": 100 * median})
+        times, median, events = timed(drum, n)
+        record = {"n": n, "drum_radius": drum.drum.radius, "fill_seconds": fill,
+                  "step_seconds": times, "median_step_seconds": median,
+                  "us_per_particle_step": 1e6 * median / n, "events_per_particle": events,
+                  "flowed_after": flowed or None, "flowed_step_seconds": None,
+                  "flowed_median_step_seconds": None, "flowed_us_per_particle_step": None,
+                  "flowed_events_per_particle": None}
+        if flowed:
+            drum.run(flowed - steps)
+            flowed_times, flowed_median, flowed_events = timed(drum, n)
+            record.update(flowed_step_seconds=flowed_times,
+                          flowed_median_step_seconds=flowed_median,
+                          flowed_us_per_particle_step=1e6 * flowed_median / n,
+                          flowed_events_per_particle=flowed_events)
+            median = flowed_median
+        record["revolution_seconds"] = 100 * median
+        runs.append(record)
         if log is not None:
-            log(f"drum {dim}D N={n}: fill {fill:.2f} s, step {median:.3f} s (median of "
-                f"{steps}), a revolution of 100 steps {100 * median:.0f} s")
+            log(format_drum_record(record, dim))
     return {"machine": machine_info(),
-            "parameters": {"dim": dim, "steps": steps, "seed": seed, "sizes": radii.to_dict(),
-                           "fill": 0.5},
+            "parameters": {"dim": dim, "steps": steps, "flowed": flowed, "seed": seed,
+                           "sizes": radii.to_dict(), "fill": 0.5},
             "runs": runs}
+
+
+def format_drum_record(record, dim):
+    """One line for a run of :func:`run_drum_benchmark`."""
+    line = (f"drum {dim}D N={record['n']}: radius {record['drum_radius']:.1f}, fill "
+            f"{record['fill_seconds']:.2f} s, step {record['median_step_seconds']:.3f} s "
+            f"({record['us_per_particle_step']:.2f} us, {record['events_per_particle']:.1f} "
+            f"events per particle)")
+    if record["flowed_after"]:
+        line += (f"; after {record['flowed_after']} steps {record['flowed_median_step_seconds']:.3f}"
+                 f" s ({record['flowed_us_per_particle_step']:.2f} us, "
+                 f"{record['flowed_events_per_particle']:.1f} events per particle)")
+    return line + f"; a revolution of 100 steps {record['revolution_seconds']:.0f} s"
 
 
 # ----------------------------------------------------------------------------

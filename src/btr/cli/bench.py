@@ -13,6 +13,8 @@ def cmd_bench(args):
     def log(line):  # progress goes to stderr, so that --json output stays clean
         print(line, file=sys.stderr, flush=True)
 
+    if args.flowed is not None and args.drum is None:
+        raise ConfigurationError("--flowed is an option of --drum")
     if args.commands:
         return _command_bench(args, bench, log)
     if args.large is not None:
@@ -50,7 +52,10 @@ def _application_bench(args, bench, log):
     results = {}
     if args.drum is not None:
         results["drum"] = bench.run_drum_benchmark(args.drum or None, dim=args.dim,
-                                                   seed=args.seed, log=log)
+                                                   seed=args.seed, log=log,
+                                                   flowed=(bench.DRUM_FLOWED_STEPS
+                                                           if args.flowed is None
+                                                           else args.flowed))
     if args.powder is not None:
         systems = [(n, 2.6 * n ** 0.5) for n in args.powder] or bench.POWDER_SYSTEMS
         results["powder"] = bench.run_powder_benchmark(systems=systems, seed=args.seed,
@@ -59,10 +64,7 @@ def _application_bench(args, bench, log):
         print(json.dumps(results, indent=2))
     else:
         for record in results.get("drum", {}).get("runs", []):
-            print(f"drum {args.dim}D N={record['n']}: radius {record['drum_radius']:.1f}, fill "
-                  f"{record['fill_seconds']:.2f} s, step {record['median_step_seconds']:.3f} s "
-                  f"({record['us_per_particle_step']:.2f} us per particle), revolution "
-                  f"{record['revolution_seconds']:.0f} s")
+            print(bench.format_drum_record(record, args.dim))
         for record in results.get("powder", {}).get("runs", []):
             print(f"powder 2D N={record['n']} L={record['width']:g} l={record['block']:g}: "
                   f"cycle {record['median_cycle_seconds']:.2f} s "
@@ -126,6 +128,9 @@ def add_parsers(sub):
     bench.add_argument("--drum", type=count_arg, nargs="*", default=None, metavar="N",
                        help="time the rotating drum instead (fill and steps; default sizes "
                             "1e4 and 1e5 in 2D, 1e4 in 3D)")
+    bench.add_argument("--flowed", type=count_arg, default=None, metavar="K",
+                       help="with --drum: time the steps again after K steps, once the bed "
+                            "flows (default 50; 0: only the steps after the fill)")
     bench.add_argument("--powder", type=count_arg, nargs="*", default=None, metavar="N",
                        help="time the powder's cycles instead (2D, a box 2.6 sqrt(N) wide, "
                             "blocks of 5 and 10 diameters; default N = 6000 and 24000)")

@@ -148,6 +148,35 @@ def _run_powder(args, powder, cycles, application):
     return 0
 
 
+#: ``btr fractal``: where the fit starts by default (mean diameters). Below
+#: about 4 diameters box counting still sees the grains (its local slope
+#: rises from 1.5 at 2 diameters to 1.7 at 6), while the pair correlation is
+#: flat from 4 on; from 4 diameters to half the block the two agree within
+#: 0.03 (README, the powder's validation table)
+FIT_FROM_DIAMETERS = 4.0
+#: the end of the fit when the file does not say its block side (diameters)
+FIT_TO_DIAMETERS = 10.0
+
+
+def fit_range_diameters(packing, rmin=None, rmax=None):
+    """The fractal fit range of ``btr fractal`` in mean diameters: the
+    given ends, else from :data:`FIT_FROM_DIAMETERS` to half the block side
+    of the powder run that made the file (the fragments are fractal up to
+    their size), or to :data:`FIT_TO_DIAMETERS` if the file has no powder
+    record; a start beyond half the end is moved to half the end."""
+    if rmax is None:
+        config = packing.meta.get("powder", {}).get("config", {})
+        block = config.get("block") if isinstance(config, dict) else None
+        rmax = 0.5 * float(block) if isinstance(block, (int, float)) and block > 0 \
+            else FIT_TO_DIAMETERS
+    if rmin is None:
+        rmin = min(FIT_FROM_DIAMETERS, 0.5 * rmax)
+    if rmin >= rmax:
+        raise ConfigurationError(f"the fit range must start below its end: --rmin {rmin:g} "
+                                 f"--rmax {rmax:g} (mean diameters)")
+    return float(rmin), float(rmax)
+
+
 def cmd_fractal(args):
     """``btr fractal``: fractal dimension (two ways) and fragment sizes."""
     from ..analysis.fractal import BoxCountingDimension, CorrelationDimension, FragmentSizes
@@ -163,8 +192,9 @@ def cmd_fractal(args):
     window = bulk_window(packing, args.margin)
     if window is None:
         raise ConfigurationError(f"{args.file} is too small to have a bulk window")
-    rmin = args.rmin * diameter
-    rmax = args.rmax * diameter
+    rmin_diameters, rmax_diameters = fit_range_diameters(packing, args.rmin, args.rmax)
+    rmin = rmin_diameters * diameter
+    rmax = rmax_diameters * diameter
     correlation = CorrelationDimension(rmin, rmax, window=window).compute(packing)
     boxes = BoxCountingDimension(rmin, rmax, window=window).compute(packing)
     fragments = FragmentSizes(smin=args.smin).compute(packing)
@@ -227,11 +257,12 @@ def add_parsers(sub):
         "fractal", help="fractal dimension (pair correlation, box counting) and fragment "
                         "sizes of a powder packing")
     fractal.add_argument("file", help="a packing with clusters (from btr powder)")
-    fractal.add_argument("--rmin", type=positive_arg, default=3.0,
-                         help="fit from this distance, in mean diameters (default 3)")
-    fractal.add_argument("--rmax", type=positive_arg, default=10.0,
-                         help="fit up to this distance, in mean diameters (default 10; "
-                              "about half the block side)")
+    fractal.add_argument("--rmin", type=positive_arg, default=None,
+                         help="fit from this distance, in mean diameters (default 4, or half "
+                              "of --rmax if that is less)")
+    fractal.add_argument("--rmax", type=positive_arg, default=None,
+                         help="fit up to this distance, in mean diameters (default: half the "
+                              "block side of the powder run that made the file, else 10)")
     fractal.add_argument("--smin", type=count_arg, default=2,
                          help="smallest fragment size in the power-law fit (default 2)")
     fractal.add_argument("--margin", type=positive_arg, default=5.0,
