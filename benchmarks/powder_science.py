@@ -17,6 +17,17 @@ and the nano-powder", validation rows; issue 13):
   and for the mean curve of the seeds; then tau = a + b l (weighted least
   squares), tau = c l and tau ~ l^alpha.
 
+* ``paper2d``: why btr's powder at the paper's parameters ends looser than
+  the paper's (0.196 against about 0.25). The paper's system scaled down
+  (by default 16 times: N = 3.75e5, L = 2000, the paper's N / L^2, so the
+  heap has the paper's shape) runs for each block side, initial state and
+  seed; <h>(n) of the mean curve is fitted with A - B exp(-n/tau) from
+  cycle 1 and A, B scaled to the paper's N / L, beside the paper's
+  9450 - 5000 exp(-n/6), with phi(1) and the final fraction. ``--initial``
+  takes 1 (single particles), 3 (btr's chains of 3) or ``triangles`` (three
+  mutually touching particles: an experiment of this script, not an option
+  of btr).
+
 Run (the default is small, about a minute once Numba's cache is warm)::
 
     python benchmarks/powder_science.py fractal3d
@@ -27,6 +38,7 @@ Run (the default is small, about a minute once Numba's cache is warm)::
         --json /tmp/tau.json
     python benchmarks/powder_science.py plot --fractal /tmp/f20.json --tau /tmp/tau.json \\
         --output docs/powder_science.png
+    python benchmarks/powder_science.py paper2d --blocks 25 50 --initial 3 1 triangles
 
 Lengths: block sides in mean diameters (``--block``, as ``btr powder``),
 distances and widths in length units (mean radius 1). Times are CPU
@@ -499,6 +511,94 @@ def analyse(paths, block, ranges, margins, rmin_self=2.0):
     return rows
 
 
+#: the paper's fit of Fig. 11 (A, B, tau) for N = 6e6, L = 8000, and phi = 2364 / <h>
+_PAPER_FIT = (9450.0, 5000.0, 6.0)
+_PAPER_N, _PAPER_WIDTH = 6_000_000, 8000.0
+
+
+def triangles(k, n, sizes, rng, dim):
+    """Initial bodies of three mutually touching disks (instead of btr's
+    straight chains), uniformly rotated: the replacement of
+    :func:`btr.applications.powder.chains` for ``paper2d --initial
+    triangles`` (2D, k = 3; a shorter last body is a chain)."""
+    from btr.applications import powder as powder_module
+
+    if k != 3 or dim != 2:
+        raise SystemExit("triangles are bodies of 3 disks in 2D")
+    radii = sizes.sample(n, rng)
+    body = np.arange(n, dtype=np.int64) // 3
+    positions = np.zeros((n, 2))
+    full = (n // 3) * 3
+    r0, r1, r2 = radii[0:full:3], radii[1:full:3], radii[2:full:3]
+    side01, side02, side12 = r0 + r1, r0 + r2, r1 + r2
+    positions[1:full:3, 0] = side01
+    along = (side01 ** 2 + side02 ** 2 - side12 ** 2) / (2.0 * side01)
+    positions[2:full:3, 0] = along
+    positions[2:full:3, 1] = np.sqrt(np.maximum(side02 ** 2 - along ** 2, 0.0))
+    for j in range(full + 1, n):
+        positions[j, 0] = positions[j - 1, 0] + radii[j - 1] + radii[j]
+    batch, _ = powder_module.body_batch(positions, radii, body,
+                                        powder_module.random_rotations(int(body[-1]) + 1, dim,
+                                                                       rng))
+    return batch
+
+
+def run_paper2d(n, width, block, initial, seed, cycles, rotate=True):
+    """One 2D powder of the paper's shape; its table of <h> and fractions."""
+    from btr.applications import powder as powder_module
+
+    plain = powder_module.chains
+    if initial == "triangles":
+        powder_module.chains = triangles
+    try:
+        k = 3 if initial == "triangles" else int(initial)
+        powder = Powder(n, width, block=block, initial_cluster=k, rotate=rotate, seed=seed)
+        start = time.process_time()
+        powder.run(cycles)
+    finally:
+        powder_module.chains = plain
+    table = powder.table
+    return {"n": n, "width": width, "block": block, "initial": str(initial), "seed": seed,
+            "rotate": rotate, "cycles": cycles, "cpu_seconds": time.process_time() - start,
+            "heights": [row["mean_height"] for row in table],
+            "fractions": [row["packing_fraction"] for row in table]}
+
+
+def summarise_paper2d(runs):
+    """Per (block, initial, rotate): the mean curve's fit scaled to the
+    paper's N / L, phi(1) and the fraction of the last 5 cycles; printed
+    as a table beside the paper's row. Returns the rows."""
+    groups = {}
+    for run in runs:
+        groups.setdefault((run["block"], run["initial"], run["rotate"]), []).append(run)
+    paper_a, paper_b, paper_tau = _PAPER_FIT
+    print()
+    print("| l (diam.) | initial | rotated | seeds | A | B | tau | phi(1) | phi, last 5 |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    print(f"| 50 (the paper) | clusters of 3 | | | {paper_a:.0f} | {paper_b:.0f} | "
+          f"{paper_tau:g} | {2364 / (paper_a - paper_b * math.exp(-1 / paper_tau)):.3f} | "
+          f"{2364 / paper_a:.3f} (limit) |")
+    rows = []
+    for (block, initial, rotate), group in sorted(groups.items(), key=lambda kv: str(kv[0])):
+        heights = np.mean([run["heights"] for run in group], axis=0)
+        fractions = np.mean([run["fractions"] for run in group], axis=0)
+        scale_paper = (_PAPER_N / _PAPER_WIDTH) / (group[0]["n"] / group[0]["width"])
+        table = [{"cycle": c, "mean_height": float(h)} for c, h in enumerate(heights)]
+        amplitude, tau, tau_error = _relaxation(table, quiet=True)
+        decrement = float("nan")
+        if math.isfinite(tau):  # the fit was accepted: its B
+            decrement = float(Relaxation(first=1).compute(table).decrement)
+        row = {"block": block, "initial": initial, "rotate": rotate, "seeds": len(group),
+               "A": amplitude * scale_paper, "B": decrement * scale_paper,
+               "tau": tau, "tau_error": tau_error, "phi_1": float(fractions[1]),
+               "phi_last5": float(fractions[-5:].mean())}
+        rows.append(row)
+        print(f"| {block:g} | {initial} | {'yes' if rotate else 'no'} | {len(group)} | "
+              f"{row['A']:.0f} | {row['B']:.0f} | {tau:.2f} ± {tau_error:.2f} | "
+              f"{row['phi_1']:.3f} | {row['phi_last5']:.3f} |")
+    return rows
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -530,6 +630,20 @@ def main(argv=None):
     r2.add_argument("--cycles", type=int, default=None,
                     help="cycles (default max(12, 0.6 l))")
     r2.add_argument("--json", default=None, help="write the results to this file")
+    pp = sub.add_parser("paper2d", help="the paper's 2D powder scaled down: A, B, tau, phi "
+                                        "against the block side and the initial state")
+    pp.add_argument("-n", type=float, default=_PAPER_N / 16, help="disks (default 3.75e5)")
+    pp.add_argument("--width", type=float, default=None,
+                    help="box width (default: the paper's N / L^2, 2000 for 3.75e5)")
+    pp.add_argument("--blocks", type=float, nargs="+", default=[25.0, 50.0],
+                    help="block sides in mean diameters (default 25 50)")
+    pp.add_argument("--initial", nargs="+", default=["3", "1"],
+                    choices=["1", "3", "triangles"],
+                    help="initial bodies: 1, 3 (chains) or triangles (default 3 1)")
+    pp.add_argument("--seeds", type=int, nargs="+", default=[1])
+    pp.add_argument("--cycles", type=int, default=24, help="cycles (default 24)")
+    pp.add_argument("--no-rotate", action="store_true", help="keep the fragments' orientation")
+    pp.add_argument("--json", default=None, help="write the runs to this file (JSON lines)")
     an = sub.add_parser("analyse", help="D of saved 3D packings (fractal3d --save) over "
                                         "fit ranges and margins, and of the fragments")
     an.add_argument("files", nargs="+")
@@ -561,6 +675,21 @@ def main(argv=None):
         if args.json:
             with open(args.json, "w") as handle:
                 json.dump({"runs": results}, handle)
+    elif args.command == "paper2d":
+        n = int(args.n)
+        width = args.width or _PAPER_WIDTH * math.sqrt(n / _PAPER_N)
+        runs = []
+        for block in args.blocks:
+            for initial in args.initial:
+                for seed in args.seeds:
+                    run = run_paper2d(n, width, block, initial, seed, args.cycles,
+                                      not args.no_rotate)
+                    runs.append(run)
+                    print(json.dumps(run), flush=True)
+                    if args.json:
+                        with open(args.json, "a") as handle:
+                            handle.write(json.dumps(run) + "\n")
+        summarise_paper2d(runs)
     elif args.command == "relaxation2d":
         runs = []
         for block in args.blocks:
