@@ -339,3 +339,37 @@ def test_a_body_wedged_in_a_creep_is_held(seed):
     scan = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(scan)
     scan.one_run(seed)  # deposits and checks the bed (overlaps, walls, every body held)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("case, message", [
+    ("starts_from_zero", "body_start must rise from n_fixed"),
+    ("empty_body", "at least one row per body"),
+    ("short_insert", "one entry position"),
+    ("radii", "radii must have shape"),
+])
+def test_bad_body_arguments_are_refused_before_the_kernel(dim, case, message):
+    # the kernels index without bounds checks: a body_start that does not
+    # begin at n_fixed once overwrote the fixed rows and crashed the process
+    from btr.engine.clusters import run_clusters
+    fixed, new = 4, 6
+    positions = np.zeros((fixed + new, dim))
+    positions[:fixed, 0] = np.arange(fixed) * 2.0 + 1.0
+    positions[:fixed, -1] = 1.0
+    positions[fixed + 1::2, 0] = 2.0  # bodies of two touching particles
+    radii = np.ones(fixed + new)
+    body_start = np.array([fixed, fixed + 2, fixed + 4, fixed + new])
+    insert = np.full((3, dim - 1), 5.0)
+    if case == "starts_from_zero":
+        body_start = np.array([0, fixed, fixed + 2, fixed + 4, fixed + new])
+        insert = np.full((4, dim - 1), 5.0)
+    elif case == "empty_body":
+        body_start = np.array([fixed, fixed + 2, fixed + 2, fixed + new])
+    elif case == "short_insert":
+        insert = insert[:2]
+    else:
+        radii = radii[:-1]
+    box = btr.Box(20.0) if dim == 2 else btr.Box(20.0, 20.0)
+    with pytest.raises(ConfigurationError, match=message):
+        run_clusters(box, positions, radii, fixed, body_start, insert.reshape(-1) if dim == 2
+                     else insert, 1, 1000)

@@ -48,6 +48,37 @@ def _next_power_of_two(value):
     return 1 << max(int(value - 1).bit_length(), 10)
 
 
+def check_body_arguments(positions, radii, n_fixed, body_start, insert, dim):
+    """Refuse arguments of :func:`run_clusters2d` / ``run_clusters3d`` that
+    the compiled kernels would index out of bounds (they check nothing):
+    ``positions`` (N, dim), ``radii`` (N,), ``0 <= n_fixed <= N``,
+    ``body_start`` (B + 1,) from ``n_fixed`` to ``N`` with every body at
+    least one row, ``insert`` B positions of ``dim - 1`` coordinates.
+
+    Raises:
+        ConfigurationError: naming what does not fit.
+    """
+    shape = np.shape(positions)
+    if len(shape) != 2 or shape[1] != dim:
+        raise ConfigurationError(f"positions must have shape (N, {dim}), got {shape}")
+    total = shape[0]
+    if np.shape(radii) != (total,):
+        raise ConfigurationError(f"radii must have shape ({total},), got {np.shape(radii)}")
+    if not 0 <= n_fixed <= total:
+        raise ConfigurationError(f"n_fixed must lie in [0, {total}], got {n_fixed}")
+    starts = np.asarray(body_start)
+    if starts.ndim != 1 or starts.size < 1 or starts[0] != n_fixed or starts[-1] != total \
+            or np.any(np.diff(starts) < 1):
+        raise ConfigurationError(
+            f"body_start must rise from n_fixed = {n_fixed} to N = {total} with at least one "
+            f"row per body, got {starts.size} entries from "
+            f"{starts[0] if starts.size else None} to {starts[-1] if starts.size else None}")
+    if np.size(insert) != (starts.size - 1) * (dim - 1):
+        raise ConfigurationError(f"insert must hold one entry position ({dim - 1} "
+                                 f"coordinates) for each of the {starts.size - 1} bodies, got "
+                                 f"an array of shape {np.shape(insert)}")
+
+
 def run_clusters2d(container, positions, radii, n_fixed, body_start, insert, seed, max_events,
                    progress=False):
     """Deposit rigid clusters of disks one after the other (2D).
@@ -83,6 +114,7 @@ def run_clusters2d(container, positions, radii, n_fixed, body_start, insert, see
             or the geometry became inconsistent (an overlap); the message
             names the body (its index in this batch and its first row).
     """
+    check_body_arguments(positions, radii, n_fixed, body_start, insert, 2)
     body_supports, supports, events = _run_clusters2d(
         container, positions, radii, n_fixed, body_start, insert, seed, max_events, progress)
     # int64 once the kernels' grids, the engine and its columns are gone

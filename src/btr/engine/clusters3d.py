@@ -22,7 +22,7 @@ from ..backend import cluster3d, codes, deposit3d
 from ..backend.spatial3d import grid_build, grid_insert
 from ..containers import Drum
 from ..errors import ConfigurationError, DepositionError
-from .clusters import SingleEngine, body_runs, singles_absent
+from .clusters import SingleEngine, body_runs, check_body_arguments, singles_absent
 
 _INITIAL_BUFFER = 1024
 
@@ -114,6 +114,7 @@ def run_clusters3d(container, positions, radii, n_fixed, body_start, insert, see
     positions = np.asarray(positions)
     if positions.dtype != np.float64 or not positions.flags.c_contiguous:
         raise ConfigurationError("positions must be a C-contiguous float64 (N, 3) array")
+    check_body_arguments(positions, radii, n_fixed, body_start, insert, 3)
     radii = np.ascontiguousarray(radii, dtype=np.float64)
     body_start = np.ascontiguousarray(body_start, dtype=np.int64)
     insert = np.ascontiguousarray(insert, dtype=np.float64).reshape(-1, 2)
