@@ -553,10 +553,33 @@ def _plane_touches(coordinate, radius, offset, side, gap_tol):
     return side * (coordinate - offset) - radius <= gap_tol * radius
 
 
+@jit_inline
+def sort_by_x(bpos, acc_rows, n_acc, by_x_rows, by_x):
+    """The accessible rows ``acc_rows[:n_acc]`` sorted by their x in ``bpos``:
+    ``by_x_rows[:n_acc]`` and their x, ascending, in ``by_x[:n_acc]``."""
+    for a in range(n_acc):
+        by_x[a] = bpos[acc_rows[a], 0]
+    order = np.argsort(by_x[:n_acc])
+    for a in range(n_acc):
+        by_x_rows[a] = acc_rows[order[a]]
+    for a in range(n_acc):
+        by_x[a] = bpos[by_x_rows[a], 0]
+
+
+@jit_inline
+def x_window(by_x, n_acc, x, reach):
+    """``(first, last)``: the positions in ``by_x[:n_acc]`` (ascending) whose x
+    lies within ``reach`` of ``x``, as a range; a superset of the spheres
+    a test within ``reach`` can accept."""
+    first = np.searchsorted(by_x[:n_acc], x - reach)
+    last = np.searchsorted(by_x[:n_acc], x + reach, side="right")
+    return first, last
+
+
 @jit
 def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, ncx, ncy,
                     period_x, period_y, table, buf_ids, known, stamp, visit, ct_k, ct_obj,
-                    ct_row, ct_c, gap_tol):
+                    ct_row, ct_c, gap_tol, by_x_rows, by_x):
     """All contacts (relative gap <= ``gap_tol``: TOL_CONTACT, or JAM_GAP for a
     wedged body, then with ``known = -1``) of the accessible spheres
     ``acc_rows[:n_acc]`` (local rows of ``bpos``) with fixed spheres and
@@ -566,7 +589,11 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
     With ``known >= 0`` the candidates are ``buf_ids[:known]`` (those of the
     rotation that just ended, which hold every sphere within reach of its
     end), else they are searched in the grid. ``stamp`` (N,) and ``visit``
-    skip a sphere listed twice (merged chains)."""
+    skip a sphere listed twice (merged chains). ``by_x_rows``, ``by_x``
+    (at least ``n_acc``): scratch for the accessible spheres sorted by x
+    (:func:`sort_by_x`), so that each candidate is tested against those
+    within reach in x only; the contacts are sorted at the end, so the
+    order of the tests does not show."""
     lo_x = 1e300
     lo_y = 1e300
     lo_z = 1e300
@@ -596,6 +623,7 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
                            period_x, period_y)
     if m < 0:
         return -1
+    sort_by_x(bpos, acc_rows, n_acc, by_x_rows, by_x)
     nct = 0
     for c in range(m):
         j = buf_ids[c]
@@ -605,8 +633,9 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
         cx = ox + min_image(xyzr[j, 0] - ox, period_x)
         cy = oy + min_image(xyzr[j, 1] - oy, period_y)
         cz = xyzr[j, 2]
-        for a in range(n_acc):
-            k = acc_rows[a]
+        first, last = x_window(by_x, n_acc, cx, (radius + xyzr[j, 3]) * scale)
+        for a in range(first, last):
+            k = by_x_rows[a]
             s = brad[k] + xyzr[j, 3]
             if _sphere_touches(bpos[k, 0], bpos[k, 1], bpos[k, 2], cx, cy, cz, s, gap_tol):
                 if nct == ct_k.shape[0]:
@@ -679,6 +708,14 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
     brad = np.empty(largest)
     boff = np.empty((largest, 3))
     acc_rows = np.empty(largest, dtype=np.int64)
+    # the accessible spheres sorted by x (the contact and fall searches)
+    by_x_rows = np.empty(largest, dtype=np.int64)
+    by_x = np.empty(largest)
+    # each accessible sphere's arc of a rotation, its bounding box
+    arc_lo = np.empty((largest, 3))
+    arc_hi = np.empty((largest, 3))
+    # the candidates of a rotation, their (minimum-image) centres and radii
+    candidate_xyzr = np.empty((buf_ids.shape[0], 4))
     ct_k = np.empty(CONTACT_CAPACITY, dtype=np.int64)
     ct_obj = np.empty(CONTACT_CAPACITY, dtype=np.int64)
     ct_row = np.empty(CONTACT_CAPACITY, dtype=np.int64)
@@ -740,7 +777,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
             nct = gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell,
                                   ncx, ncy, period_x, period_y, table, buf_ids,
                                   -1 if wedged else known, stamp, visit, ct_k, ct_obj, ct_row,
-                                  ct_c, JAM_GAP if wedged else TOL_CONTACT)
+                                  ct_c, JAM_GAP if wedged else TOL_CONTACT, by_x_rows, by_x)
             if nct == -1:
                 return codes.BUFFER_FULL, b, 0
             if nct == -2:
@@ -774,6 +811,8 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 reach = radius + rmax_fixed
                 ox = 0.5 * (lo_x + hi_x)
                 oy = 0.5 * (lo_y + hi_y)
+                sort_by_x(bpos, acc_rows, n_acc, by_x_rows, by_x)
+                fall_scale = 1.0 + 4.0 * TOL_CONTACT
                 ix_lo, ix_hi = cell_span(lo_x, hi_x, reach, cx_side, ncx)
                 iy_lo, iy_hi = cell_span(lo_y, hi_y, reach, cy_side, ncy)
                 level = -1
@@ -795,8 +834,13 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                                 jx = ox + min_image(xyzr[j, 0] - ox, period_x)
                                 jy = oy + min_image(xyzr[j, 1] - oy, period_y)
                                 near = False
-                                for a in range(n_acc):
-                                    k = acc_rows[a]
+                                # only the spheres within reach in x can be
+                                # near or met (the drop is a minimum and near
+                                # an or: their order does not matter)
+                                first, last = x_window(by_x, n_acc, jx,
+                                                       (radius + xyzr[j, 3]) * fall_scale)
+                                for a in range(first, last):
+                                    k = by_x_rows[a]
                                     s = brad[k] + xyzr[j, 3]
                                     hx = bpos[k, 0] - jx
                                     hy = bpos[k, 1] - jy
@@ -984,12 +1028,18 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     ty = wz * perp_x - wx * perp_z
                     tz = wx * perp_y - wy * perp_x
                     low, high = arc_range(ax + dot * wx, perp_x, tx, best)
+                    arc_lo[a, 0] = low
+                    arc_hi[a, 0] = high
                     lo_x = smaller(lo_x, low)
                     hi_x = larger(hi_x, high)
                     low, high = arc_range(ay + dot * wy, perp_y, ty, best)
+                    arc_lo[a, 1] = low
+                    arc_hi[a, 1] = high
                     lo_y = smaller(lo_y, low)
                     hi_y = larger(hi_y, high)
                     low, high = arc_range(az + dot * wz, perp_z, tz, best)
+                    arc_lo[a, 2] = low
+                    arc_hi[a, 2] = high
                     lo_z = smaller(lo_z, low)
                     hi_z = larger(hi_z, high)
                 # new contacts with fixed spheres
@@ -1004,26 +1054,50 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 if m < 0:
                     return codes.BUFFER_FULL, b, 0
                 known = m
+                # the first contact of the rotation: the smallest root over the
+                # pairs (accessible sphere, candidate). A pair can give a root
+                # below ``best`` only if the candidate lies within their contact
+                # distance of the sphere's arc up to ``best``, so within it of
+                # the arc's box: the others are skipped by six comparisons
+                # (the minimum does not depend on the order of the pairs, so
+                # the event is the same to the bit; a large fragment has
+                # thousands of accessible spheres and of candidates)
                 for c in range(m):
                     j = buf_ids[c]
+                    candidate_xyzr[c, 0] = ox + min_image(xyzr[j, 0] - ox, period_x)
+                    candidate_xyzr[c, 1] = oy + min_image(xyzr[j, 1] - oy, period_y)
+                    candidate_xyzr[c, 2] = xyzr[j, 2]
+                    candidate_xyzr[c, 3] = xyzr[j, 3]
                     if j == keep_a or j == keep_b:
-                        continue
-                    jx = ox + min_image(xyzr[j, 0] - ox, period_x)
-                    jy = oy + min_image(xyzr[j, 1] - oy, period_y)
-                    jz = xyzr[j, 2]
-                    for a in range(n_acc):
-                        k = acc_rows[a]
-                        s = brad[k] + xyzr[j, 3]
-                        mx = bpos[k, 0] - ax
-                        my = bpos[k, 1] - ay
-                        mz = bpos[k, 2] - az
-                        dot = mx * wx + my * wy + mz * wz
-                        perp_x = mx - dot * wx
-                        perp_y = my - dot * wy
-                        perp_z = mz - dot * wz
-                        tx = wy * perp_z - wz * perp_y
-                        ty = wz * perp_x - wx * perp_z
-                        tz = wx * perp_y - wy * perp_x
+                        candidate_xyzr[c, 0] = np.inf  # outside every box: skipped
+                for a in range(n_acc):
+                    k = acc_rows[a]
+                    mx = bpos[k, 0] - ax
+                    my = bpos[k, 1] - ay
+                    mz = bpos[k, 2] - az
+                    dot = mx * wx + my * wy + mz * wz
+                    perp_x = mx - dot * wx
+                    perp_y = my - dot * wy
+                    perp_z = mz - dot * wz
+                    tx = wy * perp_z - wz * perp_y
+                    ty = wz * perp_x - wx * perp_z
+                    tz = wx * perp_y - wy * perp_x
+                    box_lo_x = arc_lo[a, 0]
+                    box_lo_y = arc_lo[a, 1]
+                    box_lo_z = arc_lo[a, 2]
+                    box_hi_x = arc_hi[a, 0]
+                    box_hi_y = arc_hi[a, 1]
+                    box_hi_z = arc_hi[a, 2]
+                    for c in range(m):
+                        jx = candidate_xyzr[c, 0]
+                        jy = candidate_xyzr[c, 1]
+                        jz = candidate_xyzr[c, 2]
+                        s = brad[k] + candidate_xyzr[c, 3]
+                        margin = s * scale
+                        if jx > box_hi_x + margin or jx < box_lo_x - margin \
+                                or jy > box_hi_y + margin or jy < box_lo_y - margin \
+                                or jz > box_hi_z + margin or jz < box_lo_z - margin:
+                            continue
                         # e = circle centre - obstacle
                         e_x = ax + dot * wx - jx
                         e_y = ay + dot * wy - jy
