@@ -66,7 +66,8 @@ import math
 import numpy as np
 
 from .._checks import count, finite, positive_finite
-from ..backend.drum import lift_shortfall, support_order, support_rows
+from ..backend.drum import (lift_shortfall, support_order, turned_heights, turned_horizontal,
+                           turned_start_heights)
 from ..backend.tolerances import TOL_CONTACT
 from ..containers import Drum
 from ..engine.operations import DEFAULT_MAX_EVENTS, Deposit, Operation, ParticleState
@@ -217,6 +218,9 @@ class DrumRotation(Operation):
         if state.bodies is not None:
             raise ConfigurationError("the drum moves single particles, not rigid clusters")
         lift = 0.0 if self.lift is None else self.lift
+        # the engine of the last deposit (the fill's) describes particles the
+        # steps move: let its grid and coverage go (16 bytes a particle)
+        simulation.last_engine = None
         done = DrumRotation(self.steps, self.step_angle, lift, self.order, self.first_step,
                             self.max_events)
         with _steps_bar(self.steps, self.progress) as advance:
@@ -248,43 +252,78 @@ def drum_step(state, container, dim, angle, lift, order, seed, max_events):
         that moved more than :data:`FLOW_THRESHOLD` radii away from the
         rigid rotation) and ``max_shift`` (the largest such displacement, in
         radii).
+
+    Memory: the old state stays whole (the simulation holds it until the
+    step is done, and keeps it if the step fails: 49 bytes a disk in 2D),
+    and the step builds besides only what the engine needs, about 100 bytes
+    a disk in 2D at its peak: the order, the new radii, the starts (x and
+    height, fitted into the drum), the new positions and supports, the
+    engine's coverage masks and hash grid, and its surface columns (32 bytes
+    a disk in the surface set). There is no turned copy of the positions:
+    the kernels turn one coordinate at a time, and the rigid rotation for
+    the record is taken again in blocks.
     """
     n = state.n
     axis = container.rotation_axis()
-    turned = rotate(state.positions, axis, angle)
-    start = turned.copy()
-    start[:, -1] += lift
+    axis_x, axis_z = float(axis[0]), float(axis[1])
+    cos, sin = math.cos(angle), math.sin(angle)
     # keyed by the turned heights: the same order as after the lift, without
     # the rounding of the sum (which could merge two heights into a tie)
-    heights = np.ascontiguousarray(turned[:, -1])
+    heights = turned_heights(state.positions, axis_x, axis_z, cos, sin)
     if order == "supports":
-        sequence = support_order(heights, *support_rows(state.supports))
+        sequence = support_order(heights, state.supports)
     else:
         sequence = np.lexsort((np.arange(n), heights))
+    del heights
     radii = state.radii[sequence]
-    insert = turned[sequence, 0] if dim == 2 else turned[sequence, :2]
     # each particle starts at its lifted place (the kernel raises a start
     # that overlaps a particle already back to the first clear height above,
-    # and lets one above the top of the drum enter at the top)
-    heights = np.ascontiguousarray(start[sequence, -1])
+    # and lets one above the top of the drum enter at the top), entering
+    # where it fits into the drum; the turned abscissae themselves are taken
+    # again for the lift check (not kept beside the fitted ones)
+    heights = turned_start_heights(state.positions, sequence, axis_x, axis_z, cos, sin,
+                                   float(lift))
+    insert = turned_horizontal(state.positions, sequence, axis_x, axis_z, cos, sin)
+    insert = container.fit(insert.reshape(n) if dim == 2 else insert, radii, dim)
     positions, supports, surface, events = redeposit(container, radii, insert, seed,
-                                                     max_events, dim, heights)
+                                                     max_events, dim, heights, fitted=True)
+    del insert
     record = {"events": int(events)}
     if n:
-        shift = np.linalg.norm(positions - turned[sequence], axis=1) / radii
         periods = container.periods(dim)
         period = float(periods[1]) if dim == 3 else 0.0
-        short = lift_shortfall(np.ascontiguousarray(start[sequence]), positions, radii, dim - 1,
+        horizontal = turned_horizontal(state.positions, sequence, axis_x, axis_z, cos, sin)
+        short = lift_shortfall(horizontal, heights, positions, radii, dim - 1,
                                2.0 * float(radii.max()), period, TOL_CONTACT)
-        record.update(lift_short=int(short.sum()), flowing=int(np.sum(shift > FLOW_THRESHOLD)),
-                      max_shift=float(shift.max()))
+        del horizontal, heights
+        flowing, max_shift = _flow(state.positions, sequence, positions, radii, axis, angle)
+        record.update(lift_short=int(short.sum()), flowing=flowing, max_shift=max_shift)
     else:
         record.update(lift_short=0, flowing=0, max_shift=0.0)
-    ids = np.arange(n, dtype=np.int64) if state.ids is None else state.ids
+    ids = sequence if state.ids is None else state.ids[sequence]
     probe = float(radii.min()) if (n and dim == 3) else None
-    new = ParticleState(positions, radii, supports, None, None, surface, probe,
-                        ids=ids[sequence])
+    new = ParticleState(positions, radii, supports, None, None, surface, probe, ids=ids)
     return new, record
+
+
+#: rows per block of :func:`_flow` (a block's temporaries: about 1 MB)
+_FLOW_BLOCK = 1 << 14
+
+
+def _flow(old_positions, sequence, positions, radii, axis, angle):
+    """The flowing count and the largest shift of a step (:func:`drum_step`'s
+    record): the shifts from the rigid rotation, ``|positions[k] -
+    rotate(old_positions[sequence[k]])| / radii[k]``, taken in blocks of rows
+    (the same numbers as all at once, without (N, d) temporaries)."""
+    flowing = 0
+    max_shift = -math.inf
+    for first in range(0, sequence.shape[0], _FLOW_BLOCK):
+        rows = slice(first, first + _FLOW_BLOCK)
+        turned = rotate(old_positions[sequence[rows]], axis, angle)
+        shift = np.linalg.norm(positions[rows] - turned, axis=1) / radii[rows]
+        flowing += int(np.sum(shift > FLOW_THRESHOLD))
+        max_shift = max(max_shift, float(shift.max()))
+    return flowing, max_shift
 
 
 class RotatingDrum:
@@ -361,6 +400,7 @@ class RotatingDrum:
                     f"{BULK_FRACTION[dim]})")
         self.simulation = Simulation(drum, seed=seed, dim=dim)
         self.simulation.container.check_radius(float(radii.max()) if n else 0.0, dim)
+        del radii  # the deposit draws the same radii again
         self.simulation.apply(Deposit(n, sizes, CrossSectionRain(), max_events=max_events,
                                       progress=progress))
         self._first_step = 0

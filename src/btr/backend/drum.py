@@ -1,12 +1,14 @@
 """Kernels of the dynamic BTR drum (:mod:`btr.applications.drum`): the order
-in which a step redeposits the particles, and the check that the lift put
-every particle above those redeposited before it on its vertical.
+in which a step redeposits the particles, where they start (the turned
+centres, one coordinate at a time: a step of 10^6 disks is bound by its
+memory), and the check that the lift put every particle above those
+redeposited before it on its vertical.
 
 Plain functions over arrays; the deposition itself is the ordinary kernel.
 """
 import numpy as np
 
-from .jit import jit
+from .jit import jit, jit_inline
 
 
 @jit
@@ -47,74 +49,63 @@ def _pop_rank(heap, size):
 
 
 @jit
-def support_rows(supports):
-    """Each particle's supports that are particles (entries ``>= 0`` of
-    ``supports`` (N, d); markers impose nothing), as compressed rows
-    ``(start (N + 1,), members (M,))`` for :func:`support_order`."""
-    n, width = supports.shape
-    start = np.zeros(n + 1, dtype=np.int64)
-    for i in range(n):
-        start[i + 1] = start[i]
-        for k in range(width):
-            if supports[i, k] >= 0:
-                start[i + 1] += 1
-    members = np.empty(start[n], dtype=np.int64)
-    for i in range(n):
-        slot = start[i]
-        for k in range(width):
-            if supports[i, k] >= 0:
-                members[slot] = supports[i, k]
-                slot += 1
-    return start, members
-
-
-@jit
-def support_order(heights, parents_start, parents):
+def support_order(heights, supports):
     """The order of a redeposition that never places a particle before the
     particles that held it: a topological order of the graph in which
-    particle ``i`` waits for ``parents[parents_start[i]:parents_start[i + 1]]``,
-    the lowest free particle first (ties by index).
+    particle ``i`` waits for the particles among ``supports[i]``, the lowest
+    free particle first (ties by index).
 
     Args:
         heights: ``(N,)`` float64, the height of each particle where the step
             starts it.
-        parents_start: ``(N + 1,)`` int64 and ``parents`` ``(M,)`` int64:
-            compressed rows of the particles each one waits for (for the drum:
-            its supports after the previous step, :func:`support_rows`).
+        supports: ``(N, w)`` int64, the particles each one waits for (for the
+            drum: its supports after the previous step); entries ``< 0``
+            (markers: walls, the floor, none) impose nothing.
 
     Returns:
         ``(N,)`` int64, the particles in redeposition order. A cycle
         (impossible when every particle waits only for lower indices) is
         broken by height order, so every particle appears once.
+
+    The work arrays take about 40 bytes a particle (with w = 2) besides the
+    result: the drum's step is memory-bound at 10^6 particles, so counts are
+    int8 and the ranks, the heap and the carried lists int32 (N < 2^31).
     """
-    n = heights.shape[0]
-    waiting = np.zeros(n, dtype=np.int64)
-    carried_count = np.zeros(n + 1, dtype=np.int64)
+    n, width = supports.shape
+    waiting = np.zeros(n, dtype=np.int8)
+    # the particles that wait for each one, as compressed rows: row s is
+    # carried[start[s + 1]:start[s + 2]] once filled (start[s + 1] counts
+    # up to the end of row s, and each fill steps it down, from the last
+    # particle to the first: a row lists its particles by increasing index,
+    # and no second copy of start is needed)
+    start = np.zeros(n + 2, dtype=np.int64)
     for i in range(n):
-        for k in range(parents_start[i], parents_start[i + 1]):
-            waiting[i] += 1
-            carried_count[parents[k] + 1] += 1
-    # the particles that wait for each one, as compressed rows
-    start = np.cumsum(carried_count)
-    fill = start[:-1].copy()
-    carried = np.empty(start[n], dtype=np.int64)
-    for i in range(n):
-        for k in range(parents_start[i], parents_start[i + 1]):
-            s = parents[k]
-            carried[fill[s]] = i
-            fill[s] += 1
+        for k in range(width):
+            s = supports[i, k]
+            if s >= 0:
+                waiting[i] += 1
+                start[s + 1] += 1
+    for s in range(n + 1):
+        start[s + 1] += start[s]
+    carried = np.empty(start[n + 1], dtype=np.int32)
+    for i in range(n - 1, -1, -1):
+        for k in range(width - 1, -1, -1):
+            s = supports[i, k]
+            if s >= 0:
+                start[s + 1] -= 1
+                carried[start[s + 1]] = i
     # the rank of each particle in (height, index) order: the lowest free
     # particle is the lowest rank, so the heap compares integers it holds,
     # not heights read at random
     by_rank = np.argsort(heights, kind="mergesort")  # stable: ties by index
-    rank = np.empty(n, dtype=np.int64)
+    rank = np.empty(n, dtype=np.int32)
     for r in range(n):
         rank[by_rank[r]] = r
     # Most particles are free when their rank comes up (their supports are
     # lower): a sweep over the ranks finds those, and only the particles it
     # passed while they still waited go to the heap when they become free.
     # The next particle is the lower of the heap's top and the sweep's.
-    heap = np.empty(n, dtype=np.int64)
+    heap = np.empty(n, dtype=np.int32)
     size = 0
     sweep = 0
     order = np.empty(n, dtype=np.int64)
@@ -138,7 +129,7 @@ def support_order(heights, parents_start, parents):
         placed[item] = True
         order[count] = item
         count += 1
-        for k in range(start[item], start[item + 1]):
+        for k in range(start[item + 1], start[item + 2]):
             child = carried[k]
             waiting[child] -= 1
             if waiting[child] == 0 and not placed[child] and rank[child] < sweep:
@@ -146,8 +137,64 @@ def support_order(heights, parents_start, parents):
     return order
 
 
+@jit_inline
+def _turn(x, z, axis_x, axis_z, cos, sin):
+    """The point ``(x, z)`` turned about ``(axis_x, axis_z)`` by the angle of
+    ``cos``, ``sin``: the operations of :func:`btr.applications.drum.rotate`,
+    in its order (so the same bits)."""
+    dx = x - axis_x
+    dz = z - axis_z
+    return axis_x + cos * dx - sin * dz, axis_z + sin * dx + cos * dz
+
+
 @jit
-def lift_shortfall(start, positions, radii, vertical, cell, period, tol):
+def turned_heights(positions, axis_x, axis_z, cos, sin):
+    """The heights of the centres ``positions`` (N, d) turned about the
+    horizontal axis through ``(axis_x, axis_z)`` by the angle of ``cos``,
+    ``sin``: ``(N,)`` float64, the last column of
+    :func:`btr.applications.drum.rotate` without its (N, d) copy."""
+    n, dim = positions.shape
+    heights = np.empty(n)
+    for i in range(n):
+        heights[i] = _turn(positions[i, 0], positions[i, dim - 1], axis_x, axis_z, cos, sin)[1]
+    return heights
+
+
+@jit
+def turned_start_heights(positions, sequence, axis_x, axis_z, cos, sin, lift):
+    """Where each particle of a drum step starts, in height: particle
+    ``sequence[k]`` of ``positions`` (N, d) turned as in
+    :func:`turned_heights` and lifted by ``lift``; ``(len(sequence),)``
+    float64, in redeposition order."""
+    dim = positions.shape[1]
+    heights = np.empty(sequence.shape[0])
+    for k in range(sequence.shape[0]):
+        i = sequence[k]
+        heights[k] = _turn(positions[i, 0], positions[i, dim - 1], axis_x, axis_z, cos,
+                           sin)[1] + lift
+    return heights
+
+
+@jit
+def turned_horizontal(positions, sequence, axis_x, axis_z, cos, sin):
+    """Where each particle of a drum step starts, across: particle
+    ``sequence[k]`` of ``positions`` (N, d) turned as in
+    :func:`turned_heights`; ``(len(sequence), d - 1)`` float64 (the turned x,
+    in 3D also the unchanged y), in redeposition order."""
+    dim = positions.shape[1]
+    horizontal = np.empty((sequence.shape[0], dim - 1))
+    for k in range(sequence.shape[0]):
+        i = sequence[k]
+        horizontal[k, 0] = _turn(positions[i, 0], positions[i, dim - 1], axis_x, axis_z, cos,
+                                 sin)[0]
+        if dim == 3:
+            horizontal[k, 1] = positions[i, 1]
+    return horizontal
+
+
+@jit
+def lift_shortfall(start_horizontal, start_heights, positions, radii, vertical, cell,
+                   period, tol):
     """The particles whose start lay below a particle redeposited before them
     on their vertical: for those the paper's fall from the lifted start and
     btr's fall from above the drum differ.
@@ -159,8 +206,10 @@ def lift_shortfall(start, positions, radii, vertical, cell, period, tol):
     above the start.
 
     Args:
-        start: ``(N, d)`` float64, where each particle starts, in
-            redeposition order.
+        start_horizontal: ``(N, d - 1)`` float64 and ``start_heights``
+            ``(N,)`` float64: where each particle starts (x, in 3D y; its
+            height), in redeposition order (:func:`turned_horizontal`,
+            :func:`turned_start_heights`).
         positions: ``(N, d)`` float64, where each came to rest, same order.
         radii: ``(N,)`` float64, same order.
         vertical: index of the vertical coordinate (``d - 1``).
@@ -179,8 +228,9 @@ def lift_shortfall(start, positions, radii, vertical, cell, period, tol):
     lo = np.empty(dim)
     hi = np.empty(dim)
     for a in range(dim):
-        lo[a] = min(positions[:, a].min(), start[:, a].min())
-        hi[a] = max(positions[:, a].max(), start[:, a].max())
+        column = start_heights if a == vertical else start_horizontal[:, a]
+        lo[a] = min(positions[:, a].min(), column.min())
+        hi[a] = max(positions[:, a].max(), column.max())
     ncx = int((hi[0] - lo[0]) / cell) + 1
     ncz = int((hi[vertical] - lo[vertical]) / cell) + 1
     ncy = 1
@@ -197,18 +247,18 @@ def lift_shortfall(start, positions, radii, vertical, cell, period, tol):
     tallest = np.full(ncx * ncy, -np.inf)
     top_cell = np.full(ncx * ncy, -1, dtype=np.int64)
     head = np.full(ncx * ncy * ncz, -1, dtype=np.int64)
-    members = np.full(n, -1, dtype=np.int64)
+    members = np.full(n, -1, dtype=np.int32)  # int32: 4 bytes a particle less
     rmax = radii.max()
     for k in range(n):
-        cy = min(int((start[k, 1] - lo[1]) / ycell), ncy - 1) if dim == 3 else 0
+        cy = min(int((start_horizontal[k, 1] - lo[1]) / ycell), ncy - 1) if dim == 3 else 0
         # the columns that a particle within r_k + rmax of the vertical may
         # lie in (the margin covers rounding)
         reach_x = (radii[k] + rmax) * (1.0 + tol)
-        ix_lo = max(int((start[k, 0] - reach_x - lo[0]) / cell), 0)
-        ix_hi = min(int((start[k, 0] + reach_x - lo[0]) / cell), ncx - 1)
+        ix_lo = max(int((start_horizontal[k, 0] - reach_x - lo[0]) / cell), 0)
+        ix_hi = min(int((start_horizontal[k, 0] + reach_x - lo[0]) / cell), ncx - 1)
         reach_y = min(int((radii[k] + rmax) / ycell) + 1, ncy // 2) if dim == 3 else 0
         # a particle j that the fall meets has z_j > start - r_j - r_k
-        lowest = max(int((start[k, vertical] - radii[k] - rmax - lo[vertical]) / cell), 0)
+        lowest = max(int((start_heights[k] - radii[k] - rmax - lo[vertical]) / cell), 0)
         for ix in range(ix_lo, ix_hi + 1):
             for jy in range(cy - reach_y, cy + reach_y + 1):
                 iy = jy
@@ -217,22 +267,22 @@ def lift_shortfall(start, positions, radii, vertical, cell, period, tol):
                 elif jy < 0 or jy >= ncy:
                     continue
                 column = ix * ncy + iy
-                if tallest[column] + radii[k] <= start[k, vertical] or out[k]:
+                if tallest[column] + radii[k] <= start_heights[k] or out[k]:
                     continue
                 for iz in range(lowest, top_cell[column] + 1):
                     j = head[column * ncz + iz]
                     while j >= 0 and not out[k]:
                         s = radii[j] + radii[k]
-                        d2 = (positions[j, 0] - start[k, 0]) ** 2
+                        d2 = (positions[j, 0] - start_horizontal[k, 0]) ** 2
                         if dim == 3:
-                            dy = positions[j, 1] - start[k, 1]
+                            dy = positions[j, 1] - start_horizontal[k, 1]
                             if period > 0.0:
                                 dy -= period * np.round(dy / period)
                             d2 += dy * dy
                         # a particle it touches at the start (its supports,
                         # when it starts where it was) does not count
                         if d2 < s * s and positions[j, vertical] + np.sqrt(s * s - d2) \
-                                > start[k, vertical] + tol * s:
+                                > start_heights[k] + tol * s:
                             out[k] = True
                         j = members[j]
         px = int((positions[k, 0] - lo[0]) / cell)

@@ -14,7 +14,7 @@ from .engine2d import Engine2D
 from .engine3d import Engine3D
 
 
-def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None):
+def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None, fitted=False):
     """Deposit the particles ``0 .. N-1`` one after the other, particle ``k``
     entering above the container at ``insert[k]`` (or, with ``heights``,
     starting at the height ``heights[k]`` there) and falling onto the
@@ -25,7 +25,8 @@ def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None):
             positions come back in the container's own frame).
         radii: ``(N,)`` float64, in deposition order.
         insert: ``(N,)`` (2D: x) or ``(N, 2)`` (3D: x, y) float64, where each
-            particle enters; fitted into the container here.
+            particle enters; fitted into the container here (unless
+            ``fitted``).
         seed: uint64 engine seed (tie-breaking draws).
         max_events: bound on the falls and rolls of one particle.
         dim: 2 or 3.
@@ -33,6 +34,8 @@ def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None):
             already placed is raised to the first clear height above it on
             its vertical, and one above the top of a drum enters there), or
             None: from above.
+        fitted: ``insert`` is already fitted into the container
+            (``container.fit``) and used as it is, without a copy.
 
     Returns:
         ``(positions (N, d), supports (N, d) int64, surface (N,) bool or None
@@ -48,7 +51,8 @@ def redeposit(container, radii, insert, seed, max_events, dim=2, heights=None):
         return positions, supports, np.zeros(0, dtype=bool) if dim == 2 else None, 0
     rmax = float(radii.max())
     container.check_radius(rmax, dim)
-    points = np.ascontiguousarray(container.fit(insert, radii, dim), dtype=np.float64)
+    points = np.ascontiguousarray(insert if fitted else container.fit(insert, radii, dim),
+                                  dtype=np.float64)
     start = None
     if heights is not None:
         start = np.ascontiguousarray(heights, dtype=np.float64)
