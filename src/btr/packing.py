@@ -294,7 +294,7 @@ class Packing:
         self._ids = None
         if ids is not None:
             self._ids = np.ascontiguousarray(ids, dtype=np.int64)
-            if self._ids.shape != (n,) or np.unique(self._ids).shape[0] != n:
+            if self._ids.shape != (n,) or not _distinct(self._ids):
                 raise PackingFileError("ids must be N distinct integers")
             self._ids.flags.writeable = False
         self._surface_probe = None
@@ -519,6 +519,21 @@ class Packing:
         if self._surface is None and self._surface_probe is not None:
             return [Member.of(f"{prefix}surface_probe", np.array(self._surface_probe))]
         return [Member.of(f"{prefix}surface", self.surface)]
+
+
+def _distinct(values):
+    """Whether the integers ``values`` (1D) are distinct: with a table of
+    flags when they are small and not negative, as the ids of a packing are
+    (1 byte a value: a drum's snapshot between two steps of 10^6 disks, where
+    a sorted copy and its mask took 17 MB), else by sorting a copy."""
+    if values.size == 0:
+        return True
+    lowest, highest = int(values.min()), int(values.max())
+    if lowest >= 0 and highest < 4 * values.size:
+        seen = np.zeros(highest + 1, dtype=bool)
+        seen[values] = True
+        return int(np.count_nonzero(seen)) == values.size
+    return np.unique(values).shape[0] == values.size
 
 
 def load(path, mmap=None):
