@@ -286,3 +286,19 @@ def test_rerun_starts_from_the_stored_initial_particles_not_the_first_rows(tmp_p
     # without the stored initial particles the first rows would be used
     legacy = btr.Packing(moved, top.radii, top.supports, top.meta)
     assert not np.array_equal(btr.rerun(legacy).positions[:200], top.positions[:200])
+
+
+@pytest.mark.parametrize("ids, ok", [([2, 0, 1], True), ([0, 2, 2], False), ([-5, 7, 10**12], True),
+                                     ([10**12, -5, 10**12], False), ([11, 3, 0], True)])
+def test_packing_ids_must_be_distinct(ids, ok):
+    # small non-negative ids are checked with a table of flags, others by sorting
+    positions = np.column_stack([np.arange(3.0), np.full(3, 0.5)])
+    supports = np.full((3, 2), -1, dtype=np.int64)
+    meta = {"dim": 2, "container": btr.OpenFloor().to_dict()}
+    make = lambda: btr.Packing(positions, np.full(3, 0.5), supports, meta,  # noqa: E731
+                               ids=np.array(ids))
+    if ok:
+        assert make().ids.tolist() == ids
+    else:
+        with pytest.raises(btr.PackingFileError, match="distinct"):
+            make()
