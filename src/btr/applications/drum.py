@@ -273,7 +273,7 @@ def drum_step(state, container, dim, angle, lift, order, seed, max_events):
     if order == "supports":
         sequence = support_order(heights, state.supports)
     else:
-        sequence = np.lexsort((np.arange(n), heights))
+        sequence = np.lexsort((np.arange(n), heights)).astype(np.int32)
     del heights
     radii = state.radii[sequence]
     # each particle starts at its lifted place (the kernel raises a start
@@ -300,7 +300,8 @@ def drum_step(state, container, dim, angle, lift, order, seed, max_events):
         record.update(lift_short=int(short.sum()), flowing=flowing, max_shift=max_shift)
     else:
         record.update(lift_short=0, flowing=0, max_shift=0.0)
-    ids = sequence if state.ids is None else state.ids[sequence]
+    # the order is int32 (4 bytes a disk less while the engine runs)
+    ids = sequence.astype(np.int64) if state.ids is None else state.ids[sequence]
     probe = float(radii.min()) if (n and dim == 3) else None
     new = ParticleState(positions, radii, supports, None, None, surface, probe, ids=ids)
     return new, record

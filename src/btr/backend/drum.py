@@ -63,13 +63,14 @@ def support_order(heights, supports):
             (markers: walls, the floor, none) impose nothing.
 
     Returns:
-        ``(N,)`` int64, the particles in redeposition order. A cycle
+        ``(N,)`` int32, the particles in redeposition order. A cycle
         (impossible when every particle waits only for lower indices) is
         broken by height order, so every particle appears once.
 
     The work arrays take about 40 bytes a particle (with w = 2) besides the
     result: the drum's step is memory-bound at 10^6 particles, so counts are
-    int8 and the ranks, the heap and the carried lists int32 (N < 2^31).
+    int8 and the order, the ranks, the heap and the carried lists int32
+    (N < 2^31).
     """
     n, width = supports.shape
     waiting = np.zeros(n, dtype=np.int8)
@@ -108,7 +109,7 @@ def support_order(heights, supports):
     heap = np.empty(n, dtype=np.int32)
     size = 0
     sweep = 0
-    order = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int32)
     placed = np.zeros(n, dtype=np.bool_)
     count = 0
     while count < n:
