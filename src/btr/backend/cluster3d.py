@@ -714,8 +714,11 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
     # each accessible sphere's arc of a rotation, its bounding box
     arc_lo = np.empty((largest, 3))
     arc_hi = np.empty((largest, 3))
-    # the candidates of a rotation, their (minimum-image) centres and radii
+    # the candidates of a rotation, their (minimum-image) centres and radii,
+    # and the same sorted by x
     candidate_xyzr = np.empty((buf_ids.shape[0], 4))
+    sorted_xyzr = np.empty((buf_ids.shape[0], 4))
+    sorted_x = np.empty(buf_ids.shape[0])
     ct_k = np.empty(CONTACT_CAPACITY, dtype=np.int64)
     ct_obj = np.empty(CONTACT_CAPACITY, dtype=np.int64)
     ct_row = np.empty(CONTACT_CAPACITY, dtype=np.int64)
@@ -1070,6 +1073,13 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     candidate_xyzr[c, 3] = xyzr[j, 3]
                     if j == keep_a or j == keep_b:
                         candidate_xyzr[c, 0] = np.inf  # outside every box: skipped
+                # by x, so that each sphere reads only the candidates within
+                # reach of its box in x
+                order = np.argsort(candidate_xyzr[:m, 0])
+                for c in range(m):
+                    for axis in range(4):
+                        sorted_xyzr[c, axis] = candidate_xyzr[order[c], axis]
+                    sorted_x[c] = sorted_xyzr[c, 0]
                 for a in range(n_acc):
                     k = acc_rows[a]
                     mx = bpos[k, 0] - ax
@@ -1088,11 +1098,14 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     box_hi_x = arc_hi[a, 0]
                     box_hi_y = arc_hi[a, 1]
                     box_hi_z = arc_hi[a, 2]
-                    for c in range(m):
-                        jx = candidate_xyzr[c, 0]
-                        jy = candidate_xyzr[c, 1]
-                        jz = candidate_xyzr[c, 2]
-                        s = brad[k] + candidate_xyzr[c, 3]
+                    reach = (brad[k] + rmax_fixed) * scale
+                    first = np.searchsorted(sorted_x[:m], box_lo_x - reach)
+                    last = np.searchsorted(sorted_x[:m], box_hi_x + reach, side="right")
+                    for c in range(first, last):
+                        jx = sorted_xyzr[c, 0]
+                        jy = sorted_xyzr[c, 1]
+                        jz = sorted_xyzr[c, 2]
+                        s = brad[k] + sorted_xyzr[c, 3]
                         margin = s * scale
                         if jx > box_hi_x + margin or jx < box_lo_x - margin \
                                 or jy > box_hi_y + margin or jy < box_lo_y - margin \
