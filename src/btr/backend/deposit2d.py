@@ -63,7 +63,7 @@ from .circles import circle_intersections
 from .codes import FALL, ROLL, STABLE
 from .contacts import collect_boundaries, count_still, in_contact_set
 from .coverage2d import FULL, boundary_mask, pair_masks
-from .jit import jit, jit_inline
+from .jit import jit, jit_borrowed, jit_inline
 from .paths import record_path
 from .rng import uniform
 from .scalar import larger, smaller
@@ -797,7 +797,7 @@ def _wall_roll_target(x, y, radius, ax, ay, rho, dirx, c_ids, nc, col_data, col_
 
 
 # -- the path of one particle ----------------------------------------------------------
-@jit
+@jit_borrowed
 def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, supports, masks,
           in_surface, probe, head, nxt, cell, ncx, col_data, col_ids, col_count, col_x0, col_w,
           clamp, table, period, rmax, seed, max_events, buf, buf_ids, c_ids, c_n, c_s, c_slot,
@@ -824,7 +824,10 @@ def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, sup
     out once, and the loop over particles is here: a compiled function pays
     an atomic reference-count pair per array argument on every call (and an
     inlined one per array it re-binds), too much per particle. No exit from
-    inside the event loop, for the same reason.
+    inside the event loop, for the same reason. It is compiled without
+    reference counting (:func:`~btr.backend.jit.jit_borrowed`): the deposit
+    by strips (:mod:`btr.backend.strips2d`) calls it once per particle, and
+    the inlined helpers of the event loop re-bind arrays.
 
     Returns ``(status, particle, extra)`` as :func:`deposit`.
     """
@@ -1014,7 +1017,7 @@ def trace(start, stop, fix, insert_x, insert_y, first_new, positions, radii, sup
 
 
 # -- fixing a particle -----------------------------------------------------------------
-@jit
+@jit_borrowed
 def register_fixed(n, positions, radii, masks, in_surface, probe, head, nxt, cell, ncx,
                    col_data, col_ids, col_count, col_x0, col_w, clamp, table, period):
     """Bookkeeping for a newly fixed disk ``n`` (its position already in

@@ -82,12 +82,36 @@ def jit_parallel(function):
     return numba.njit(parallel=True, **JIT_OPTIONS)(function)
 
 
+def jit_borrowed(function):
+    """Like :func:`jit`, without Numba's reference counting (the private
+    option ``_nrt=False`` of ``numba.njit``): the arrays are borrowed from
+    the caller, whose references keep them alive during the call.
+
+    A compiled function otherwise pays an atomic increment and decrement
+    for each array argument on every call, and for each array that an
+    inlined helper re-binds: about 8 ns a pair, so some 0.2 us per call of
+    :func:`~btr.backend.deposit2d.trace` with its 25 arrays. That is for
+    the kernels called once per particle or per event
+    (:func:`~btr.backend.deposit2d.trace` and
+    :func:`~btr.backend.deposit2d.register_fixed`, called per particle by
+    the deposit by strips, :func:`~btr.backend.paths.record_path` per
+    event). Such a kernel must allocate nothing (an allocation does not
+    compile without the runtime), and must not return or store an array.
+    """
+    return numba.njit(_nrt=False, **JIT_OPTIONS)(function)
+
+
 def jit_nogil(function):
     """Like :func:`jit`, with ``nogil=True``: for a kernel that several
     Python threads run at once (the workers of :mod:`btr.backend.strips2d`,
     one per strip, each started from Python and synchronised by atomic
-    loads and stores in the compiled code)."""
-    return numba.njit(nogil=True, **JIT_OPTIONS)(function)
+    loads and stores in the compiled code). Without reference counting, as
+    :func:`jit_borrowed`: a worker re-binds its shared arrays in the
+    inlined helpers of every particle (the waits, the polls), each an
+    atomic pair on a cache line that all the threads share; it allocates
+    nothing, and :func:`~btr.backend.strips2d.run_workers` holds its
+    arguments until it returns."""
+    return numba.njit(nogil=True, _nrt=False, **JIT_OPTIONS)(function)
 
 
 def default_threads():

@@ -2,7 +2,7 @@
 :mod:`btr.engine.paths` for the arrays)."""
 from collections import namedtuple
 
-from .jit import jit
+from .jit import jit_borrowed
 
 #: the recorded paths as the kernels get them: points ``xyz`` (K, d),
 #: ``info`` (K, d + 1) int64 and ``count`` (3,) int64 (see
@@ -10,7 +10,7 @@ from .jit import jit
 PathBuffer = namedtuple("PathBuffer", "xyz info count")
 
 
-@jit
+@jit_borrowed
 def record_path(path_xyz, path_info, path_count, particle, kind, partner_a, partner_b,
                 x, y, z):
     """Append one entry: the point to ``path_xyz`` (K, d) and ``(particle,

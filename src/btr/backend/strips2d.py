@@ -100,6 +100,18 @@ strips than cores only waits more. Reallocations (column growth) happen
 only outside the workers. A wait that sees no thread make progress for
 ``patience`` cycles of the CPU's counter (or 2**32 polls where the counter
 is missing) stops every thread with :data:`STALLED` instead of hanging.
+
+**Cost per particle.** A worker calls :func:`~btr.backend.deposit2d.trace`
+and :func:`~btr.backend.deposit2d.register_fixed` once per particle, where
+the sequential kernel loops inside one call; and its waits re-bind the
+shared arrays in inlined helpers. With Numba's reference counting each
+call paid an atomic increment and decrement per array (25 for ``trace``)
+and each re-binding another pair: one strip alone took 1.37 times the
+sequential kernel's CPU time (2·10^5 disks). The worker, ``trace``,
+``register_fixed`` and :func:`~btr.backend.paths.record_path` are
+therefore compiled without it (:func:`~btr.backend.jit.jit_borrowed`,
+:func:`~btr.backend.jit.jit_nogil`): nothing is read or written
+differently, the protocol above is unchanged.
 """
 import ctypes
 import math
