@@ -82,6 +82,20 @@ def jit_parallel(function):
     return numba.njit(parallel=True, **JIT_OPTIONS)(function)
 
 
+def _no_refcount_options():
+    """``{"_nrt": False}`` where this Numba knows the private option (its
+    CPU target declares it), else ``{}``: with a Numba that drops it the
+    kernels compile as usual, only the reference counting comes back (the
+    same results, a little slower)."""
+    from numba.core.cpu import CPUTargetOptions
+
+    return {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+
+
+#: the options of :func:`jit_borrowed` and :func:`jit_nogil` beyond JIT_OPTIONS
+NO_REFCOUNT = _no_refcount_options()
+
+
 def jit_borrowed(function):
     """Like :func:`jit`, without Numba's reference counting (the private
     option ``_nrt=False`` of ``numba.njit``): the arrays are borrowed from
@@ -98,7 +112,7 @@ def jit_borrowed(function):
     event). Such a kernel must allocate nothing (an allocation does not
     compile without the runtime), and must not return or store an array.
     """
-    return numba.njit(_nrt=False, **JIT_OPTIONS)(function)
+    return numba.njit(**NO_REFCOUNT, **JIT_OPTIONS)(function)
 
 
 def jit_nogil(function):
@@ -111,7 +125,7 @@ def jit_nogil(function):
     atomic pair on a cache line that all the threads share; it allocates
     nothing, and :func:`~btr.backend.strips2d.run_workers` holds its
     arguments until it returns."""
-    return numba.njit(nogil=True, _nrt=False, **JIT_OPTIONS)(function)
+    return numba.njit(nogil=True, **NO_REFCOUNT, **JIT_OPTIONS)(function)
 
 
 def default_threads():
