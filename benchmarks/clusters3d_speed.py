@@ -51,7 +51,11 @@ def hexapods(n, seed):
           f"{cpu:.2f} s CPU ({1e6 * cpu / n:.1f} us per clump)")
 
 
-def powder(n, block, seed):
+def cut_fragments(packing, box, block, rng):
+    """The fragments of ``packing`` cut into cubic blocks of side ``block``
+    (length units) at a random offset, in random order with random
+    rotations, as the powder cycle makes them: ``(batch, insert, sizes,
+    seconds of the cut)``."""
     from btr.applications.powder import (
         body_batch,
         fitted_positions,
@@ -59,13 +63,6 @@ def powder(n, block, seed):
         random_rotations,
     )
 
-    width = float(round((n / 25.0) ** 0.5))  # a bed about 30 radii high per 10^6
-    box = btr.Box(width, width)
-    sim = btr.Simulation(box, seed=seed, dim=3)
-    _, wall, _ = timed(sim.deposit, n, btr.Uniform(0.9, 1.1))
-    packing = sim.packing
-    print(f"bed of {n} spheres in a box {width:g} x {width:g}: {wall:.1f} s")
-    rng = np.random.default_rng(seed)
     offset = rng.uniform(0.0, block, 3)
     (labels, _), wall, _ = timed(fragment_labels, packing.positions, packing.radii, box,
                                  block, offset)
@@ -78,7 +75,19 @@ def powder(n, block, seed):
     batch, _ = body_batch(packing.positions[rows], packing.radii[rows], body,
                           random_rotations(n_fragments, 3, rng))
     insert = fitted_positions(batch, box.lateral_extent(3), rng)
-    sizes = np.bincount(body)
+    return batch, insert, np.bincount(body), wall
+
+
+def powder(n, block, seed):
+    width = float(round((n / 25.0) ** 0.5))  # a bed about 30 radii high per 10^6
+    box = btr.Box(width, width)
+    sim = btr.Simulation(box, seed=seed, dim=3)
+    _, wall, _ = timed(sim.deposit, n, btr.Uniform(0.9, 1.1))
+    packing = sim.packing
+    print(f"bed of {n} spheres in a box {width:g} x {width:g}: {wall:.1f} s")
+    rng = np.random.default_rng(seed)
+    batch, insert, sizes, wall = cut_fragments(packing, box, block, rng)
+    n_fragments = sizes.size
     print(f"{n_fragments} fragments (blocks of side {block:g}; sizes: median "
           f"{int(np.median(sizes))}, largest {sizes.max()}), cut in {wall:.1f} s")
     body_start = np.r_[0, np.cumsum(sizes)].astype(np.int64)
@@ -98,32 +107,15 @@ def powder(n, block, seed):
 def fragments(n, width, block_diameters):
     import hashlib
 
-    from btr.applications.powder import (
-        Powder,
-        body_batch,
-        fitted_positions,
-        fragment_labels,
-        random_rotations,
-    )
+    from btr.applications.powder import Powder
 
     powder = Powder(n, width, dim=3, block=block_diameters, initial_cluster=3, seed=1)
     powder.run(0)
     packing = powder.simulation.packing
     box = packing.container
-    block = powder.block_length
-    rng = np.random.default_rng(5)
-    labels, _ = fragment_labels(packing.positions, packing.radii, box, block,
-                                rng.uniform(0.0, block, 3))
-    n_fragments = int(labels.max()) + 1
-    order = rng.permutation(n_fragments)
-    rank = np.empty(n_fragments, dtype=np.int64)
-    rank[order] = np.arange(n_fragments)
-    rows = np.lexsort((np.arange(labels.size), rank[labels]))
-    body = rank[labels][rows]
-    batch, _ = body_batch(packing.positions[rows], packing.radii[rows], body,
-                          random_rotations(n_fragments, 3, rng))
-    insert = fitted_positions(batch, box.lateral_extent(3), rng)
-    sizes = np.bincount(body)
+    batch, insert, sizes, _ = cut_fragments(packing, box, powder.block_length,
+                                            np.random.default_rng(5))
+    n_fragments = sizes.size
     starts = np.r_[0, np.cumsum(sizes)].astype(np.int64)
     print(f"{n_fragments} fragments (blocks of {block_diameters:g} diameters): median size "
           f"{int(np.median(sizes))}, largest {sizes.max()}")
