@@ -711,12 +711,14 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
     # the accessible spheres sorted by x (the contact and fall searches)
     by_x_rows = np.empty(largest, dtype=np.int64)
     by_x = np.empty(largest)
-    # each accessible sphere's arc of a rotation, its bounding box
+    # each accessible sphere's arc of a rotation: its bounding box, and its
+    # frame (dot: the centre's distance along the axis; perp, t: the arc's
+    # two radius vectors), computed once for the box and the pair tests
     arc_lo = np.empty((largest, 3))
     arc_hi = np.empty((largest, 3))
-    # the candidates of a rotation, their (minimum-image) centres and radii,
-    # and the same sorted by x
-    candidate_xyzr = np.empty((buf_ids.shape[0], 4))
+    arc_frame = np.empty((largest, 7))
+    # the candidates of a rotation sorted by x: their (minimum-image)
+    # centres and radii, and their x alone
     sorted_xyzr = np.empty((buf_ids.shape[0], 4))
     sorted_x = np.empty(buf_ids.shape[0])
     ct_k = np.empty(CONTACT_CAPACITY, dtype=np.int64)
@@ -1030,6 +1032,13 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     tx = wy * perp_z - wz * perp_y
                     ty = wz * perp_x - wx * perp_z
                     tz = wx * perp_y - wy * perp_x
+                    arc_frame[a, 0] = dot
+                    arc_frame[a, 1] = perp_x
+                    arc_frame[a, 2] = perp_y
+                    arc_frame[a, 3] = perp_z
+                    arc_frame[a, 4] = tx
+                    arc_frame[a, 5] = ty
+                    arc_frame[a, 6] = tz
                     low, high = arc_range(ax + dot * wx, perp_x, tx, best)
                     arc_lo[a, 0] = low
                     arc_hi[a, 0] = high
@@ -1065,33 +1074,32 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 # (the minimum does not depend on the order of the pairs, so
                 # the event is the same to the bit; a large fragment has
                 # thousands of accessible spheres and of candidates)
+                # the candidates by x, so that each sphere reads only those
+                # within reach of its box in x (the two supports kept: at
+                # infinity, outside every box)
                 for c in range(m):
                     j = buf_ids[c]
-                    candidate_xyzr[c, 0] = ox + min_image(xyzr[j, 0] - ox, period_x)
-                    candidate_xyzr[c, 1] = oy + min_image(xyzr[j, 1] - oy, period_y)
-                    candidate_xyzr[c, 2] = xyzr[j, 2]
-                    candidate_xyzr[c, 3] = xyzr[j, 3]
+                    sorted_x[c] = ox + min_image(xyzr[j, 0] - ox, period_x)
                     if j == keep_a or j == keep_b:
-                        candidate_xyzr[c, 0] = np.inf  # outside every box: skipped
-                # by x, so that each sphere reads only the candidates within
-                # reach of its box in x
-                order = np.argsort(candidate_xyzr[:m, 0])
+                        sorted_x[c] = np.inf
+                order = np.argsort(sorted_x[:m])
                 for c in range(m):
-                    for axis in range(4):
-                        sorted_xyzr[c, axis] = candidate_xyzr[order[c], axis]
+                    j = buf_ids[order[c]]
+                    sorted_xyzr[c, 0] = sorted_x[order[c]]
+                    sorted_xyzr[c, 1] = oy + min_image(xyzr[j, 1] - oy, period_y)
+                    sorted_xyzr[c, 2] = xyzr[j, 2]
+                    sorted_xyzr[c, 3] = xyzr[j, 3]
+                for c in range(m):
                     sorted_x[c] = sorted_xyzr[c, 0]
                 for a in range(n_acc):
                     k = acc_rows[a]
-                    mx = bpos[k, 0] - ax
-                    my = bpos[k, 1] - ay
-                    mz = bpos[k, 2] - az
-                    dot = mx * wx + my * wy + mz * wz
-                    perp_x = mx - dot * wx
-                    perp_y = my - dot * wy
-                    perp_z = mz - dot * wz
-                    tx = wy * perp_z - wz * perp_y
-                    ty = wz * perp_x - wx * perp_z
-                    tz = wx * perp_y - wy * perp_x
+                    dot = arc_frame[a, 0]
+                    perp_x = arc_frame[a, 1]
+                    perp_y = arc_frame[a, 2]
+                    perp_z = arc_frame[a, 3]
+                    tx = arc_frame[a, 4]
+                    ty = arc_frame[a, 5]
+                    tz = arc_frame[a, 6]
                     box_lo_x = arc_lo[a, 0]
                     box_lo_y = arc_lo[a, 1]
                     box_lo_z = arc_lo[a, 2]
