@@ -76,6 +76,13 @@ CONTACT_CAPACITY = 512
 MOTION_CAPACITY = 4096
 #: a rotation whose root lies beyond this angle does not happen
 NO_EVENT = 10.0
+#: a body with at least this many accessible spheres searches its first
+#: contact in a rotation up to a trial angle first, which moves its farthest
+#: sphere by TRIAL_ARC times its smallest radius, doubled until a contact
+#: comes before it (see :func:`first_pair_root`; smaller bodies search the
+#: whole swing at once)
+TRIAL_MIN_SPHERES = 32
+TRIAL_ARC = 0.5
 
 # motions
 FALL = codes.FALL
@@ -554,32 +561,64 @@ def _plane_touches(coordinate, radius, offset, side, gap_tol):
 
 
 @jit_inline
-def sort_by_x(bpos, acc_rows, n_acc, by_x_rows, by_x):
-    """The accessible rows ``acc_rows[:n_acc]`` sorted by their x in ``bpos``:
-    ``by_x_rows[:n_acc]`` and their x, ascending, in ``by_x[:n_acc]``."""
+def bin_spheres(bpos, acc_rows, n_acc, lo_x, hi_x, lo_y, hi_y, lo_z, hi_z, side, flat,
+                binned_rows):
+    """The accessible rows ``acc_rows[:n_acc]`` binned into cubic cells
+    (``flat``: square columns in x, y) over the box of their centres in
+    ``bpos``, z fastest, so that each sphere search reads only the cells
+    within its reach. ``side`` is the smallest side of a cell (larger when
+    there would be more than ``4 n_acc + 4096`` cells).
+
+    Returns ``(cell_start, x0, y0, z0, side, nx, ny, nz)``: the rows of cell
+    ``(ix * ny + iy) * nz + iz`` are ``binned_rows[cell_start[key]:
+    cell_start[key + 1]]``, the cell of a point ``(x, y, z)`` is
+    ``int((x - x0) / side)`` etc., clamped (see :func:`cell_range`)."""
+    x0 = lo_x
+    y0 = lo_y
+    z0 = lo_z
+    while True:
+        nx = int((hi_x - x0) / side) + 1
+        ny = int((hi_y - y0) / side) + 1
+        nz = 1 if flat else int((hi_z - z0) / side) + 1
+        if nx * ny * nz <= 4 * n_acc + 4096:
+            break
+        side *= 1.5
+    cell_start = np.zeros(nx * ny * nz + 1, dtype=np.int64)
+    keys = np.empty(n_acc, dtype=np.int64)
     for a in range(n_acc):
-        by_x[a] = bpos[acc_rows[a], 0]
-    order = np.argsort(by_x[:n_acc])
+        k = acc_rows[a]
+        ix = min(int((bpos[k, 0] - x0) / side), nx - 1)
+        iy = min(int((bpos[k, 1] - y0) / side), ny - 1)
+        iz = 0 if flat else min(int((bpos[k, 2] - z0) / side), nz - 1)
+        key = (ix * ny + iy) * nz + iz
+        keys[a] = key
+        cell_start[key + 1] += 1
+    for key in range(nx * ny * nz):
+        cell_start[key + 1] += cell_start[key]
     for a in range(n_acc):
-        by_x_rows[a] = acc_rows[order[a]]
-    for a in range(n_acc):
-        by_x[a] = bpos[by_x_rows[a], 0]
+        slot = cell_start[keys[a]]
+        cell_start[keys[a]] = slot + 1
+        binned_rows[slot] = acc_rows[a]
+    # the scatter moved each start to the next cell's: shift back
+    for key in range(nx * ny * nz, 0, -1):
+        cell_start[key] = cell_start[key - 1]
+    cell_start[0] = 0
+    return cell_start, x0, y0, z0, side, nx, ny, nz
 
 
 @jit_inline
-def x_window(by_x, n_acc, x, reach):
-    """``(first, last)``: the positions in ``by_x[:n_acc]`` (ascending) whose x
-    lies within ``reach`` of ``x``, as a range; a superset of the spheres
-    a test within ``reach`` can accept."""
-    first = np.searchsorted(by_x[:n_acc], x - reach)
-    last = np.searchsorted(by_x[:n_acc], x + reach, side="right")
-    return first, last
+def cell_range(low, high, origin, side, n):
+    """The cells ``[first, last]`` (of ``n`` of ``side`` from ``origin``) that
+    meet ``[low, high]``; empty (``first > last``) if none."""
+    first = int(math.floor((low - origin) / side))
+    last = int(math.floor((high - origin) / side))
+    return max(first, 0), min(last, n - 1)
 
 
 @jit
 def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, ncx, ncy,
                     period_x, period_y, table, buf_ids, known, stamp, visit, ct_k, ct_obj,
-                    ct_row, ct_c, gap_tol, by_x_rows, by_x):
+                    ct_row, ct_c, gap_tol, binned_rows):
     """All contacts (relative gap <= ``gap_tol``: TOL_CONTACT, or JAM_GAP for a
     wedged body, then with ``known = -1``) of the accessible spheres
     ``acc_rows[:n_acc]`` (local rows of ``bpos``) with fixed spheres and
@@ -589,10 +628,10 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
     With ``known >= 0`` the candidates are ``buf_ids[:known]`` (those of the
     rotation that just ended, which hold every sphere within reach of its
     end), else they are searched in the grid. ``stamp`` (N,) and ``visit``
-    skip a sphere listed twice (merged chains). ``by_x_rows``, ``by_x``
-    (at least ``n_acc``): scratch for the accessible spheres sorted by x
-    (:func:`sort_by_x`), so that each candidate is tested against those
-    within reach in x only; the contacts are sorted at the end, so the
+    skip a sphere listed twice (merged chains). ``binned_rows`` (at least
+    ``n_acc``): scratch for the accessible spheres binned into cells
+    (:func:`bin_spheres`), so that each candidate is tested against those
+    within its reach only; the contacts are sorted at the end, so the
     order of the tests does not show."""
     lo_x = 1e300
     lo_y = 1e300
@@ -623,7 +662,9 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
                            period_x, period_y)
     if m < 0:
         return -1
-    sort_by_x(bpos, acc_rows, n_acc, by_x_rows, by_x)
+    cell_start, x0, y0, z0, side, nx, ny, nz = bin_spheres(
+        bpos, acc_rows, n_acc, lo_x, hi_x, lo_y, hi_y, lo_z, hi_z, reach_max, False,
+        binned_rows)
     nct = 0
     for c in range(m):
         j = buf_ids[c]
@@ -633,20 +674,32 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
         cx = ox + min_image(xyzr[j, 0] - ox, period_x)
         cy = oy + min_image(xyzr[j, 1] - oy, period_y)
         cz = xyzr[j, 2]
-        first, last = x_window(by_x, n_acc, cx, (radius + xyzr[j, 3]) * scale)
-        for a in range(first, last):
-            k = by_x_rows[a]
-            s = brad[k] + xyzr[j, 3]
-            if _sphere_touches(bpos[k, 0], bpos[k, 1], bpos[k, 2], cx, cy, cz, s, gap_tol):
-                if nct == ct_k.shape[0]:
-                    return -2
-                ct_k[nct] = k
-                ct_obj[nct] = j
-                ct_row[nct] = -1
-                ct_c[nct, 0] = cx
-                ct_c[nct, 1] = cy
-                ct_c[nct, 2] = cz
-                nct += 1
+        # the spheres within reach: in the cells that meet the cube of that
+        # half side (the contacts are sorted at the end: the order of the
+        # tests does not show)
+        reach = (radius + xyzr[j, 3]) * scale
+        ix_lo, ix_hi = cell_range(cx - reach, cx + reach, x0, side, nx)
+        iy_lo, iy_hi = cell_range(cy - reach, cy + reach, y0, side, ny)
+        iz_lo, iz_hi = cell_range(cz - reach, cz + reach, z0, side, nz)
+        if iz_lo > iz_hi:
+            continue
+        for ix in range(ix_lo, ix_hi + 1):
+            for iy in range(iy_lo, iy_hi + 1):
+                column = (ix * ny + iy) * nz
+                for a in range(cell_start[column + iz_lo], cell_start[column + iz_hi + 1]):
+                    k = binned_rows[a]
+                    s = brad[k] + xyzr[j, 3]
+                    if _sphere_touches(bpos[k, 0], bpos[k, 1], bpos[k, 2], cx, cy, cz, s,
+                                       gap_tol):
+                        if nct == ct_k.shape[0]:
+                            return -2
+                        ct_k[nct] = k
+                        ct_obj[nct] = j
+                        ct_row[nct] = -1
+                        ct_c[nct, 0] = cx
+                        ct_c[nct, 1] = cy
+                        ct_c[nct, 2] = cz
+                        nct += 1
     for row in range(table.shape[0]):
         if table[row, TYPE] != PLANE:
             continue
@@ -666,6 +719,170 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
                 nct += 1
     _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
     return nct
+
+
+@jit
+def first_pair_root(bpos, brad, acc_rows, n_acc, arc_frame, arc_lo, arc_hi, trial, ax, ay, az,
+                    wx, wy, wz, ox, oy, oz, keep_a, keep_b, radius, rmax_fixed, xyzr, head,
+                    links, top, cell, ncx, ncy, period_x, period_y, buf_ids, sorted_xyzr,
+                    kept):
+    """The first contact of a rotation with a fixed sphere, among the pairs
+    that can meet it before the angle ``trial``.
+
+    The body turns about the axis through ``(ax, ay, az)`` along the unit
+    vector ``(wx, wy, wz)``; ``arc_frame[a]`` is accessible sphere ``a``'s
+    arc (see :func:`deposit_clusters`): the centre's distance along the
+    axis, its radius vector and that vector turned by a right angle.
+    ``arc_lo``, ``arc_hi`` (n_acc, 3): scratch for the arcs' boxes.
+    ``(ox, oy, oz)``: the reference point of the minimum images (the
+    caller's, so that a candidate's coordinates do not depend on
+    ``trial``). ``keep_a``, ``keep_b``: the supports kept (not met).
+    ``radius``: the largest radius of the body. The candidates (the fixed
+    spheres within reach of the arcs' boxes) are left in ``buf_ids``;
+    ``sorted_xyzr`` (C, 4) and ``kept`` (C,) bool are scratch.
+
+    Returns:
+        ``(root, m)``: the smallest root of a pair whose candidate lies
+        within reach of the sphere's box (``NO_EVENT`` if none), which is
+        exact for every root below ``trial``; ``m`` the number of
+        candidates, -1 when ``buf_ids`` is too small.
+    """
+    lo_x = 1e300
+    lo_y = 1e300
+    lo_z = 1e300
+    hi_x = -1e300
+    hi_y = -1e300
+    hi_z = -1e300
+    for a in range(n_acc):
+        dot = arc_frame[a, 0]
+        low, high = arc_range(ax + dot * wx, arc_frame[a, 1], arc_frame[a, 4], trial)
+        arc_lo[a, 0] = low
+        arc_hi[a, 0] = high
+        lo_x = smaller(lo_x, low)
+        hi_x = larger(hi_x, high)
+        low, high = arc_range(ay + dot * wy, arc_frame[a, 2], arc_frame[a, 5], trial)
+        arc_lo[a, 1] = low
+        arc_hi[a, 1] = high
+        lo_y = smaller(lo_y, low)
+        hi_y = larger(hi_y, high)
+        low, high = arc_range(az + dot * wz, arc_frame[a, 3], arc_frame[a, 6], trial)
+        arc_lo[a, 2] = low
+        arc_hi[a, 2] = high
+        lo_z = smaller(lo_z, low)
+        hi_z = larger(hi_z, high)
+    scale = 1.0 + 4.0 * TOL_CONTACT
+    m = box_candidates(head, links, top, xyzr, buf_ids, radius, (radius + rmax_fixed) * scale,
+                       scale, lo_x, hi_x, lo_y, hi_y, lo_z, hi_z, ox, oy, oz, cell, ncx, ncy,
+                       period_x, period_y)
+    if m < 0:
+        return NO_EVENT, -1
+    # A pair can give a root below ``trial`` only if the candidate lies within
+    # their contact distance of the sphere's arc up to ``trial``, so within it
+    # of the arc's box: the others are skipped by six comparisons (the minimum
+    # does not depend on the order of the pairs, so the event is the same to
+    # the bit). A large fragment has thousands of accessible spheres and of
+    # candidates: the candidates are binned into a grid over the arcs' box
+    # (counting sort, z fastest, so that a column of cells is one run), and
+    # each sphere reads the columns within reach of its own box only.
+    reach_max = (radius + rmax_fixed) * scale
+    x0 = lo_x - reach_max
+    y0 = lo_y - reach_max
+    z0 = lo_z - reach_max
+    side = reach_max
+    while True:
+        nx = int((hi_x + reach_max - x0) / side) + 1
+        ny = int((hi_y + reach_max - y0) / side) + 1
+        nz = int((hi_z + reach_max - z0) / side) + 1
+        if nx * ny * nz <= 4 * m + 4096:
+            break
+        side *= 1.5  # a wide swing with few candidates: coarser cells
+    cell_start = np.zeros(nx * ny * nz + 1, dtype=np.int64)
+    cand_cell = np.empty(m, dtype=np.int64)
+    for c in range(m):
+        j = buf_ids[c]
+        jx = ox + min_image(xyzr[j, 0] - ox, period_x)
+        jy = oy + min_image(xyzr[j, 1] - oy, period_y)
+        ix = min(max(int((jx - x0) / side), 0), nx - 1)
+        iy = min(max(int((jy - y0) / side), 0), ny - 1)
+        iz = min(max(int((xyzr[j, 2] - z0) / side), 0), nz - 1)
+        key = (ix * ny + iy) * nz + iz
+        cand_cell[c] = key
+        cell_start[key + 1] += 1
+    for key in range(nx * ny * nz):
+        cell_start[key + 1] += cell_start[key]
+    for c in range(m):
+        j = buf_ids[c]
+        key = cand_cell[c]
+        slot = cell_start[key]
+        cell_start[key] = slot + 1
+        sorted_xyzr[slot, 0] = ox + min_image(xyzr[j, 0] - ox, period_x)
+        sorted_xyzr[slot, 1] = oy + min_image(xyzr[j, 1] - oy, period_y)
+        sorted_xyzr[slot, 2] = xyzr[j, 2]
+        sorted_xyzr[slot, 3] = xyzr[j, 3]
+        kept[slot] = j == keep_a or j == keep_b  # the supports kept: never met
+    # the scatter moved each start to the next cell's: shift back
+    for key in range(nx * ny * nz, 0, -1):
+        cell_start[key] = cell_start[key - 1]
+    cell_start[0] = 0
+    best = NO_EVENT
+    for a in range(n_acc):
+        k = acc_rows[a]
+        dot = arc_frame[a, 0]
+        perp_x = arc_frame[a, 1]
+        perp_y = arc_frame[a, 2]
+        perp_z = arc_frame[a, 3]
+        tx = arc_frame[a, 4]
+        ty = arc_frame[a, 5]
+        tz = arc_frame[a, 6]
+        box_lo_x = arc_lo[a, 0]
+        box_lo_y = arc_lo[a, 1]
+        box_lo_z = arc_lo[a, 2]
+        box_hi_x = arc_hi[a, 0]
+        box_hi_y = arc_hi[a, 1]
+        box_hi_z = arc_hi[a, 2]
+        reach = (brad[k] + rmax_fixed) * scale
+        ix_lo = max(int((box_lo_x - reach - x0) / side), 0)
+        ix_hi = min(int((box_hi_x + reach - x0) / side), nx - 1)
+        iy_lo = max(int((box_lo_y - reach - y0) / side), 0)
+        iy_hi = min(int((box_hi_y + reach - y0) / side), ny - 1)
+        iz_lo = max(int((box_lo_z - reach - z0) / side), 0)
+        iz_hi = min(int((box_hi_z + reach - z0) / side), nz - 1)
+        for ix in range(ix_lo, ix_hi + 1):
+            for iy in range(iy_lo, iy_hi + 1):
+                column = (ix * ny + iy) * nz
+                for c in range(cell_start[column + iz_lo], cell_start[column + iz_hi + 1]):
+                    if kept[c]:
+                        continue
+                    jx = sorted_xyzr[c, 0]
+                    jy = sorted_xyzr[c, 1]
+                    jz = sorted_xyzr[c, 2]
+                    s = brad[k] + sorted_xyzr[c, 3]
+                    margin = s * scale
+                    if jx > box_hi_x + margin or jx < box_lo_x - margin \
+                            or jy > box_hi_y + margin or jy < box_lo_y - margin \
+                            or jz > box_hi_z + margin or jz < box_lo_z - margin:
+                        continue
+                    # e = circle centre - obstacle
+                    e_x = ax + dot * wx - jx
+                    e_y = ay + dot * wy - jy
+                    e_z = az + dot * wz - jz
+                    rho2 = perp_x * perp_x + perp_y * perp_y + perp_z * perp_z
+                    big_a = 2.0 * (e_x * perp_x + e_y * perp_y + e_z * perp_z)
+                    big_b = 2.0 * (e_x * tx + e_y * ty + e_z * tz)
+                    big_c = s * s - (e_x * e_x + e_y * e_y + e_z * e_z) - rho2
+                    # quick reject: the circle never comes within s
+                    if -big_c > math.fabs(big_a) + math.fabs(big_b):
+                        continue
+                    qx = bpos[k, 0] - jx
+                    qy = bpos[k, 1] - jy
+                    qz = bpos[k, 2] - jz
+                    in_contact = math.sqrt(qx * qx + qy * qy + qz * qz) - s \
+                        <= TOL_CONTACT * s
+                    t = entering_root(big_a, big_b, big_c)
+                    if in_contact and t < TOL_START:
+                        continue
+                    best = smaller(best, t)
+    return best, m
 
 
 @jit
@@ -708,19 +925,18 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
     brad = np.empty(largest)
     boff = np.empty((largest, 3))
     acc_rows = np.empty(largest, dtype=np.int64)
-    # the accessible spheres sorted by x (the contact and fall searches)
-    by_x_rows = np.empty(largest, dtype=np.int64)
-    by_x = np.empty(largest)
+    # the accessible spheres binned into cells (the contact and fall searches)
+    binned_rows = np.empty(largest, dtype=np.int64)
     # each accessible sphere's arc of a rotation: its bounding box, and its
     # frame (dot: the centre's distance along the axis; perp, t: the arc's
     # two radius vectors), computed once for the box and the pair tests
     arc_lo = np.empty((largest, 3))
     arc_hi = np.empty((largest, 3))
     arc_frame = np.empty((largest, 7))
-    # the candidates of a rotation sorted by x: their (minimum-image)
-    # centres and radii, and their x alone
+    # the candidates of a rotation binned by cell (first_pair_root): their
+    # (minimum-image) centres and radii, and which are supports kept
     sorted_xyzr = np.empty((buf_ids.shape[0], 4))
-    sorted_x = np.empty(buf_ids.shape[0])
+    kept = np.empty(buf_ids.shape[0], dtype=np.bool_)
     ct_k = np.empty(CONTACT_CAPACITY, dtype=np.int64)
     ct_obj = np.empty(CONTACT_CAPACITY, dtype=np.int64)
     ct_row = np.empty(CONTACT_CAPACITY, dtype=np.int64)
@@ -782,7 +998,7 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
             nct = gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell,
                                   ncx, ncy, period_x, period_y, table, buf_ids,
                                   -1 if wedged else known, stamp, visit, ct_k, ct_obj, ct_row,
-                                  ct_c, JAM_GAP if wedged else TOL_CONTACT, by_x_rows, by_x)
+                                  ct_c, JAM_GAP if wedged else TOL_CONTACT, binned_rows)
             if nct == -1:
                 return codes.BUFFER_FULL, b, 0
             if nct == -2:
@@ -816,8 +1032,12 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                 reach = radius + rmax_fixed
                 ox = 0.5 * (lo_x + hi_x)
                 oy = 0.5 * (lo_y + hi_y)
-                sort_by_x(bpos, acc_rows, n_acc, by_x_rows, by_x)
                 fall_scale = 1.0 + 4.0 * TOL_CONTACT
+                # the accessible spheres in columns of cells, so that each fixed
+                # sphere reads only those within reach in x and y
+                cell_start, x0, y0, _, side, nx, ny, _ = bin_spheres(
+                    bpos, acc_rows, n_acc, lo_x, hi_x, lo_y, hi_y, 0.0, 0.0,
+                    (radius + rmax_fixed) * fall_scale, True, binned_rows)
                 ix_lo, ix_hi = cell_span(lo_x, hi_x, reach, cx_side, ncx)
                 iy_lo, iy_hi = cell_span(lo_y, hi_y, reach, cy_side, ncy)
                 level = -1
@@ -839,27 +1059,32 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                                 jx = ox + min_image(xyzr[j, 0] - ox, period_x)
                                 jy = oy + min_image(xyzr[j, 1] - oy, period_y)
                                 near = False
-                                # only the spheres within reach in x can be
-                                # near or met (the drop is a minimum and near
-                                # an or: their order does not matter)
-                                first, last = x_window(by_x, n_acc, jx,
-                                                       (radius + xyzr[j, 3]) * fall_scale)
-                                for a in range(first, last):
-                                    k = by_x_rows[a]
-                                    s = brad[k] + xyzr[j, 3]
-                                    hx = bpos[k, 0] - jx
-                                    hy = bpos[k, 1] - jy
-                                    h2 = hx * hx + hy * hy
-                                    if h2 <= s * s * (1.0 + 4.0 * TOL_CONTACT):
-                                        near = True
-                                    if h2 < s * s:
-                                        dz = bpos[k, 2] - xyzr[j, 2]
-                                        # a contact at or below the sphere's
-                                        # equator: the fall leaves it
-                                        if dz > TOL_DIRECTION * s:
-                                            step = dz - math.sqrt(s * s - h2)
-                                            if step < drop:
-                                                drop = larger(step, 0.0)
+                                # only the spheres within reach in x and y can
+                                # be near or met (the drop is a minimum and
+                                # near an or: their order does not matter)
+                                span = (radius + xyzr[j, 3]) * fall_scale
+                                jx_lo, jx_hi = cell_range(jx - span, jx + span, x0, side, nx)
+                                jy_lo, jy_hi = cell_range(jy - span, jy + span, y0, side, ny)
+                                if jy_lo > jy_hi:
+                                    jx_hi = jx_lo - 1  # out of reach in y
+                                for cx in range(jx_lo, jx_hi + 1):
+                                    for a in range(cell_start[cx * ny + jy_lo],
+                                                   cell_start[cx * ny + jy_hi + 1]):
+                                        k = binned_rows[a]
+                                        s = brad[k] + xyzr[j, 3]
+                                        hx = bpos[k, 0] - jx
+                                        hy = bpos[k, 1] - jy
+                                        h2 = hx * hx + hy * hy
+                                        if h2 <= s * s * (1.0 + 4.0 * TOL_CONTACT):
+                                            near = True
+                                        if h2 < s * s:
+                                            dz = bpos[k, 2] - xyzr[j, 2]
+                                            # a contact at or below the sphere's
+                                            # equator: the fall leaves it
+                                            if dz > TOL_DIRECTION * s:
+                                                step = dz - math.sqrt(s * s - h2)
+                                                if step < drop:
+                                                    drop = larger(step, 0.0)
                                 if near:
                                     # a candidate for the contacts at the end
                                     # (every sphere the fall can end on is
@@ -1012,14 +1237,16 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     if perp_z + dot * wz < -TOL_DIRECTION * math.sqrt(vx * vx + vy * vy + vz * vz):
                         t = entering_root(-perp_z, -tz, dot * wz)
                         best = smaller(best, larger(t, 0.0))
-                # the bounding box of the accessible spheres' arcs up to the
-                # first event found so far: only there can a sphere be met first
+                # the arcs' frames (they do not depend on the angle), the
+                # reference point of the minimum images (the centre of the
+                # arcs' box up to ``best``) and the largest arc radius
                 lo_x = 1e300
                 lo_y = 1e300
                 lo_z = 1e300
                 hi_x = -1e300
                 hi_y = -1e300
                 hi_z = -1e300
+                rho_max = 0.0
                 for a in range(n_acc):
                     k = acc_rows[a]
                     mx = bpos[k, 0] - ax
@@ -1029,116 +1256,55 @@ def deposit_clusters(positions, radii, offsets, access, body_start, insert, firs
                     perp_x = mx - dot * wx
                     perp_y = my - dot * wy
                     perp_z = mz - dot * wz
-                    tx = wy * perp_z - wz * perp_y
-                    ty = wz * perp_x - wx * perp_z
-                    tz = wx * perp_y - wy * perp_x
                     arc_frame[a, 0] = dot
                     arc_frame[a, 1] = perp_x
                     arc_frame[a, 2] = perp_y
                     arc_frame[a, 3] = perp_z
-                    arc_frame[a, 4] = tx
-                    arc_frame[a, 5] = ty
-                    arc_frame[a, 6] = tz
-                    low, high = arc_range(ax + dot * wx, perp_x, tx, best)
-                    arc_lo[a, 0] = low
-                    arc_hi[a, 0] = high
+                    arc_frame[a, 4] = wy * perp_z - wz * perp_y  # (w x perp)
+                    arc_frame[a, 5] = wz * perp_x - wx * perp_z
+                    arc_frame[a, 6] = wx * perp_y - wy * perp_x
+                    rho_max = larger(rho_max, perp_x * perp_x + perp_y * perp_y
+                                     + perp_z * perp_z)
+                    low, high = arc_range(ax + dot * wx, perp_x, arc_frame[a, 4], best)
                     lo_x = smaller(lo_x, low)
                     hi_x = larger(hi_x, high)
-                    low, high = arc_range(ay + dot * wy, perp_y, ty, best)
-                    arc_lo[a, 1] = low
-                    arc_hi[a, 1] = high
+                    low, high = arc_range(ay + dot * wy, perp_y, arc_frame[a, 5], best)
                     lo_y = smaller(lo_y, low)
                     hi_y = larger(hi_y, high)
-                    low, high = arc_range(az + dot * wz, perp_z, tz, best)
-                    arc_lo[a, 2] = low
-                    arc_hi[a, 2] = high
+                    low, high = arc_range(az + dot * wz, perp_z, arc_frame[a, 6], best)
                     lo_z = smaller(lo_z, low)
                     hi_z = larger(hi_z, high)
-                # new contacts with fixed spheres
-                scale = 1.0 + 4.0 * TOL_CONTACT
                 ox = 0.5 * (lo_x + hi_x)
                 oy = 0.5 * (lo_y + hi_y)
                 oz = 0.5 * (lo_z + hi_z)
-                m = box_candidates(head, links, top, xyzr, buf_ids, radius,
-                                   (radius + rmax_fixed) * scale, scale, lo_x, hi_x, lo_y,
-                                   hi_y, lo_z, hi_z, ox, oy, oz, cell, ncx, ncy, period_x,
-                                   period_y)
-                if m < 0:
-                    return codes.BUFFER_FULL, b, 0
+                rho_max = math.sqrt(rho_max)
+                # the first contact with a fixed sphere, searched up to a trial
+                # angle that doubles until a contact comes before it: the
+                # pairs that can meet before ``trial`` are all found within
+                # the arcs' boxes up to ``trial``, so the first of them is the
+                # first of all (the same root, to the bit, as one search up
+                # to ``best``), and a large body turning by a small angle
+                # reads the cells along its arcs, not around its whole swing
+                bound = best
+                trial = bound
+                if n_acc >= TRIAL_MIN_SPHERES and rho_max > 0.0:
+                    trial = smaller(bound, TRIAL_ARC * rmin_body / rho_max)
+                while True:
+                    pair_min, m = first_pair_root(
+                        bpos, brad, acc_rows, n_acc, arc_frame, arc_lo, arc_hi, trial, ax,
+                        ay, az, wx, wy, wz, ox, oy, oz, keep_a, keep_b, radius, rmax_fixed,
+                        xyzr, head, links, top, cell, ncx, ncy, period_x,
+                        period_y, buf_ids, sorted_xyzr, kept)
+                    if m < 0:
+                        return codes.BUFFER_FULL, b, 0
+                    if pair_min < trial:
+                        best = pair_min
+                        break
+                    if trial >= bound:
+                        best = smaller(bound, pair_min)
+                        break
+                    trial = smaller(bound, 2.0 * trial)
                 known = m
-                # the first contact of the rotation: the smallest root over the
-                # pairs (accessible sphere, candidate). A pair can give a root
-                # below ``best`` only if the candidate lies within their contact
-                # distance of the sphere's arc up to ``best``, so within it of
-                # the arc's box: the others are skipped by six comparisons
-                # (the minimum does not depend on the order of the pairs, so
-                # the event is the same to the bit; a large fragment has
-                # thousands of accessible spheres and of candidates)
-                # the candidates by x, so that each sphere reads only those
-                # within reach of its box in x (the two supports kept: at
-                # infinity, outside every box)
-                for c in range(m):
-                    j = buf_ids[c]
-                    sorted_x[c] = ox + min_image(xyzr[j, 0] - ox, period_x)
-                    if j == keep_a or j == keep_b:
-                        sorted_x[c] = np.inf
-                order = np.argsort(sorted_x[:m])
-                for c in range(m):
-                    j = buf_ids[order[c]]
-                    sorted_xyzr[c, 0] = sorted_x[order[c]]
-                    sorted_xyzr[c, 1] = oy + min_image(xyzr[j, 1] - oy, period_y)
-                    sorted_xyzr[c, 2] = xyzr[j, 2]
-                    sorted_xyzr[c, 3] = xyzr[j, 3]
-                for c in range(m):
-                    sorted_x[c] = sorted_xyzr[c, 0]
-                for a in range(n_acc):
-                    k = acc_rows[a]
-                    dot = arc_frame[a, 0]
-                    perp_x = arc_frame[a, 1]
-                    perp_y = arc_frame[a, 2]
-                    perp_z = arc_frame[a, 3]
-                    tx = arc_frame[a, 4]
-                    ty = arc_frame[a, 5]
-                    tz = arc_frame[a, 6]
-                    box_lo_x = arc_lo[a, 0]
-                    box_lo_y = arc_lo[a, 1]
-                    box_lo_z = arc_lo[a, 2]
-                    box_hi_x = arc_hi[a, 0]
-                    box_hi_y = arc_hi[a, 1]
-                    box_hi_z = arc_hi[a, 2]
-                    reach = (brad[k] + rmax_fixed) * scale
-                    first = np.searchsorted(sorted_x[:m], box_lo_x - reach)
-                    last = np.searchsorted(sorted_x[:m], box_hi_x + reach, side="right")
-                    for c in range(first, last):
-                        jx = sorted_xyzr[c, 0]
-                        jy = sorted_xyzr[c, 1]
-                        jz = sorted_xyzr[c, 2]
-                        s = brad[k] + sorted_xyzr[c, 3]
-                        margin = s * scale
-                        if jx > box_hi_x + margin or jx < box_lo_x - margin \
-                                or jy > box_hi_y + margin or jy < box_lo_y - margin \
-                                or jz > box_hi_z + margin or jz < box_lo_z - margin:
-                            continue
-                        # e = circle centre - obstacle
-                        e_x = ax + dot * wx - jx
-                        e_y = ay + dot * wy - jy
-                        e_z = az + dot * wz - jz
-                        rho2 = perp_x * perp_x + perp_y * perp_y + perp_z * perp_z
-                        big_a = 2.0 * (e_x * perp_x + e_y * perp_y + e_z * perp_z)
-                        big_b = 2.0 * (e_x * tx + e_y * ty + e_z * tz)
-                        big_c = s * s - (e_x * e_x + e_y * e_y + e_z * e_z) - rho2
-                        # quick reject: the circle never comes within s
-                        if -big_c > math.fabs(big_a) + math.fabs(big_b):
-                            continue
-                        qx = bpos[k, 0] - jx
-                        qy = bpos[k, 1] - jy
-                        qz = bpos[k, 2] - jz
-                        in_contact = math.sqrt(qx * qx + qy * qy + qz * qz) - s \
-                            <= TOL_CONTACT * s
-                        t = entering_root(big_a, big_b, big_c)
-                        if in_contact and t < TOL_START:
-                            continue
-                        best = smaller(best, t)
                 if best >= NO_EVENT:
                     best = TWO_PI  # cannot happen (the lowest point of g exists)
                 if best <= 0.0:
