@@ -700,17 +700,32 @@ def write_plot(result, path, dpi=120):
 POWDER_SYSTEMS = ((6_000, 200.0), (24_000, 400.0))
 #: block sides of the powder benchmark, in mean diameters
 POWDER_BLOCKS = (5.0, 10.0)
+#: particles per unit area of the floor of the 3D powder benchmark (that of
+#: the issue's 3D target, 10^6 spheres in a box 400 x 400: a bed about 70 high)
+POWDER_3D_AREAL_DENSITY = 6.25
+#: 3D powder benchmark defaults: (particles, box width) pairs
+POWDER_3D_SYSTEMS = ((20_000, 56.6), (100_000, 126.5))
 
 
-def run_powder_benchmark(systems=POWDER_SYSTEMS, blocks=POWDER_BLOCKS, cycles=3, seed=1,
-                         log=None):
+def powder_system(n, dim):
+    """The benchmark's box width (length units) for ``n`` particles: in 2D the
+    paper's N / L^2 (2.6 sqrt(N)), in 3D :data:`POWDER_3D_AREAL_DENSITY`."""
+    if dim == 3:
+        return (int(n), round(math.sqrt(n / POWDER_3D_AREAL_DENSITY), 1))
+    return (int(n), 2.6 * n ** 0.5)
+
+
+def run_powder_benchmark(systems=None, blocks=POWDER_BLOCKS, cycles=3, seed=1, log=None,
+                         dim=2):
     """Time the powder's cycles (:class:`btr.applications.powder.Powder`)
     against N and the block side l.
 
     Parameters
     ----------
-    systems : sequence of (int, float)
-        ``(N, L)`` pairs: particles and the distance between the walls.
+    systems : sequence of (int, float) or None
+        ``(N, L)`` pairs: particles and the distance between the walls (3D:
+        a square box L x L). Default :data:`POWDER_SYSTEMS` (2D) or
+        :data:`POWDER_3D_SYSTEMS` (3D).
     blocks : sequence of float
         Block sides, in mean diameters.
     cycles : int
@@ -719,6 +734,8 @@ def run_powder_benchmark(systems=POWDER_SYSTEMS, blocks=POWDER_BLOCKS, cycles=3,
         Seed of every run.
     log : callable or None
         Called with a progress line (str) after each run.
+    dim : int
+        2 or 3.
 
     Returns
     -------
@@ -733,25 +750,33 @@ def run_powder_benchmark(systems=POWDER_SYSTEMS, blocks=POWDER_BLOCKS, cycles=3,
 
     cycles = count(cycles, "cycles", minimum=1)
     seed = count(seed, "seed")
+    if dim not in (2, 3):
+        raise ConfigurationError(f"dim must be 2 or 3, not {dim!r}")
+    if systems is None:
+        systems = POWDER_SYSTEMS if dim == 2 else POWDER_3D_SYSTEMS
     say = log if log is not None else (lambda line: None)
     # warm-up: compile (or load from the cache) the kernels before timing
-    Powder(300, 60.0, block=5.0, seed=seed).run(1)
+    if dim == 2:
+        Powder(300, 60.0, block=5.0, seed=seed).run(1)
+    else:
+        Powder(600, 20.0, dim=3, block=2.0, seed=seed).run(1)
     runs = []
     for n, width in systems:
         for block in blocks:
-            powder = Powder(int(n), float(width), block=float(block), seed=seed).run(cycles)
+            powder = Powder(int(n), float(width), dim=dim, block=float(block),
+                            seed=seed).run(cycles)
             seconds = [row["seconds"] for row in powder.table[1:]]
             median = float(np.median(seconds))
-            record = {"n": int(n), "width": float(width), "block": float(block),
+            record = {"dim": dim, "n": int(n), "width": float(width), "block": float(block),
                       "initial_seconds": powder.table[0]["seconds"],
                       "cycle_seconds": seconds, "median_cycle_seconds": median,
                       "us_per_particle_cycle": 1e6 * median / max(1, int(n)),
                       "packing_fraction": powder.table[-1]["packing_fraction"]}
             runs.append(record)
-            say(f"powder N={n} L={width:g} l={block:g}: {median:.3f} s per cycle")
+            say(f"powder {dim}D N={n} L={width:g} l={block:g}: {median:.3f} s per cycle")
     return {"machine": machine_info(),
-            "parameters": {"systems": [list(s) for s in systems], "blocks": list(blocks),
-                           "cycles": cycles, "seed": seed},
+            "parameters": {"dim": dim, "systems": [list(s) for s in systems],
+                           "blocks": list(blocks), "cycles": cycles, "seed": seed},
             "runs": runs}
 
 

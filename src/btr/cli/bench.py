@@ -15,6 +15,8 @@ def cmd_bench(args):
 
     if args.flowed is not None and args.drum is None:
         raise ConfigurationError("--flowed is an option of --drum")
+    if args.blocks is not None and args.powder is None:
+        raise ConfigurationError("--blocks is an option of --powder")
     if args.commands:
         return _command_bench(args, bench, log)
     if args.large is not None:
@@ -57,16 +59,18 @@ def _application_bench(args, bench, log):
                                                            if args.flowed is None
                                                            else args.flowed))
     if args.powder is not None:
-        systems = [(n, 2.6 * n ** 0.5) for n in args.powder] or bench.POWDER_SYSTEMS
-        results["powder"] = bench.run_powder_benchmark(systems=systems, seed=args.seed,
-                                                       log=log)
+        systems = [bench.powder_system(n, args.dim) for n in args.powder] or None
+        results["powder"] = bench.run_powder_benchmark(
+            systems=systems, blocks=args.blocks or bench.POWDER_BLOCKS, seed=args.seed,
+            log=log, dim=args.dim)
     if args.json:
         print(json.dumps(results, indent=2))
     else:
         for record in results.get("drum", {}).get("runs", []):
             print(bench.format_drum_record(record, args.dim))
         for record in results.get("powder", {}).get("runs", []):
-            print(f"powder 2D N={record['n']} L={record['width']:g} l={record['block']:g}: "
+            print(f"powder {record['dim']}D N={record['n']} L={record['width']:g} "
+                  f"l={record['block']:g}: "
                   f"cycle {record['median_cycle_seconds']:.2f} s "
                   f"({record['us_per_particle_cycle']:.2f} us per particle)")
     return 0
@@ -132,8 +136,11 @@ def add_parsers(sub):
                        help="with --drum: time the steps again after K steps, once the bed "
                             "flows (default 50; 0: only the steps after the fill)")
     bench.add_argument("--powder", type=count_arg, nargs="*", default=None, metavar="N",
-                       help="time the powder's cycles instead (2D, a box 2.6 sqrt(N) wide, "
-                            "blocks of 5 and 10 diameters; default N = 6000 and 24000)")
+                       help="time the powder's cycles instead (2D: a box 2.6 sqrt(N) wide, "
+                            "default N = 6000 and 24000; with --dim 3: a box sqrt(N / 6.25) "
+                            "wide, default N = 2e4 and 1e5; blocks of --blocks diameters)")
+    bench.add_argument("--blocks", type=positive_arg, nargs="+", default=None, metavar="L",
+                       help="with --powder: block sides in mean diameters (default 5 10)")
     bench.add_argument("--commands", action="store_true",
                        help="time whole commands instead (btr box 3D and 2D, btr --help, "
                             "import btr) in fresh interpreters, median of --repeats, beside "
