@@ -143,3 +143,35 @@ def test_random_clusters_on_random_beds_validate(seed, bed, kind, count):
     report = btr.validate(p)
     assert report.ok, report.lines()
     assert p.n_bodies == bed + count
+
+
+def test_3d_stability_from_nearby_candidates_is_the_brute_force_decision():
+    # bodies of a small 3D powder (fragments of chains, walls and floor),
+    # held and lifted or shifted: the check against the spheres near the body
+    # decides as the check against every earlier sphere
+    from btr.applications.powder import Powder
+    from btr.engine.clusters3d import CANDIDATE_GAP, cluster_is_stable3d
+    from btr.neighbors import contact_pairs
+
+    powder = Powder(1500, 16.0, dim=3, block=2.5, initial_cluster=3, seed=4).run(1)
+    p = powder.simulation.packing
+    container = p.container.for_dim(3)
+    starts = np.asarray(p.body_starts)
+    bodies = np.asarray(p.bodies)
+    rng = np.random.default_rng(0)
+    decisions = []
+    for body in rng.choice(np.flatnonzero(np.diff(starts) > 1), 25, replace=False):
+        start, end = int(starts[body]), int(starts[body + 1])
+        for shift in (np.zeros(3), np.array([0.0, 0.0, 0.3]), rng.normal(0.0, 0.05, 3)):
+            positions = p.positions.copy()
+            positions[start:end] += shift
+            i, j = contact_pairs(positions, p.radii, container, CANDIDATE_GAP)[:2]
+            upper, lower = np.maximum(i, j), np.minimum(i, j)
+            near = lower[(upper >= start) & (upper < end) & (lower < start)]
+            rows = np.arange(start, end)
+            brute = cluster_is_stable3d(container, positions, p.radii, rows, start)
+            assert cluster_is_stable3d(container, positions, p.radii, rows, start,
+                                       candidates=near) == brute
+            decisions.append(brute)
+    assert True in decisions and False in decisions  # both outcomes were compared
+    assert btr.validate(p).ok and bodies.max() + 1 == starts.size - 1

@@ -301,11 +301,23 @@ def _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, 
     container = packing.container.for_dim(dim)
     if dim == 3:
         try:
-            from .engine.clusters3d import cluster_is_stable3d
+            from .engine.clusters3d import CANDIDATE_GAP, cluster_is_stable3d
         except ImportError:
             notes.append("3D cluster stability was not checked (btr.engine.clusters3d "
                          "is not available): the cone test of the contact normals only")
             return None
+        # each body is tested against the earlier spheres near it, not all of
+        # them: the pairs within CANDIDATE_GAP hold every sphere the kernel's
+        # contact tests can accept (the same decision as brute force)
+        if tol < CANDIDATE_GAP:
+            near_i, near_j = contact_pairs(positions, radii, container, CANDIDATE_GAP)[:2]
+        else:
+            near_i, near_j = i, j
+        across = bodies[near_i] != bodies[near_j]
+        near_upper = np.where(bodies[near_i] > bodies[near_j], near_i, near_j)[across]
+        near_lower = np.where(bodies[near_i] > bodies[near_j], near_j, near_i)[across]
+        near_order = np.argsort(near_upper, kind="stable")
+        near_upper, near_lower = near_upper[near_order], near_lower[near_order]
     # contacts of each cluster with the particles of earlier bodies
     between = ~inside
     upper = np.where(bodies[i] > bodies[j], i, j)[between]
@@ -316,7 +328,9 @@ def _check_clusters(packing, positions, radii, bodies, starts, clustered, i, j, 
     for index, (start, end) in enumerate(zip(starts[clustered], ends)):
         rows = np.arange(start, end)
         if dim == 3:
-            stable = cluster_is_stable3d(container, positions, radii, rows, int(start))
+            lo, hi = np.searchsorted(near_upper, [start, end])
+            stable = cluster_is_stable3d(container, positions, radii, rows, int(start),
+                                         candidates=near_lower[lo:hi])
         else:
             lo, hi = np.searchsorted(upper, [start, end])
             pairs = [(int(u - start), int(v)) for u, v in zip(upper[lo:hi], lower[lo:hi])]

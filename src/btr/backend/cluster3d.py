@@ -1436,11 +1436,14 @@ def insert_rows(start, stop, positions, radii, xyzr, head, links, top, cell, ncx
 
 
 @jit
-def stable_check(positions, radii, rows, n_before, table, period_x, period_y, seed,
+def stable_check(positions, radii, rows, candidates, table, period_x, period_y, seed,
                  motion):
     """The motion :func:`decide` chooses for the body made of ``rows`` (all of
-    its spheres are tested) against the spheres ``0 .. n_before - 1`` (brute
-    force) and the boundaries; returns its kind (``STABLE`` when none). As
+    its spheres are tested) against the fixed spheres ``candidates`` (int64,
+    ascending: ``0 .. n_before - 1`` for brute force, or any ascending subset
+    that holds every sphere within ``JAM_GAP`` of the body, which gives the
+    same contacts in the same order) and the boundaries; returns its kind
+    (``STABLE`` when none). As
     the kernel fixes a body held by its contacts within ``TOL_CONTACT`` or,
     wedged in a creep, by those within ``JAM_GAP`` (:data:`CREEP_DROP`), the
     body is held when either set holds it (more contacts are not only more
@@ -1479,7 +1482,8 @@ def stable_check(positions, radii, rows, n_before, table, period_x, period_y, se
     for attempt in range(2):
         gap_tol = TOL_CONTACT if attempt == 0 else JAM_GAP
         nct = 0
-        for j in range(n_before):
+        for c in range(candidates.shape[0]):
+            j = candidates[c]
             for k in range(size):
                 s = brad[k] + radii[j]
                 cx = bpos[k, 0] + min_image(positions[j, 0] - bpos[k, 0], period_x)

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..backend import cluster3d, codes, deposit3d
 from ..backend.spatial3d import grid_build, grid_insert
+from ..backend.tolerances import JAM_GAP
 from ..containers import Drum
 from ..errors import ConfigurationError, DepositionError
 from .clusters import SingleEngine, body_runs, check_body_arguments, singles_absent
@@ -240,11 +241,17 @@ def _raise_for_cluster(status, body, row, extra, max_events):
     raise DepositionError(f"internal error: unknown kernel status {status}")
 
 
-def cluster_is_stable3d(container, positions, radii, rows, n_before):
+#: candidates of :func:`cluster_is_stable3d` must hold every sphere within
+#: this relative gap of the body (the kernel's widest contact test,
+#: ``JAM_GAP``, with room for the round-off of another distance formula)
+CANDIDATE_GAP = 4.0 * JAM_GAP
+
+
+def cluster_is_stable3d(container, positions, radii, rows, n_before, candidates=None):
     """Whether the body made of ``rows`` is held: no feasible fall, pivot or
     hinge lowers its centre of mass, with respect to the spheres
     ``0 .. n_before - 1`` and the container (the kernel's own decision, with
-    every sphere of the body tested and every earlier sphere, brute force).
+    every sphere of the body tested).
 
     Args:
         container: the container.
@@ -252,6 +259,11 @@ def cluster_is_stable3d(container, positions, radii, rows, n_before):
         radii: (N,) radii.
         rows: int array, the body's rows.
         n_before: the spheres fixed before the body.
+        candidates: None to test every earlier sphere (brute force, N per
+            sphere of the body), or the earlier spheres (indices below
+            ``n_before``) that include every one whose gap to a sphere of
+            the body is at most :data:`CANDIDATE_GAP` times their radius
+            sum: the same decision, at the cost of the candidates.
 
     Returns:
         bool.
@@ -259,9 +271,15 @@ def cluster_is_stable3d(container, positions, radii, rows, n_before):
     _check_container(container)
     periods = container.kernel_periods(3)
     motion = np.empty(9)
+    if candidates is None:
+        candidates = np.arange(int(n_before), dtype=np.int64)
+    else:
+        candidates = np.unique(np.asarray(candidates, dtype=np.int64))  # ascending
+        if candidates.size and (candidates[0] < 0 or candidates[-1] >= n_before):
+            raise ConfigurationError("candidates must be spheres fixed before the body")
     kind = cluster3d.stable_check(np.ascontiguousarray(positions, dtype=np.float64),
                                   np.ascontiguousarray(radii, dtype=np.float64),
-                                  np.ascontiguousarray(rows, dtype=np.int64), int(n_before),
+                                  np.ascontiguousarray(rows, dtype=np.int64), candidates,
                                   container.kernel_table(3), float(periods[0]),
                                   float(periods[1]), np.uint64(0), motion)
     return bool(kind == codes.STABLE)
