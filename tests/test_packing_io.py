@@ -172,20 +172,47 @@ def test_version_1_continued_file_reruns_from_its_first_rows(tmp_path, continued
     assert np.array_equal(btr.rerun(old).positions, top.positions)
 
 
-def test_version_2_round_trips_bodies_body_supports_and_initial_particles(tmp_path, continued):
+def test_version_3_leaves_out_the_body_arrays_of_single_particles(tmp_path, continued):
     bed, top = continued
     path = tmp_path / "top.npz"
     top.save(path)
     with np.load(path, allow_pickle=False) as data:
-        assert {"bodies", "body_supports", "initial_positions", "initial_radii",
-                "initial_supports", "initial_surface", "initial_bodies",
-                "initial_body_supports"} <= set(data.files)
+        assert {"initial_positions", "initial_radii", "initial_supports",
+                "initial_surface"} <= set(data.files)
+        assert not {"bodies", "body_supports", "clusters", "initial_bodies",
+                    "initial_body_supports"} & set(data.files)
     again = btr.load(path)
-    assert again.meta["format_version"] == 2
+    assert again.meta["format_version"] == 3 and again.all_single
     for key in ("positions", "radii", "supports", "surface", "bodies", "body_supports"):
         assert np.array_equal(getattr(again, key), getattr(top, key)), key
         assert np.array_equal(getattr(again.initial, key), getattr(bed, key)), key
     assert again.meta["operations"] == top.meta["operations"]
+
+
+def _as_version_2(path, target, packing):
+    """The file ``path`` of ``packing`` rewritten as btr's version 2 wrote it:
+    with the body arrays of single particles."""
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    meta = json.loads(str(arrays["meta"][()]))
+    arrays["meta"] = np.array(json.dumps(dict(meta, format_version=2)))
+    arrays["bodies"], arrays["body_supports"] = packing.bodies, packing.body_supports
+    if packing.initial is not None:
+        arrays["initial_bodies"] = packing.initial.bodies
+        arrays["initial_body_supports"] = packing.initial.body_supports
+    np.savez(target, **arrays)
+
+
+def test_version_2_files_with_the_body_arrays_still_load(tmp_path, continued):
+    bed, top = continued
+    top.save(tmp_path / "top.npz")
+    _as_version_2(tmp_path / "top.npz", tmp_path / "v2.npz", top)
+    old = btr.load(tmp_path / "v2.npz")
+    assert old.meta["format_version"] == 2 and old.all_single
+    for key in ("positions", "radii", "supports", "surface", "bodies", "body_supports"):
+        assert np.array_equal(getattr(old, key), getattr(top, key)), key
+        assert np.array_equal(getattr(old.initial, key), getattr(bed, key)), key
+    assert np.array_equal(btr.rerun(old).positions, top.positions)
 
 
 def test_a_packing_started_empty_stores_no_initial_arrays(tmp_path, small_heap):
@@ -257,6 +284,22 @@ def test_inconsistent_version_2_files_are_refused_in_one_line(tmp_path, continue
                                                                message):
     _, top = continued
     top.save(tmp_path / "top.npz")
+    _as_version_2(tmp_path / "top.npz", tmp_path / "v2.npz", top)
+    _rewrite(tmp_path / "v2.npz", tmp_path / "bad.npz", **change)
+    with pytest.raises(btr.PackingFileError, match=message) as caught:
+        btr.load(tmp_path / "bad.npz")
+    assert "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(initial_bodies=np.arange(200)), "incomplete initial particles"),
+    (dict(bodies=np.arange(300)), "lacks body_supports"),
+    (dict(clusters=np.arange(300)), "lacks bodies, body_supports"),
+])
+def test_version_3_files_with_half_the_body_arrays_are_refused(tmp_path, continued, change,
+                                                                message):
+    _, top = continued
+    top.save(tmp_path / "top.npz")
     _rewrite(tmp_path / "top.npz", tmp_path / "bad.npz", **change)
     with pytest.raises(btr.PackingFileError, match=message) as caught:
         btr.load(tmp_path / "bad.npz")
@@ -265,10 +308,10 @@ def test_inconsistent_version_2_files_are_refused_in_one_line(tmp_path, continue
 
 def test_unknown_format_version_is_refused(tmp_path, small_heap):
     small_heap.save(tmp_path / "p.npz")
-    meta = dict(small_heap.meta, format="btr-packing", format_version=3)
-    _rewrite(tmp_path / "p.npz", tmp_path / "v3.npz", meta=np.array(json.dumps(meta)))
-    with pytest.raises(btr.PackingFileError, match="unsupported format version 3"):
-        btr.load(tmp_path / "v3.npz")
+    meta = dict(small_heap.meta, format="btr-packing", format_version=4)
+    _rewrite(tmp_path / "p.npz", tmp_path / "v4.npz", meta=np.array(json.dumps(meta)))
+    with pytest.raises(btr.PackingFileError, match="unsupported format version 4"):
+        btr.load(tmp_path / "v4.npz")
 
 
 def test_rerun_starts_from_the_stored_initial_particles_not_the_first_rows(tmp_path, continued):

@@ -46,10 +46,13 @@ def test_file_is_plain_uncompressed_npz(packing, tmp_path):
         assert {info.compress_type for info in archive.infolist()} == {zipfile.ZIP_STORED}
     with np.load(path, allow_pickle=False) as data:
         assert np.array_equal(data["positions"], packing.positions)
-        assert np.array_equal(data["bodies"], np.arange(packing.n))
-        assert np.array_equal(data["body_supports"],
-                              body_supports_from_supports(packing.supports, packing.bodies))
-        assert json.loads(str(data["meta"][()]))["format_version"] == 2
+        # single particles: the body arrays restate the index and the supports
+        assert "bodies" not in data.files and "body_supports" not in data.files
+        assert json.loads(str(data["meta"][()]))["format_version"] == 3
+    again = load(path)
+    assert np.array_equal(again.bodies, np.arange(packing.n))
+    assert np.array_equal(again.body_supports,
+                          body_supports_from_supports(packing.supports, packing.bodies))
 
 
 def test_members_are_aligned_for_mapping(tmp_path):

@@ -18,17 +18,20 @@ array                      shape / dtype      meaning
 ``surface_probe``          () float64         the probe radius of flags not yet
                                               computed (they are computed from
                                               it when first needed)
-``bodies``                 (N,) int64         the body of each particle (see below)
-``body_supports``          (B, d, 2) int64    the d contacts that hold each body
-``clusters``               (N,) int64         only for packings with bodies of
-                                              several particles (rigid
-                                              clusters): the same as ``bodies``
+``bodies``                 (N,) int64         the body of each particle (see
+                                              below); only when a body has
+                                              several particles
+``body_supports``          (B, d, 2) int64    the d contacts that hold each
+                                              body; as ``bodies``
+``clusters``               (N,) int64         with ``bodies`` (rigid clusters):
+                                              the same as ``bodies``
 ``initial_positions``,     as above, N0 rows  the particles the run started from
-``initial_radii``,                            (only when there were any; all six
-``initial_supports``,                         or none)
-``initial_surface``,                          (``initial_surface_probe``
-``initial_bodies``,                           instead of ``initial_surface``)
-``initial_body_supports``
+``initial_radii``,                            (only when there were any; all
+``initial_supports``,                         four or none, and the two body
+``initial_surface``,                          arrays when a body of them has
+``initial_bodies``,                           several particles;
+``initial_body_supports``                     ``initial_surface_probe`` instead
+                                              of ``initial_surface``)
 ``ids`` (optional)         (N,) int64         identity of each particle where an
                                               operation reorders them (the drum)
 ``meta``                   () str             JSON: format, version, container,
@@ -56,10 +59,14 @@ decompressing them. Integer members may be int32 or int64. For a packing of
 single particles ``bodies`` (0..N-1) and ``body_supports`` (derived from
 ``supports``) are not kept in memory (:attr:`Packing.all_single`).
 
-Version-1 files (without ``bodies``, ``body_supports`` and the initial
-arrays) still load: every particle is its own body, the body supports are
-derived from ``supports``, and the initial particles are the first
-``initial_count`` rows (what :func:`btr.rerun` then starts from).
+Version-3 files (written since the 10^8-particle runs) leave ``bodies`` and
+``body_supports`` out when every body is one particle: they only restate
+the row index and ``supports`` (40 of a 2D file's 81 bytes a disk), and the
+packing derives them when asked. Version-2 files (which always hold them)
+and version-1 files (without them and the initial arrays: every particle
+is its own body, and the initial particles are the first
+``initial_count`` rows, what :func:`btr.rerun` then starts from) still
+load.
 
 Surface flags in 3D cost more than the deposit that makes them (an exact
 coverage test of every sphere), and most uses of a file never read them: a
@@ -81,13 +88,15 @@ from .errors import PackingFileError
 from .io.npz import Member, read_npz, read_rows, write_npz
 
 FORMAT_NAME = "btr-packing"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 #: the versions :func:`load` reads
-READABLE_VERSIONS = (1, 2)
+READABLE_VERSIONS = (1, 2, 3)
 #: files of at least this many bytes are memory-mapped by :func:`load` by default
 MMAP_THRESHOLD = 1 << 28
 #: the arrays of the initial particles in a version-2 file, by attribute
 _INITIAL_ARRAYS = ("positions", "radii", "supports", "surface", "bodies", "body_supports")
+#: those a version-3 file leaves out when every initial body is one particle
+_BODY_ARRAYS = ("bodies", "body_supports")
 
 
 def body_supports_from_supports(supports, bodies, start=0):
@@ -373,15 +382,6 @@ class Packing:
             self._body_supports = derived
         return self._body_supports
 
-    def _body_supports_blocks(self):
-        """The body supports in blocks of bodies, without keeping them when
-        they were not given (what :meth:`save` writes)."""
-        if self._body_supports is not None or self._bodies is not None:
-            yield self.body_supports
-            return
-        for start, stop in blocks(self.n):
-            yield single_body_supports(self._supports[start:stop], start)
-
     @property
     def clusters(self):
         """The cluster of each particle, ``(N,)`` int64: the same as
@@ -476,41 +476,34 @@ class Packing:
 
     # files ------------------------------------------------------------------
     def save(self, path):
-        """Write the packing to ``path`` (``.npz``, format version 2) atomically:
+        """Write the packing to ``path`` (``.npz``, format version 3) atomically:
         a partial file never appears under the final name.
 
         The members are stored uncompressed and written from the arrays in
-        place (derived ones, such as the body supports of single particles,
-        in blocks of rows): no second copy of the packing is made, and
-        :func:`load` can memory-map the file."""
+        place: no second copy of the packing is made, and :func:`load` can
+        memory-map the file. The body arrays are written only when a body
+        has several particles (else they restate the index and the
+        supports)."""
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
-        n = self.n
         members = [Member.of("meta", np.array(json.dumps(meta))),
                    Member.of("positions", self._positions), Member.of("radii", self._radii),
                    Member.of("supports", self._supports),
-                   *self._surface_members(""),
-                   self._bodies_member("bodies"),
-                   Member("body_supports", np.int64, (self.n_bodies, self.dim, 2),
-                          self._body_supports_blocks())]
+                   *self._surface_members("")]
+        if not self.all_single:
+            members += [Member.of("bodies", self._bodies),
+                        Member.of("body_supports", np.asarray(self.body_supports, np.int64)),
+                        # the issue's name for the bodies of rigid clusters
+                        Member.of("clusters", self._bodies)]
         if self._ids is not None:
             members.append(Member.of("ids", self._ids))
-        if self.n_bodies != n:
-            # the issue's name for the bodies of packings with rigid clusters
-            members.append(self._bodies_member("clusters"))
         if self._initial is not None and self._initial.n:
             for name in _INITIAL_ARRAYS:
-                if name != "surface":
-                    members.append(Member.of(f"initial_{name}", getattr(self._initial, name)))
+                if name == "surface" or name in _BODY_ARRAYS and self._initial.all_single:
+                    continue
+                members.append(Member.of(f"initial_{name}", getattr(self._initial, name)))
             members.extend(self._initial._surface_members("initial_"))
         with atomic_open(path) as stream:
             write_npz(stream, members)
-
-    def _bodies_member(self, name):
-        if self._bodies is not None:
-            return Member.of(name, self._bodies)
-        return Member(name, np.int64, (self.n,),
-                      (np.arange(start, stop, dtype=np.int64)
-                       for start, stop in blocks(self.n)))
 
     def _surface_members(self, prefix):
         """What a file stores of the surface: the flags, or only the probe of
@@ -583,7 +576,9 @@ def load(path, mmap=None):
     version = meta.get("format_version")
     if version not in READABLE_VERSIONS:
         raise PackingFileError(f"{path}: unsupported format version {version!r}")
-    required = ["bodies", "body_supports"] if version >= 2 else []
+    required = []
+    if version == 2 or "clusters" in arrays or "bodies" in arrays or "body_supports" in arrays:
+        required = ["bodies", "body_supports"] if version >= 2 else []
     missing = [k for k in required if k not in arrays]
     if missing:
         raise PackingFileError(f"{path}: version {version} file lacks {', '.join(missing)}")
@@ -674,14 +669,18 @@ def _initial_from_arrays(arrays, meta):
                or name == "surface" and "initial_surface_probe" in arrays]
     if not present:
         return None
-    if len(present) != len(_INITIAL_ARRAYS):
-        missing = sorted(set(_INITIAL_ARRAYS) - set(present))
+    # version 3 leaves out the body arrays of single particles (both or none)
+    expected = [name for name in _INITIAL_ARRAYS if name not in _BODY_ARRAYS
+                or meta.get("format_version", 2) < 3
+                or any(f"initial_{body}" in arrays for body in _BODY_ARRAYS)]
+    if set(present) != set(expected):
+        missing = sorted(set(expected) - set(present))
         raise PackingFileError(
             f"incomplete initial particles (missing {', '.join('initial_' + m for m in missing)})")
-    part = {name: arrays[f"initial_{name}"] for name in _INITIAL_ARRAYS if name != "surface"}
+    part = {name: arrays[f"initial_{name}"] for name in expected if name != "surface"}
     for name, kinds in (("positions", "f"), ("radii", "f"), ("supports", "iu"),
                         ("bodies", "iu"), ("body_supports", "iu")):
-        if part[name].dtype.kind not in kinds:
+        if name in part and part[name].dtype.kind not in kinds:
             raise PackingFileError(
                 f"array initial_{name} has the wrong type {part[name].dtype}")
     if part["radii"].ndim != 1 or meta.get("initial_count") != part["radii"].shape[0]:
@@ -694,7 +693,7 @@ def _initial_from_arrays(arrays, meta):
     try:
         surface, probe = _surface_from_arrays(arrays, "initial_")
         return Packing(part["positions"], part["radii"], part["supports"], base_meta,
-                       surface=surface, bodies=part["bodies"],
-                       body_supports=part["body_supports"], surface_probe=probe)
+                       surface=surface, bodies=part.get("bodies"),
+                       body_supports=part.get("body_supports"), surface_probe=probe)
     except PackingFileError as error:
         raise PackingFileError(f"initial particles: {error}") from None
