@@ -273,34 +273,26 @@ def _rewrite(path, target, **change):
     np.savez(target, **arrays)
 
 
-@pytest.mark.parametrize("change, message", [
-    (dict(initial_radii=None), "incomplete initial particles"),
-    (dict(initial_bodies=np.array([0, 2])), "initial particles: bodies"),
-    (dict(bodies=None), "lacks bodies"),
-    (dict(bodies=np.zeros(300)), "wrong type"),
-    (dict(initial_radii=np.ones(3)), "counts 200 initial particles"),
+@pytest.mark.parametrize("version, change, message", [
+    (2, dict(initial_radii=None), "incomplete initial particles"),
+    (2, dict(initial_bodies=np.array([0, 2])), "initial particles: bodies"),
+    (2, dict(bodies=None), "lacks bodies"),
+    (2, dict(bodies=np.zeros(300)), "wrong type"),
+    (2, dict(initial_radii=np.ones(3)), "counts 200 initial particles"),
+    # version 3 without the body arrays of single particles: both or none
+    (3, dict(initial_bodies=np.arange(200)), "incomplete initial particles"),
+    (3, dict(bodies=np.arange(300)), "lacks body_supports"),
+    (3, dict(clusters=np.arange(300)), "lacks bodies, body_supports"),
 ])
-def test_inconsistent_version_2_files_are_refused_in_one_line(tmp_path, continued, change,
-                                                               message):
+def test_inconsistent_files_are_refused_in_one_line(tmp_path, continued, version, change,
+                                                    message):
     _, top = continued
-    top.save(tmp_path / "top.npz")
-    _as_version_2(tmp_path / "top.npz", tmp_path / "v2.npz", top)
-    _rewrite(tmp_path / "v2.npz", tmp_path / "bad.npz", **change)
-    with pytest.raises(btr.PackingFileError, match=message) as caught:
-        btr.load(tmp_path / "bad.npz")
-    assert "\n" not in str(caught.value)
-
-
-@pytest.mark.parametrize("change, message", [
-    (dict(initial_bodies=np.arange(200)), "incomplete initial particles"),
-    (dict(bodies=np.arange(300)), "lacks body_supports"),
-    (dict(clusters=np.arange(300)), "lacks bodies, body_supports"),
-])
-def test_version_3_files_with_half_the_body_arrays_are_refused(tmp_path, continued, change,
-                                                                message):
-    _, top = continued
-    top.save(tmp_path / "top.npz")
-    _rewrite(tmp_path / "top.npz", tmp_path / "bad.npz", **change)
+    path = tmp_path / "top.npz"
+    top.save(path)
+    if version == 2:
+        _as_version_2(path, tmp_path / "v2.npz", top)
+        path = tmp_path / "v2.npz"
+    _rewrite(path, tmp_path / "bad.npz", **change)
     with pytest.raises(btr.PackingFileError, match=message) as caught:
         btr.load(tmp_path / "bad.npz")
     assert "\n" not in str(caught.value)

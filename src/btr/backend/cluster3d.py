@@ -553,6 +553,20 @@ def _sphere_touches(x, y, z, cx, cy, cz, s, gap_tol):
 
 
 @jit_inline
+def record_contact(ct_k, ct_obj, ct_row, ct_c, slot, k, obj, row, cx, cy, cz):
+    """Write contact ``slot`` of the contact arrays: the body's sphere ``k``
+    touches ``obj`` (a fixed sphere, ``row`` -1, centre ``(cx, cy, cz)`` as
+    the body sees it; or a boundary's marker, ``row`` its table row, centre
+    0)."""
+    ct_k[slot] = k
+    ct_obj[slot] = obj
+    ct_row[slot] = row
+    ct_c[slot, 0] = cx
+    ct_c[slot, 1] = cy
+    ct_c[slot, 2] = cz
+
+
+@jit_inline
 def _plane_touches(coordinate, radius, offset, side, gap_tol):
     """Whether a sphere of ``radius`` whose centre lies at ``coordinate``
     along a plane's axis touches the plane (``offset``, facing ``side``):
@@ -583,27 +597,40 @@ def bin_spheres(bpos, acc_rows, n_acc, lo_x, hi_x, lo_y, hi_y, lo_z, hi_z, side,
         if nx * ny * nz <= 4 * n_acc + 4096:
             break
         side *= 1.5
-    cell_start = np.zeros(nx * ny * nz + 1, dtype=np.int64)
     keys = np.empty(n_acc, dtype=np.int64)
     for a in range(n_acc):
         k = acc_rows[a]
         ix = min(int((bpos[k, 0] - x0) / side), nx - 1)
         iy = min(int((bpos[k, 1] - y0) / side), ny - 1)
         iz = 0 if flat else min(int((bpos[k, 2] - z0) / side), nz - 1)
-        key = (ix * ny + iy) * nz + iz
-        keys[a] = key
-        cell_start[key + 1] += 1
-    for key in range(nx * ny * nz):
+        keys[a] = (ix * ny + iy) * nz + iz
+    order = np.empty(n_acc, dtype=np.int64)
+    cell_start = counting_sort(keys, n_acc, nx * ny * nz, order)
+    for slot in range(n_acc):
+        binned_rows[slot] = acc_rows[order[slot]]
+    return cell_start, x0, y0, z0, side, nx, ny, nz
+
+
+@jit_inline
+def counting_sort(keys, count, n_cells, order):
+    """The items ``0 .. count - 1`` sorted by their cell ``keys[item]`` (in
+    ``0 .. n_cells - 1``), stably: ``order[:count]``. Returns ``cell_start``
+    (n_cells + 1,): the items of cell ``key`` are ``order[cell_start[key]:
+    cell_start[key + 1]]``."""
+    cell_start = np.zeros(n_cells + 1, dtype=np.int64)
+    for item in range(count):
+        cell_start[keys[item] + 1] += 1
+    for key in range(n_cells):
         cell_start[key + 1] += cell_start[key]
-    for a in range(n_acc):
-        slot = cell_start[keys[a]]
-        cell_start[keys[a]] = slot + 1
-        binned_rows[slot] = acc_rows[a]
+    for item in range(count):
+        slot = cell_start[keys[item]]
+        cell_start[keys[item]] = slot + 1
+        order[slot] = item
     # the scatter moved each start to the next cell's: shift back
-    for key in range(nx * ny * nz, 0, -1):
+    for key in range(n_cells, 0, -1):
         cell_start[key] = cell_start[key - 1]
     cell_start[0] = 0
-    return cell_start, x0, y0, z0, side, nx, ny, nz
+    return cell_start
 
 
 @jit_inline
@@ -693,12 +720,7 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
                                        gap_tol):
                         if nct == ct_k.shape[0]:
                             return -2
-                        ct_k[nct] = k
-                        ct_obj[nct] = j
-                        ct_row[nct] = -1
-                        ct_c[nct, 0] = cx
-                        ct_c[nct, 1] = cy
-                        ct_c[nct, 2] = cz
+                        record_contact(ct_k, ct_obj, ct_row, ct_c, nct, k, j, -1, cx, cy, cz)
                         nct += 1
     for row in range(table.shape[0]):
         if table[row, TYPE] != PLANE:
@@ -710,12 +732,8 @@ def gather_contacts(bpos, brad, acc_rows, n_acc, xyzr, head, links, top, cell, n
             if _plane_touches(bpos[k, axis], brad[k], table[row, OFFSET], side, gap_tol):
                 if nct == ct_k.shape[0]:
                     return -2
-                ct_k[nct] = k
-                ct_obj[nct] = int(table[row, MARKER])
-                ct_row[nct] = row
-                ct_c[nct, 0] = 0.0
-                ct_c[nct, 1] = 0.0
-                ct_c[nct, 2] = 0.0
+                record_contact(ct_k, ct_obj, ct_row, ct_c, nct, k, int(table[row, MARKER]),
+                               row, 0.0, 0.0, 0.0)
                 nct += 1
     _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
     return nct
@@ -796,7 +814,6 @@ def first_pair_root(bpos, brad, acc_rows, n_acc, arc_frame, arc_lo, arc_hi, tria
         if nx * ny * nz <= 4 * m + 4096:
             break
         side *= 1.5  # a wide swing with few candidates: coarser cells
-    cell_start = np.zeros(nx * ny * nz + 1, dtype=np.int64)
     cand_cell = np.empty(m, dtype=np.int64)
     for c in range(m):
         j = buf_ids[c]
@@ -805,25 +822,16 @@ def first_pair_root(bpos, brad, acc_rows, n_acc, arc_frame, arc_lo, arc_hi, tria
         ix = min(max(int((jx - x0) / side), 0), nx - 1)
         iy = min(max(int((jy - y0) / side), 0), ny - 1)
         iz = min(max(int((xyzr[j, 2] - z0) / side), 0), nz - 1)
-        key = (ix * ny + iy) * nz + iz
-        cand_cell[c] = key
-        cell_start[key + 1] += 1
-    for key in range(nx * ny * nz):
-        cell_start[key + 1] += cell_start[key]
-    for c in range(m):
-        j = buf_ids[c]
-        key = cand_cell[c]
-        slot = cell_start[key]
-        cell_start[key] = slot + 1
+        cand_cell[c] = (ix * ny + iy) * nz + iz
+    order = np.empty(m, dtype=np.int64)
+    cell_start = counting_sort(cand_cell, m, nx * ny * nz, order)
+    for slot in range(m):
+        j = buf_ids[order[slot]]
         sorted_xyzr[slot, 0] = ox + min_image(xyzr[j, 0] - ox, period_x)
         sorted_xyzr[slot, 1] = oy + min_image(xyzr[j, 1] - oy, period_y)
         sorted_xyzr[slot, 2] = xyzr[j, 2]
         sorted_xyzr[slot, 3] = xyzr[j, 3]
         kept[slot] = j == keep_a or j == keep_b  # the supports kept: never met
-    # the scatter moved each start to the next cell's: shift back
-    for key in range(nx * ny * nz, 0, -1):
-        cell_start[key] = cell_start[key - 1]
-    cell_start[0] = 0
     best = NO_EVENT
     for a in range(n_acc):
         k = acc_rows[a]
@@ -1491,12 +1499,7 @@ def stable_check(positions, radii, rows, candidates, table, period_x, period_y, 
                 cz = positions[j, 2]
                 if _sphere_touches(bpos[k, 0], bpos[k, 1], bpos[k, 2], cx, cy, cz, s,
                                    gap_tol) and nct < cap:
-                    ct_k[nct] = k
-                    ct_obj[nct] = j
-                    ct_row[nct] = -1
-                    ct_c[nct, 0] = cx
-                    ct_c[nct, 1] = cy
-                    ct_c[nct, 2] = cz
+                    record_contact(ct_k, ct_obj, ct_row, ct_c, nct, k, j, -1, cx, cy, cz)
                     nct += 1
         for row in range(table.shape[0]):
             if table[row, TYPE] != PLANE:
@@ -1506,9 +1509,8 @@ def stable_check(positions, radii, rows, candidates, table, period_x, period_y, 
             for k in range(size):
                 if _plane_touches(bpos[k, axis], brad[k], table[row, OFFSET], side,
                                   gap_tol) and nct < cap:
-                    ct_k[nct] = k
-                    ct_obj[nct] = int(table[row, MARKER])
-                    ct_row[nct] = row
+                    record_contact(ct_k, ct_obj, ct_row, ct_c, nct, k,
+                                   int(table[row, MARKER]), row, 0.0, 0.0, 0.0)
                     nct += 1
         _sort_contacts(ct_k, ct_obj, ct_row, ct_c, nct)
         kind, _ = decide(bpos, ct_k, ct_obj, ct_row, ct_c, nct, table, gx, gy, gz, seed, 0, 0,
