@@ -337,3 +337,24 @@ def test_packing_ids_must_be_distinct(ids, ok):
     else:
         with pytest.raises(btr.PackingFileError, match="distinct"):
             make()
+
+
+def test_given_body_supports_of_single_particles_are_kept(tmp_path):
+    # single particles whose given body supports are not those their supports
+    # imply (the order of the two contacts of disk 1): the file keeps them
+    positions = np.array([[0.0, 1.0], [1.0, 1.0 + 3.0 ** 0.5]])
+    supports = np.array([[-2, -1], [-2, 0]])
+    given = np.array([[[0, -2], [-1, -1]], [[1, 0], [1, -2]]])
+    packing = btr.Packing(positions, np.ones(2), supports, {"container": {"kind": "open"}},
+                          body_supports=given)
+    packing.save(tmp_path / "p.npz")
+    with np.load(tmp_path / "p.npz", allow_pickle=False) as data:
+        assert {"bodies", "body_supports"} <= set(data.files) and "clusters" not in data.files
+    again = btr.load(tmp_path / "p.npz")
+    assert again.all_single and np.array_equal(again.body_supports, given)
+    # the implied ones are left out
+    implied = btr.Packing(positions, np.ones(2), supports, {"container": {"kind": "open"}})
+    assert implied.body_supports.tolist() == [[[0, -2], [-1, -1]], [[1, -2], [1, 0]]]
+    implied.save(tmp_path / "q.npz")
+    with np.load(tmp_path / "q.npz", allow_pickle=False) as data:
+        assert "bodies" not in data.files and "body_supports" not in data.files

@@ -481,29 +481,45 @@ class Packing:
 
         The members are stored uncompressed and written from the arrays in
         place: no second copy of the packing is made, and :func:`load` can
-        memory-map the file. The body arrays are written only when a body
-        has several particles (else they restate the index and the
-        supports)."""
+        memory-map the file. The body arrays are written only when they do
+        not follow from the rest: a body of several particles, or given
+        body supports other than those of the supports."""
         meta = dict(self._meta, format=FORMAT_NAME, format_version=FORMAT_VERSION)
         members = [Member.of("meta", np.array(json.dumps(meta))),
                    Member.of("positions", self._positions), Member.of("radii", self._radii),
                    Member.of("supports", self._supports),
                    *self._surface_members("")]
-        if not self.all_single:
-            members += [Member.of("bodies", self._bodies),
-                        Member.of("body_supports", np.asarray(self.body_supports, np.int64)),
-                        # the issue's name for the bodies of rigid clusters
-                        Member.of("clusters", self._bodies)]
+        if not self._body_arrays_implied():
+            bodies = self._bodies if self._bodies is not None else np.arange(self.n)
+            members += [Member.of("bodies", bodies),
+                        Member.of("body_supports", np.asarray(self.body_supports, np.int64))]
+            if not self.all_single:
+                # the issue's name for the bodies of rigid clusters
+                members.append(Member.of("clusters", bodies))
         if self._ids is not None:
             members.append(Member.of("ids", self._ids))
         if self._initial is not None and self._initial.n:
+            implied = self._initial._body_arrays_implied()
             for name in _INITIAL_ARRAYS:
-                if name == "surface" or name in _BODY_ARRAYS and self._initial.all_single:
+                if name == "surface" or name in _BODY_ARRAYS and implied:
                     continue
                 members.append(Member.of(f"initial_{name}", getattr(self._initial, name)))
             members.extend(self._initial._surface_members("initial_"))
         with atomic_open(path) as stream:
             write_npz(stream, members)
+
+    def _body_arrays_implied(self):
+        """Whether ``bodies`` and ``body_supports`` follow from the other
+        arrays (every body one particle, its body supports those of its
+        supports), so that a file need not store them; checked in blocks
+        when body supports were given."""
+        if not self.all_single:
+            return False
+        if self._body_supports is None:
+            return True
+        return all(np.array_equal(self._body_supports[start:stop],
+                                  single_body_supports(self._supports[start:stop], start))
+                   for start, stop in blocks(self.n))
 
     def _surface_members(self, prefix):
         """What a file stores of the surface: the flags, or only the probe of
