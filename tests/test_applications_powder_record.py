@@ -151,3 +151,26 @@ def test_a_failed_cycle_leaves_the_state_as_it_was():
         restored = getattr(after, name)
         assert restored.dtype == array.dtype and np.array_equal(restored, array), name
     assert len(powder.simulation.operations) == 1
+
+
+def test_a_failed_cycle_without_restore_leaves_the_simulation_empty():
+    # what btr powder runs (it stops on the error): no old state is kept
+    from btr.applications.powder import PowderCycle
+    from btr.errors import DepositionError
+
+    for options in (dict(n=900, width=60.0, block=5.0), dict(n=900, width=20.0, dim=3,
+                                                              block=3.0)):
+        powder = Powder(initial_cluster=3, seed=6, **options).run(0)
+        with pytest.raises(DepositionError):
+            powder.simulation.apply(PowderCycle(powder.block_length, max_events=1,
+                                                restore=False))
+        assert powder.simulation.state.n == 0
+        assert len(powder.simulation.operations) == 1
+
+
+def test_restore_is_not_recorded_and_changes_no_packing():
+    runs = [Powder(3000, 40.0, dim=3, block=4.0, initial_cluster=3, seed=5).run(
+        2, restore=restore) for restore in (True, False)]
+    assert _digest(runs[0]) == _digest(runs[1])
+    operations = [op.to_dict() for op in runs[1].simulation.operations]
+    assert all("restore" not in op for op in operations)

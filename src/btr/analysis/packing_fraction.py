@@ -83,11 +83,46 @@ def window_fraction(packing, window):
         True
     """
     if packing.dim == 3:
-        return PackingFraction(window=window).compute(packing).fraction
+        return _window_fraction_3d(packing, window)
     positions, radii = _with_periodic_images(packing)
     x0, x1, y0, y1 = window
     area = _disk_areas(positions, radii, x0, x1, y0, y1).sum()
     return float(area / ((x1 - x0) * (y1 - y0)))
+
+
+def _window_fraction_3d(packing, window):
+    """:func:`window_fraction` in 3D: the window's fraction of
+    :meth:`PackingFraction._compute_3d` (the spheres that can reach the
+    window's height range, in the same order), their volumes computed chunk
+    by chunk into one array (the same element-wise operations, so the same
+    sum to the last bit), without the profile: a 3D powder cycle's record
+    held the temporaries of the volumes of nearly all spheres at once."""
+    lateral = tuple(float(v) for v in window[:4])
+    z0, z1 = float(window[4]), float(window[5])
+    periodic_section = _full_periodic_section(packing, lateral)
+    if periodic_section:
+        positions = np.asarray(packing.positions, dtype=float)
+        radii = np.asarray(packing.radii, dtype=float)
+    else:
+        positions, radii = _with_periodic_images(packing)
+    x0, x1, y0, y1 = lateral
+    section = (x1 - x0) * (y1 - y0)
+    order = np.argsort(positions[:, 2], kind="stable")
+    heights = positions[order, 2]
+    largest = float(radii.max())
+    first, last = np.searchsorted(heights, [z0 - largest, z1 + largest])
+    del heights
+    near = order[first:last]
+    volumes = np.empty(near.size)
+    for start in range(0, near.size, _CHUNK):
+        rows = near[start:start + _CHUNK]
+        if periodic_section:
+            volumes[start:start + rows.size] = sphere_slab_volume(positions[rows, 2],
+                                                                  radii[rows], z0, z1)
+        else:
+            volumes[start:start + rows.size] = sphere_box_volume(positions[rows], radii[rows],
+                                                                 *lateral, z0, z1)
+    return float(volumes.sum() / (section * (z1 - z0)))
 
 
 def _lateral_cell(container, dim):

@@ -47,6 +47,7 @@ from ..errors import ConfigurationError
 from ..neighbors import contact_pairs
 from ..packing import Packing
 from ..sizes import BodyBatch, Uniform
+from ..sources import InsertionPoints
 
 #: default block side, in mean diameters (paper, Sec. 5)
 DEFAULT_BLOCK_DIAMETERS = 50.0
@@ -359,9 +360,11 @@ def _explicit_bodies(batch):
     return ExplicitBodies(batch, rotate=False)
 
 
-def _drop(simulation, batch, insert, max_events, progress, surface=True):
-    """Deposit the bodies of ``batch`` at ``insert`` into the (current) state
-    of ``simulation`` with the engine's cluster deposit.
+def _drop(simulation, batch, source, max_events, progress, surface=True):
+    """Deposit the bodies of ``batch`` at the points of ``source`` (a
+    :class:`~btr.sources.InsertionPoints`: the callers let go of their own
+    array of the points) into the (current) state of ``simulation`` with the
+    engine's cluster deposit.
 
     Bodies of several particles go straight to
     :func:`btr.engine.clusters.deposit_bodies` with the streams and the
@@ -372,9 +375,7 @@ def _drop(simulation, batch, insert, max_events, progress, surface=True):
     caller (:func:`btr.engine.clusters.surface_flags_2d`). Returns the new
     state (also made the simulation's)."""
     from ..engine.clusters import deposit_bodies
-    from ..sources import InsertionPoints
 
-    source = InsertionPoints(insert)
     if batch.all_single:  # the single-particle engine, as a Deposit routes them
         Deposit(batch.n_bodies, _explicit_bodies(batch), source, max_events=max_events,
                 progress=progress).apply(simulation)
@@ -392,6 +393,7 @@ def _drop(simulation, batch, insert, max_events, progress, surface=True):
     for start in range(0, offsets.shape[0], _CHUNK):
         part = slice(start, start + _CHUNK)
         offsets[part] -= centre[batch.body[part]]
+    del centre, total  # not held through the kernel's call
     simulation.paths = {}
     rng = np.random.default_rng(simulation.seed_sequence(0))
     engine_seed = simulation.seed_sequence(1).generate_state(1, dtype=np.uint64)[0]
@@ -466,12 +468,12 @@ class PowderStart(Operation):
         rng = np.random.default_rng(simulation.seed_sequence(0))
         batch = chains(self.k, self.n, self.sizes, rng, simulation.dim)
         extent = simulation.container.lateral_extent(simulation.dim)
-        insert = fitted_positions(batch, extent, rng)
-        new = _drop(simulation, batch, insert, self.max_events, self.progress, surface=False)
+        source = InsertionPoints(fitted_positions(batch, extent, rng))
+        new = _drop(simulation, batch, source, self.max_events, self.progress, surface=False)
         if simulation.dim == 2 and new.surface is None:
             # the flags' scratch once the bodies are gone (the powder's peak
             # memory was here, with the bodies and the kernel's arrays)
-            del batch, insert
+            del batch, source
             new.surface = surface_flags_2d(simulation.container, new.positions, new.radii,
                                            new.probe)
         return done
@@ -560,6 +562,11 @@ class PowderCycle(Operation):
             its orientation).
         max_events: bound on the events of one fragment.
         progress: progress bar (not recorded).
+        restore: keep the old state (compactly, about 50 bytes a particle,
+            held through the drop) to restore it if the drop fails; False: a
+            failed drop leaves the simulation empty (not recorded; the
+            command line, which stops on the error, and whose checkpoint
+            holds the last finished cycle).
 
     After :meth:`apply`, the returned operation carries (not recorded)
     ``fragment_sizes``, ``(F,)`` particles per fragment in drop order, and
@@ -567,13 +574,15 @@ class PowderCycle(Operation):
     """
 
     name = "powder_cycle"
-    runtime_options = ("progress",)
+    runtime_options = ("progress", "restore")
 
-    def __init__(self, block, rotate=True, max_events=DEFAULT_MAX_EVENTS, progress=False):
+    def __init__(self, block, rotate=True, max_events=DEFAULT_MAX_EVENTS, progress=False,
+                 restore=True):
         self.block = positive_finite(block, "block side")
         self.rotate = bool(rotate)
         self.max_events = count(max_events, "max_events", minimum=1)
         self.progress = bool(progress)
+        self.restore = bool(restore)
         self.fragment_sizes = None
         self.offset = None
 
@@ -613,28 +622,31 @@ class PowderCycle(Operation):
         body = body[rows]
         rotations = random_rotations(n_fragments, dim, rng) if self.rotate else None
         batch, _ = body_batch(state.positions[rows], state.radii[rows], body, rotations)
-        insert = fitted_positions(batch, simulation.container.lateral_extent(dim), rng)
+        source = InsertionPoints(fitted_positions(batch, simulation.container.lateral_extent(dim),
+                                                  rng))
         done = PowderCycle(self.block, self.rotate, self.max_events)
         done.fragment_sizes = np.bincount(body, minlength=n_fragments)
         done.offset = offset
+        del body  # the batch's (given up in the drop)
         if n_fragments == 0:
             return done
         # the old state is kept only to restore it if the drop fails: in a
         # compact form (memory: it is held through the cluster kernel's call;
         # its radii are the batch's in the order ``rows``)
-        saved = _SavedState(state, rows, batch.radii)
+        saved = _SavedState(state, rows, batch.radii) if self.restore else None
         del rows
         simulation.replace_state(ParticleState.empty(dim))
         del state
         try:
-            new = _drop(simulation, batch, insert, self.max_events, self.progress,
+            new = _drop(simulation, batch, source, self.max_events, self.progress,
                         surface=False)
         except BaseException:
-            simulation.replace_state(saved.restore())
+            if saved is not None:
+                simulation.replace_state(saved.restore())
             raise
         if dim == 2 and new.surface is None:
             # the flags' scratch once the old state and the bodies are gone
-            del saved, batch, insert
+            del saved, batch, source
             new.surface = surface_flags_2d(simulation.container, new.positions, new.radii,
                                            new.probe)
         return done
@@ -830,7 +842,7 @@ class Powder:
                 "block_length": self.block_length, "initial_cluster": self.initial_cluster,
                 "rotate": self.rotate, "seed": self.seed}
 
-    def run(self, cycles, progress=False, observer=None):
+    def run(self, cycles, progress=False, observer=None, restore=True):
         """The initial deposit (on the first call) and ``cycles`` cycles.
 
         Args:
@@ -838,6 +850,10 @@ class Powder:
             progress: a progress bar over the cycles on standard error.
             observer: called as ``observer(record, packing)`` after the
                 initial deposit and after every cycle.
+            restore: a cycle whose drop fails restores the packing it
+                started from (it keeps a compact copy of it through the drop,
+                about 50 bytes a particle); False: it leaves the simulation
+                empty (for a caller that stops on the error: ``btr powder``).
 
         Returns:
             self.
@@ -862,7 +878,7 @@ class Powder:
                         sizes = np.append(sizes, self.n % k)
                 else:
                     self.simulation.apply(PowderCycle(self.block_length, self.rotate,
-                                                      self.max_events))
+                                                      self.max_events, restore=restore))
                     sizes = self.simulation.operations[-1].fragment_sizes
                 seconds = time.perf_counter() - start
                 self._cycles_done += 1

@@ -132,8 +132,11 @@ def _run_powder(args, powder, cycles, application):
             last[0] = time.monotonic()
 
     show = not args.quiet and not args.json
+    # the command stops on a failed cycle (a checkpoint holds the last
+    # finished one): no copy of the old packing is kept to restore it
+    # (memory: about 50 bytes a particle through every drop)
     powder.run(cycles, progress=show and (sys.stderr.isatty() or args.progress),
-               observer=observer)
+               observer=observer, restore=False)
     powder.packing.save(args.output)
     if args.checkpoint:
         from ..checkpoint import remove

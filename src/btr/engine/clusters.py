@@ -313,15 +313,19 @@ class SingleEngine:
         container: the container.
         positions: ``(N, d)`` the cluster kernel's positions (engine frame).
         radii: ``(N,)``.
-        supports: ``(N, d)`` int64 (2D: or int32): the engine writes the rows it
-            fixes.
+        supports: ``(N, d)`` int64 or int32 (where the rows fit): the engine
+            writes the rows it fixes.
         n_fixed: the particles fixed before the first single body.
         probe: the smallest radius of the single bodies.
         rmax: the largest radius.
         seed: the engine seed (uint64).
+        xyzr: 3D: ``(N, 4)`` the engine's sphere rows, shared with the
+            cluster kernel's grid (rows below ``n_fixed`` are set here); None:
+            its own.
     """
 
-    def __init__(self, container, positions, radii, supports, n_fixed, probe, rmax, seed):
+    def __init__(self, container, positions, radii, supports, n_fixed, probe, rmax, seed,
+                 xyzr=None):
         self.dim = positions.shape[1]
         if self.dim == 2:
             from .engine2d import Engine2D
@@ -332,7 +336,7 @@ class SingleEngine:
             from .engine3d import Engine3D
 
             self.engine = Engine3D(container, positions, radii, supports, n_fixed,
-                                   float(rmax), seed)
+                                   float(rmax), seed, xyzr=xyzr)
             self._level = np.zeros(2, dtype=np.int64)
 
     def deposit(self, start, stop, insert, max_events):
@@ -503,10 +507,11 @@ def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_event
             powder, whose flags' scratch would otherwise come on top of both).
         consume: the caller gives ``batch`` up: onto an empty state, its
             offsets array becomes the positions (overwritten in place with
-            the centres) and its radii and body arrays the new state's,
-            without copies (the same values; the powder, whose batch is not
-            used after the drop and whose copies were held through the
-            kernel's call).
+            the centres) and its radii array the new state's, without
+            copies, and its body array is released before the kernel's call
+            (the new bodies are made after it, the same values; the batch is
+            left with one body per particle): the powder, whose batch is not
+            used after the drop and whose copies were held through the call.
 
     Returns:
         The new :class:`~btr.engine.operations.ParticleState`.
@@ -539,10 +544,19 @@ def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_event
         positions[:first, :dim - 1] -= origin
         positions[first:] = offsets
     del offsets
-    insert = np.ascontiguousarray(insert - (origin[0] if dim == 2 else origin))
+    # in place: the points are the caller's own new array (no second copy)
+    insert = np.ascontiguousarray(insert, dtype=np.float64)
+    insert -= origin[0] if dim == 2 else origin
     body = batch.body
     starts = np.concatenate([[0], np.flatnonzero(np.diff(body)) + 1, [batch.n_particles]])
     body_start = (starts + first).astype(np.int64)
+    del starts
+    if in_place:
+        # the batch is given up: its body array is not held through the
+        # kernel's call (the new bodies are made from body_start after it:
+        # the same values)
+        batch._body = None
+        del body
     body_supports, supports_new, _ = run_clusters(container, positions, radii, first,
                                                   body_start, insert, engine_seed, max_events,
                                                   progress)
@@ -558,7 +572,11 @@ def deposit_bodies(simulation, state, batch, source, rng, engine_seed, max_event
         # onto nothing (the powder's cycles): the new arrays are the state,
         # no concatenated copies (the same values)
         supports = supports_new
-        bodies = body.astype(np.int64, copy=not in_place)
+        if in_place:
+            bodies = np.repeat(np.arange(body_start.shape[0] - 1, dtype=np.int64),
+                               np.diff(body_start))
+        else:
+            bodies = body.astype(np.int64)
         all_body_supports = body_supports.astype(np.int64, copy=False)
     else:
         supports = np.concatenate([state.supports, supports_new])

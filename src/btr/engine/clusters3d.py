@@ -22,7 +22,8 @@ from ..backend import cluster3d, codes, deposit3d
 from ..backend.spatial3d import grid_build, grid_insert
 from ..containers import Drum
 from ..errors import ConfigurationError, DepositionError
-from .clusters import SingleEngine, body_runs, check_body_arguments, singles_absent
+from .clusters import (_INT32_ROWS, SingleEngine, _single_body_supports, body_runs,
+                       check_body_arguments, singles_absent)
 
 _INITIAL_BUFFER = 1024
 
@@ -53,6 +54,18 @@ def _grid(container, positions, radii, rows_in_grid, rmax):
         grid_insert(int(row), positions, head, links, top, cell, cells_per_period[0],
                     cells_per_period[1])
     return head, links, top, cell, cells_per_period[0], cells_per_period[1]
+
+
+def _largest_reach(offsets, radii, n_fixed):
+    """The largest ``|offset| + r`` of the rows from ``n_fixed`` (in chunks:
+    no temporaries of all rows; the maximum does not depend on them)."""
+    extent = -np.inf
+    chunk = 1 << 16
+    for start in range(n_fixed, radii.shape[0], chunk):
+        part = slice(start, start + chunk)
+        reach = np.sqrt((offsets[part] ** 2).sum(axis=1)) + radii[part]
+        extent = max(extent, float(reach.max()))
+    return extent
 
 
 def accessible_rows(offsets, radii, body_start, probe):
@@ -110,6 +123,26 @@ def run_clusters3d(container, positions, radii, n_fixed, body_start, insert, see
             found no progress.
         ConfigurationError: a drum, or a period too small for the bodies.
     """
+    body_supports, supports, events = _run_clusters3d(
+        container, positions, radii, n_fixed, body_start, insert, seed, max_events)
+    # int64 once the kernels' grids, the engine and its arrays are gone
+    return (body_supports.astype(np.int64, copy=False), supports.astype(np.int64, copy=False),
+            events)
+
+
+def _run_clusters3d(container, positions, radii, n_fixed, body_start, insert, seed,
+                    max_events):
+    """:func:`run_clusters3d` with the supports and body supports as the
+    kernels write them: int32 where the rows fit (they are held with the
+    grids through the call; a 3D powder cycle's peak memory).
+
+    Memory (a powder cycle, all rows new): the new rows of ``positions``
+    are the bodies' offsets (read by the kernel only before it writes the
+    body's centres, so no copy of them is made), the grid's ``xyzr`` is
+    shared with the single-sphere engine (both write ``(x, y, z, r)`` of a
+    fixed row, the same values), and when only single spheres are left
+    the cluster kernel's grid is released before the engine's is made.
+    """
     _check_container(container)
     positions = np.asarray(positions)
     if positions.dtype != np.float64 or not positions.flags.c_contiguous:
@@ -120,19 +153,23 @@ def run_clusters3d(container, positions, radii, n_fixed, body_start, insert, see
     insert = np.ascontiguousarray(insert, dtype=np.float64).reshape(-1, 2)
     total = radii.shape[0]
     n_bodies = body_start.shape[0] - 1
+    # the supports in int32 where the rows fit (the engine's grid is int32
+    # too): the same values, half the memory
+    index = np.int32 if total < _INT32_ROWS else np.int64
     if n_bodies <= 0:
-        return (np.full((0, 3, 2), codes.NONE, dtype=np.int64),
-                np.full((total - n_fixed, 3), codes.NONE, dtype=np.int64), 0)
-    offsets = np.zeros((total, 3))
-    offsets[n_fixed:] = positions[n_fixed:]
+        return (np.full((0, 3, 2), codes.NONE, dtype=index),
+                np.full((total - n_fixed, 3), codes.NONE, dtype=index), 0)
+    # the kernel reads a body's offsets (its rows of ``positions``) when the
+    # body enters and writes its centres there when it is fixed: the
+    # positions are the offsets (rows below n_fixed are never read as such)
+    offsets = positions
     rmax = float(radii.max())
     probe = float(radii.min())
     access = np.zeros(total, dtype=np.bool_)
     access[n_fixed:] = accessible_rows(offsets[n_fixed:], radii[n_fixed:],
                                        body_start - n_fixed, probe)
     periods = container.kernel_periods(3)
-    reach = np.sqrt((offsets[n_fixed:] ** 2).sum(axis=1)) + radii[n_fixed:]
-    extent = float(reach.max())
+    extent = _largest_reach(offsets, radii, n_fixed)
     for period in periods:
         if 0.0 < period < 4.0 * extent + 8.0 * rmax:
             raise ConfigurationError(
@@ -146,16 +183,15 @@ def run_clusters3d(container, positions, radii, n_fixed, body_start, insert, see
     xyzr[:n_fixed, 3] = radii[:n_fixed]
     counters = np.zeros(3, dtype=np.int64)
     counters[1] = int(np.floor(positions[:n_fixed, 2].max() / cell[2])) if n_fixed else -1
-    body_supports = np.full((n_bodies, 3, 2), codes.NONE, dtype=np.int64)
+    body_supports = np.full((n_bodies, 3, 2), codes.NONE, dtype=index)
     sizes = np.diff(body_start)
     if np.any(sizes == 1):
-        supports_all = np.full((total, 3), codes.NONE, dtype=np.int64)
+        supports_all = np.full((total, 3), codes.NONE, dtype=index)
         supports = supports_all[n_fixed:]  # the same rows: the kernel's view, and the engine's
     else:
-        supports = np.full((total - n_fixed, 3), codes.NONE, dtype=np.int64)
+        supports = np.full((total - n_fixed, 3), codes.NONE, dtype=index)
     stamp = np.zeros(total, dtype=np.int64)
     runs = body_runs(body_start)
-    single_xy = insert + positions[body_start[:-1], :2]
     state = {"buffer": np.empty(_INITIAL_BUFFER, dtype=np.int32)}
 
     def clusters(begin, end, first):
@@ -174,20 +210,38 @@ def run_clusters3d(container, positions, radii, n_fixed, body_start, insert, see
             first = body
 
     def make_singles(begin):
+        # the engine's xyzr is this grid's: a row's (x, y, z, r) are written
+        # by whichever fixes or registers it first, the same values
         return SingleEngine(container, positions, radii, supports_all,
                             int(body_start[begin]), radii[body_start[:-1][sizes == 1]].min(),
-                            rmax, seed)
+                            rmax, seed, xyzr=xyzr)
 
     if singles_absent(runs):
         for begin, end, _ in runs:
             clusters(begin, end, begin)
         return body_supports, supports, int(counters[0])
-    # the runs in one compiled loop (:func:`btr.backend.cluster3d.run_mixed`)
-    table_of_runs = np.array(runs, dtype=np.int64).reshape(-1, 3)
     r = 0
     if not runs[0][2]:
         clusters(runs[0][0], runs[0][1], runs[0][0])
         r = 1
+    if r == len(runs) - 1:
+        # only single spheres are left (e.g. the last sphere of chains of 3):
+        # the cluster kernel's grid is not read again, so it goes before the
+        # engine's is made; the engine's own driver deposits them
+        del head, links, top, stamp, access
+        first, last, _ = runs[r]
+        singles = make_singles(first)
+        # where each single sphere enters (its rows are not written yet)
+        single_xy = insert[first:last] + positions[body_start[first:last], :2]
+        singles.deposit(int(body_start[first]), int(body_start[last]), single_xy, max_events)
+        rows = slice(int(body_start[first]), int(body_start[last]))
+        _single_body_supports(body_supports[first:last], supports_all[rows], rows.start)
+        return body_supports, supports, int(counters[0]) + singles.engine.events
+    # the runs in one compiled loop (:func:`btr.backend.cluster3d.run_mixed`);
+    # where each body's first sphere enters (used for single spheres, whose
+    # rows are not written yet), made after the first run of clusters
+    single_xy = insert + positions[body_start[:-1], :2]
+    table_of_runs = np.array(runs, dtype=np.int64).reshape(-1, 3)
     singles = make_singles(runs[r][0])
     engine = singles.engine
     grid = engine.grid

@@ -40,9 +40,12 @@ class Engine3D(PathRecorder):
         n_fixed: spheres ``0 .. n_fixed-1`` are already in place.
         rmax: largest radius of all spheres.
         seed: engine seed (uint64) for tie-breaking.
+        xyzr: ``(N, 4)`` float64 rows ``(x, y, z, r)`` of the fixed spheres to
+            use (rows below ``n_fixed`` are set here; the cluster driver shares
+            its grid's), or None: a new array.
     """
 
-    def __init__(self, container, positions, radii, supports, n_fixed, rmax, seed):
+    def __init__(self, container, positions, radii, supports, n_fixed, rmax, seed, xyzr=None):
         self.container = container
         self.positions = positions
         self.radii = radii
@@ -66,7 +69,8 @@ class Engine3D(PathRecorder):
                          np.full(_table_size(total), -1, dtype=np.int32), cell,
                          cells_per_period[0], cells_per_period[1])
         self.counters = np.zeros(3, dtype=np.int64)
-        xyzr = np.empty((total, 4))
+        if xyzr is None:
+            xyzr = np.empty((total, 4))
         xyzr[:n_fixed, :3] = positions[:n_fixed]
         xyzr[:n_fixed, 3] = radii[:n_fixed]
         self.spheres = deposit3d.Spheres(positions, radii, supports, xyzr)
