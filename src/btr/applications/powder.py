@@ -266,15 +266,20 @@ def random_rotations(count_, dim, rng):
         return np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=1)
     q = rng.standard_normal((count_, 4))
     q /= np.linalg.norm(q, axis=1)[:, None]
-    w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)
+    # in chunks (the same element-wise operations): the stacked temporaries
+    # of all matrices at once were the initial deposit's largest (chains of 3)
+    out = np.empty((count_, 3, 3))
+    for start in range(0, count_, _CHUNK):
+        w, x, y, z = q[start:start + _CHUNK].T
+        out[start:start + _CHUNK] = np.stack([
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ], axis=1)
+    return out
 
 
-def body_batch(positions, radii, body, rotations=None):
+def body_batch(positions, radii, body, rotations=None, in_place=False):
     """The bodies made of the given particles, as a :class:`~btr.sizes.BodyBatch`.
 
     Args:
@@ -283,6 +288,8 @@ def body_batch(positions, radii, body, rotations=None):
         body: ``(M,)`` body of each particle, ``0..B-1`` non-decreasing.
         rotations: ``(B, d, d)`` applied to each body about its centre of
             mass, or None.
+        in_place: the offsets are written over ``positions`` (a float64
+            array the caller gives up; the same values) instead of a new array.
 
     Returns:
         the batch (offsets from each body's centre of mass, weights r^d:
@@ -300,7 +307,7 @@ def body_batch(positions, radii, body, rotations=None):
     del weight
     # in chunks: the gathered centres and rotations of all particles at once
     # were the powder cycle's largest temporaries (5 and 9 numbers per particle)
-    offsets = np.empty_like(positions)
+    offsets = positions if in_place else np.empty_like(positions)
     for start in range(0, positions.shape[0], _CHUNK):
         part = slice(start, start + _CHUNK)
         offsets[part] = positions[part] - centre[body[part]]
@@ -421,8 +428,10 @@ def chains(k, n, sizes, rng, dim):
         first = np.flatnonzero(np.arange(n) % k == 0)
         along -= np.repeat(along[first], np.diff(np.append(first, n)))
         positions[:, 0] = along
+        del step, along, first  # not held through the rotations
     n_bodies = int(body[-1]) + 1 if n else 0
-    batch, _ = body_batch(positions, radii, body, random_rotations(n_bodies, dim, rng))
+    batch, _ = body_batch(positions, radii, body, random_rotations(n_bodies, dim, rng),
+                          in_place=True)
     return batch
 
 
@@ -604,12 +613,17 @@ class PowderCycle(Operation):
                 f"(diameter {2.0 * float(state.radii.max()):g})")
         rng = np.random.default_rng(simulation.seed_sequence(0))
         offset = rng.uniform(0.0, self.block, dim)
+        positions, radii = state.positions, state.radii
+        if not self.restore:
+            # nothing else of the old state is needed: its supports and bodies
+            # go before the fragments are cut (memory)
+            simulation.replace_state(ParticleState.empty(dim))
+            state = None
         if np.any(simulation.container.periods(dim) > 0):
-            labels, _ = fragment_labels(state.positions, state.radii, simulation.container,
-                                        self.block, offset)
+            labels, _ = fragment_labels(positions, radii, simulation.container, self.block,
+                                        offset)
         else:  # the same labels without the blocks and the pair list (memory)
-            labels = _lean_labels(state.positions, state.radii, self.block, offset,
-                                  TOL_CONTACT)
+            labels = _lean_labels(positions, radii, self.block, offset, TOL_CONTACT)
         n_fragments = int(labels.max()) + 1 if labels.size else 0
         order = rng.permutation(n_fragments)
         rank = np.empty(n_fragments, dtype=np.int64)
@@ -621,7 +635,14 @@ class PowderCycle(Operation):
         rows = np.argsort(body, kind="stable")
         body = body[rows]
         rotations = random_rotations(n_fragments, dim, rng) if self.rotate else None
-        batch, _ = body_batch(state.positions[rows], state.radii[rows], body, rotations)
+        moved, moved_radii = positions[rows], radii[rows]
+        if not self.restore:
+            # the gathered copies are all that is left of them
+            del positions, radii
+            rows = None
+        # the offsets over the gathered positions (no second array of them)
+        batch, _ = body_batch(moved, moved_radii, body, rotations, in_place=True)
+        del moved, moved_radii
         source = InsertionPoints(fitted_positions(batch, simulation.container.lateral_extent(dim),
                                                   rng))
         done = PowderCycle(self.block, self.rotate, self.max_events)
@@ -637,6 +658,8 @@ class PowderCycle(Operation):
         del rows
         simulation.replace_state(ParticleState.empty(dim))
         del state
+        if self.restore:
+            del positions, radii
         try:
             new = _drop(simulation, batch, source, self.max_events, self.progress,
                         surface=False)
