@@ -47,6 +47,7 @@ from ..errors import ConfigurationError
 from ..neighbors import contact_pairs
 from ..packing import Packing
 from ..sizes import BodyBatch, Uniform
+from ..sources import InsertionPoints
 
 #: default block side, in mean diameters (paper, Sec. 5)
 DEFAULT_BLOCK_DIAMETERS = 50.0
@@ -265,15 +266,20 @@ def random_rotations(count_, dim, rng):
         return np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=1)
     q = rng.standard_normal((count_, 4))
     q /= np.linalg.norm(q, axis=1)[:, None]
-    w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)
+    # in chunks (the same element-wise operations): the stacked temporaries
+    # of all matrices at once were the initial deposit's largest (chains of 3)
+    out = np.empty((count_, 3, 3))
+    for start in range(0, count_, _CHUNK):
+        w, x, y, z = q[start:start + _CHUNK].T
+        out[start:start + _CHUNK] = np.stack([
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ], axis=1)
+    return out
 
 
-def body_batch(positions, radii, body, rotations=None):
+def body_batch(positions, radii, body, rotations=None, in_place=False):
     """The bodies made of the given particles, as a :class:`~btr.sizes.BodyBatch`.
 
     Args:
@@ -282,6 +288,8 @@ def body_batch(positions, radii, body, rotations=None):
         body: ``(M,)`` body of each particle, ``0..B-1`` non-decreasing.
         rotations: ``(B, d, d)`` applied to each body about its centre of
             mass, or None.
+        in_place: the offsets are written over ``positions`` (a float64
+            array the caller gives up; the same values) instead of a new array.
 
     Returns:
         the batch (offsets from each body's centre of mass, weights r^d:
@@ -299,7 +307,7 @@ def body_batch(positions, radii, body, rotations=None):
     del weight
     # in chunks: the gathered centres and rotations of all particles at once
     # were the powder cycle's largest temporaries (5 and 9 numbers per particle)
-    offsets = np.empty_like(positions)
+    offsets = positions if in_place else np.empty_like(positions)
     for start in range(0, positions.shape[0], _CHUNK):
         part = slice(start, start + _CHUNK)
         offsets[part] = positions[part] - centre[body[part]]
@@ -359,9 +367,11 @@ def _explicit_bodies(batch):
     return ExplicitBodies(batch, rotate=False)
 
 
-def _drop(simulation, batch, insert, max_events, progress, surface=True):
-    """Deposit the bodies of ``batch`` at ``insert`` into the (current) state
-    of ``simulation`` with the engine's cluster deposit.
+def _drop(simulation, batch, source, max_events, progress, surface=True):
+    """Deposit the bodies of ``batch`` at the points of ``source`` (a
+    :class:`~btr.sources.InsertionPoints`: the callers let go of their own
+    array of the points) into the (current) state of ``simulation`` with the
+    engine's cluster deposit.
 
     Bodies of several particles go straight to
     :func:`btr.engine.clusters.deposit_bodies` with the streams and the
@@ -372,9 +382,7 @@ def _drop(simulation, batch, insert, max_events, progress, surface=True):
     caller (:func:`btr.engine.clusters.surface_flags_2d`). Returns the new
     state (also made the simulation's)."""
     from ..engine.clusters import deposit_bodies
-    from ..sources import InsertionPoints
 
-    source = InsertionPoints(insert)
     if batch.all_single:  # the single-particle engine, as a Deposit routes them
         Deposit(batch.n_bodies, _explicit_bodies(batch), source, max_events=max_events,
                 progress=progress).apply(simulation)
@@ -392,6 +400,7 @@ def _drop(simulation, batch, insert, max_events, progress, surface=True):
     for start in range(0, offsets.shape[0], _CHUNK):
         part = slice(start, start + _CHUNK)
         offsets[part] -= centre[batch.body[part]]
+    del centre, total  # not held through the kernel's call
     simulation.paths = {}
     rng = np.random.default_rng(simulation.seed_sequence(0))
     engine_seed = simulation.seed_sequence(1).generate_state(1, dtype=np.uint64)[0]
@@ -419,8 +428,10 @@ def chains(k, n, sizes, rng, dim):
         first = np.flatnonzero(np.arange(n) % k == 0)
         along -= np.repeat(along[first], np.diff(np.append(first, n)))
         positions[:, 0] = along
+        del step, along, first  # not held through the rotations
     n_bodies = int(body[-1]) + 1 if n else 0
-    batch, _ = body_batch(positions, radii, body, random_rotations(n_bodies, dim, rng))
+    batch, _ = body_batch(positions, radii, body, random_rotations(n_bodies, dim, rng),
+                          in_place=True)
     return batch
 
 
@@ -466,12 +477,12 @@ class PowderStart(Operation):
         rng = np.random.default_rng(simulation.seed_sequence(0))
         batch = chains(self.k, self.n, self.sizes, rng, simulation.dim)
         extent = simulation.container.lateral_extent(simulation.dim)
-        insert = fitted_positions(batch, extent, rng)
-        new = _drop(simulation, batch, insert, self.max_events, self.progress, surface=False)
+        source = InsertionPoints(fitted_positions(batch, extent, rng))
+        new = _drop(simulation, batch, source, self.max_events, self.progress, surface=False)
         if simulation.dim == 2 and new.surface is None:
             # the flags' scratch once the bodies are gone (the powder's peak
             # memory was here, with the bodies and the kernel's arrays)
-            del batch, insert
+            del batch, source
             new.surface = surface_flags_2d(simulation.container, new.positions, new.radii,
                                            new.probe)
         return done
@@ -560,6 +571,11 @@ class PowderCycle(Operation):
             its orientation).
         max_events: bound on the events of one fragment.
         progress: progress bar (not recorded).
+        restore: keep the old state (compactly, about 50 bytes a particle,
+            held through the drop) to restore it if the drop fails; False: a
+            failed drop leaves the simulation empty (not recorded; the
+            command line, which stops on the error, and whose checkpoint
+            holds the last finished cycle).
 
     After :meth:`apply`, the returned operation carries (not recorded)
     ``fragment_sizes``, ``(F,)`` particles per fragment in drop order, and
@@ -567,13 +583,15 @@ class PowderCycle(Operation):
     """
 
     name = "powder_cycle"
-    runtime_options = ("progress",)
+    runtime_options = ("progress", "restore")
 
-    def __init__(self, block, rotate=True, max_events=DEFAULT_MAX_EVENTS, progress=False):
+    def __init__(self, block, rotate=True, max_events=DEFAULT_MAX_EVENTS, progress=False,
+                 restore=True):
         self.block = positive_finite(block, "block side")
         self.rotate = bool(rotate)
         self.max_events = count(max_events, "max_events", minimum=1)
         self.progress = bool(progress)
+        self.restore = bool(restore)
         self.fragment_sizes = None
         self.offset = None
 
@@ -595,12 +613,17 @@ class PowderCycle(Operation):
                 f"(diameter {2.0 * float(state.radii.max()):g})")
         rng = np.random.default_rng(simulation.seed_sequence(0))
         offset = rng.uniform(0.0, self.block, dim)
+        positions, radii = state.positions, state.radii
+        if not self.restore:
+            # nothing else of the old state is needed: its supports and bodies
+            # go before the fragments are cut (memory)
+            simulation.replace_state(ParticleState.empty(dim))
+            state = None
         if np.any(simulation.container.periods(dim) > 0):
-            labels, _ = fragment_labels(state.positions, state.radii, simulation.container,
-                                        self.block, offset)
+            labels, _ = fragment_labels(positions, radii, simulation.container, self.block,
+                                        offset)
         else:  # the same labels without the blocks and the pair list (memory)
-            labels = _lean_labels(state.positions, state.radii, self.block, offset,
-                                  TOL_CONTACT)
+            labels = _lean_labels(positions, radii, self.block, offset, TOL_CONTACT)
         n_fragments = int(labels.max()) + 1 if labels.size else 0
         order = rng.permutation(n_fragments)
         rank = np.empty(n_fragments, dtype=np.int64)
@@ -612,29 +635,41 @@ class PowderCycle(Operation):
         rows = np.argsort(body, kind="stable")
         body = body[rows]
         rotations = random_rotations(n_fragments, dim, rng) if self.rotate else None
-        batch, _ = body_batch(state.positions[rows], state.radii[rows], body, rotations)
-        insert = fitted_positions(batch, simulation.container.lateral_extent(dim), rng)
+        moved, moved_radii = positions[rows], radii[rows]
+        if not self.restore:
+            # the gathered copies are all that is left of them
+            del positions, radii
+            rows = None
+        # the offsets over the gathered positions (no second array of them)
+        batch, _ = body_batch(moved, moved_radii, body, rotations, in_place=True)
+        del moved, moved_radii
+        source = InsertionPoints(fitted_positions(batch, simulation.container.lateral_extent(dim),
+                                                  rng))
         done = PowderCycle(self.block, self.rotate, self.max_events)
         done.fragment_sizes = np.bincount(body, minlength=n_fragments)
         done.offset = offset
+        del body  # the batch's (given up in the drop)
         if n_fragments == 0:
             return done
         # the old state is kept only to restore it if the drop fails: in a
         # compact form (memory: it is held through the cluster kernel's call;
         # its radii are the batch's in the order ``rows``)
-        saved = _SavedState(state, rows, batch.radii)
+        saved = _SavedState(state, rows, batch.radii) if self.restore else None
         del rows
         simulation.replace_state(ParticleState.empty(dim))
         del state
+        if self.restore:
+            del positions, radii
         try:
-            new = _drop(simulation, batch, insert, self.max_events, self.progress,
+            new = _drop(simulation, batch, source, self.max_events, self.progress,
                         surface=False)
         except BaseException:
-            simulation.replace_state(saved.restore())
+            if saved is not None:
+                simulation.replace_state(saved.restore())
             raise
         if dim == 2 and new.surface is None:
             # the flags' scratch once the old state and the bodies are gone
-            del saved, batch, insert
+            del saved, batch, source
             new.surface = surface_flags_2d(simulation.container, new.positions, new.radii,
                                            new.probe)
         return done
@@ -830,7 +865,7 @@ class Powder:
                 "block_length": self.block_length, "initial_cluster": self.initial_cluster,
                 "rotate": self.rotate, "seed": self.seed}
 
-    def run(self, cycles, progress=False, observer=None):
+    def run(self, cycles, progress=False, observer=None, restore=True):
         """The initial deposit (on the first call) and ``cycles`` cycles.
 
         Args:
@@ -838,6 +873,10 @@ class Powder:
             progress: a progress bar over the cycles on standard error.
             observer: called as ``observer(record, packing)`` after the
                 initial deposit and after every cycle.
+            restore: a cycle whose drop fails restores the packing it
+                started from (it keeps a compact copy of it through the drop,
+                about 50 bytes a particle); False: it leaves the simulation
+                empty (for a caller that stops on the error: ``btr powder``).
 
         Returns:
             self.
@@ -862,7 +901,7 @@ class Powder:
                         sizes = np.append(sizes, self.n % k)
                 else:
                     self.simulation.apply(PowderCycle(self.block_length, self.rotate,
-                                                      self.max_events))
+                                                      self.max_events, restore=restore))
                     sizes = self.simulation.operations[-1].fragment_sizes
                 seconds = time.perf_counter() - start
                 self._cycles_done += 1
