@@ -147,10 +147,13 @@ elif part == "avalanche":
     turned = rotate(before.positions[where[after.ids]], axis, math.radians(d.step_angle))
     travel = np.linalg.norm(after.positions - turned, axis=1)
     long = events > 50
+    # a small or young bed may have no long rollers: their figures are null
+    some = bool(long.any())
     say(part="avalanche", n=n, after_steps=steps, events_per_disk=float(events.mean()),
         percentiles_50_90_99_100=np.percentile(events, [50, 90, 99, 100]).tolist(),
         long_rollers=int(long.sum()), long_share_of_events=float(events[long].sum() / events.sum()),
-        long_mean_events=float(events[long].mean()), long_mean_travel=float(travel[long].mean()),
-        long_start_height=float(np.median(turned[long, 1] - axis[1])),
-        long_end_height=float(np.median(after.positions[long, 1] - axis[1])),
+        long_mean_events=float(events[long].mean()) if some else None,
+        long_mean_travel=float(travel[long].mean()) if some else None,
+        long_start_height=float(np.median(turned[long, 1] - axis[1])) if some else None,
+        long_end_height=float(np.median(after.positions[long, 1] - axis[1])) if some else None,
         drum_radius=d.drum.radius)
